@@ -1,0 +1,245 @@
+"""Typed configuration: radar profile, antennas, scan, workspace, range gate, processing, link.
+
+Defaults are DESIGN.md §3's. A configuration is a frozen tree of dataclasses; ``load_config`` reads
+TOML (unknown keys are errors), ``dump_config`` writes it back, and ``validate`` checks every value
+against the IWR6843 limits table, raising :class:`ConfigError` that names the key and the limit.
+Quantities that follow from the configuration (frequencies, phase centres, gate, link budget) are
+computed in :mod:`fusegrasp.config.derived` only.
+"""
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field, fields, is_dataclass
+from pathlib import Path
+from typing import Any, get_type_hints
+
+import tomli_w
+
+C = 299_792_458.0
+#: λ at 62 GHz: the ISK's antennas are laid out in multiples of it (DESIGN.md §2)
+LAMBDA_62GHZ_M = C / 62e9
+
+
+class ConfigError(ValueError):
+    """An invalid configuration value; ``key`` is its dotted path (``profile.freq_slope_mhz_per_us``)."""
+
+    def __init__(self, key: str, message: str):
+        self.key = key
+        super().__init__(f"{key}: {message}")
+
+
+@dataclass(frozen=True)
+class ProfileConfig:
+    """TI ``profileCfg`` (same order, names and units as the SDK's 14 parameters)."""
+    profile_id: int = 0
+    start_freq_ghz: float = 60.0
+    idle_time_us: float = 7.0
+    adc_start_time_us: float = 3.0
+    ramp_end_time_us: float = 62.0
+    tx_out_power_backoff_db: int = 0
+    tx_phase_shifter: int = 0
+    freq_slope_mhz_per_us: float = 61.875
+    tx_start_time_us: float = 1.0
+    num_adc_samples: int = 256
+    dig_out_sample_rate_ksps: float = 4400.0
+    hpf_corner_freq1: int = 0
+    hpf_corner_freq2: int = 0
+    rx_gain_db: int = 30
+
+
+@dataclass(frozen=True)
+class ChirpFrameConfig:
+    """``channelCfg``, the TDM chirp order (``chirpCfg``) and ``frameCfg``."""
+    rx_channel_en: int = 15          # RX0..RX3
+    tx_channel_en: int = 5           # TX1 and TX3 (bits 0 and 2)
+    tx_order: tuple[int, ...] = (1, 3)   # TX number of chirp 0, chirp 1, ... (txEnable bit = 1 << (tx-1))
+    num_loops: int = 1               # chirp loops per frame (summed coherently on chip)
+    num_frames: int = 0              # 0 = until sensorStop
+    frame_period_ms: float = 10.0
+
+
+@dataclass(frozen=True)
+class AntennaConfig:
+    """ISK antenna positions in the radar frame (metres): y across the motion, x along it, z up.
+
+    The array line is y: RX at λ/2 pitch, TX1 and TX3 2λ apart (λ at 62 GHz), so the 8 TX/RX phase
+    centres lie at λ/4 pitch. The radar frame's origin is the point the arm's pose reports.
+    """
+    tx_m: tuple[tuple[float, float, float], ...] = (
+        (0.0, 0.0, 0.0),
+        (0.0, 2 * LAMBDA_62GHZ_M, 0.0),
+    )
+    rx_m: tuple[tuple[float, float, float], ...] = tuple(
+        (0.0, i * LAMBDA_62GHZ_M / 2, 0.0) for i in range(4)
+    )
+
+
+@dataclass(frozen=True)
+class ScanConfig:
+    """Serpentine raster: ``nx`` frames per pass along x, ``passes`` passes stepped in y.
+
+    ``dx_m`` 0 means "the phase-centre pitch" (λ/4); the pass step is always 8 × that pitch so the
+    passes tile y. ``z0_m`` is the aperture height above the table (the image plane).
+    """
+    nx: int = 161
+    passes: int = 11
+    dx_m: float = 0.0
+    z0_m: float = 0.40
+    centre_xy_m: tuple[float, float] = (0.0, 0.0)
+    turn_time_s: float = 0.5
+    settle_time_s: float = 0.2
+
+
+@dataclass(frozen=True)
+class WorkspaceConfig:
+    """Box the arm's radar/tool point must stay inside (world frame: table centre, z up), and motion limits."""
+    x_m: tuple[float, float] = (-0.35, 0.35)
+    y_m: tuple[float, float] = (-0.35, 0.35)
+    z_m: tuple[float, float] = (0.05, 0.90)
+    table_size_m: tuple[float, float] = (0.50, 0.50)
+    max_object_height_m: float = 0.20
+    max_speed_m_s: float = 0.25
+    max_accel_m_s2: float = 1.0
+
+
+@dataclass(frozen=True)
+class GateConfig:
+    """Range gate: FFT bins ``first_bin`` … ``first_bin + num_bins - 1`` are streamed."""
+    first_bin: int = 4
+    num_bins: int = 16
+
+
+@dataclass(frozen=True)
+class ProcessingConfig:
+    """On-chip fast-time processing before the range FFT."""
+    sg_window_length: int = 7        # 0 disables the Savitzky–Golay filter
+    sg_polyorder: int = 2
+    window: str = "hann"             # periodic Hann w[n] = 0.5 - 0.5 cos(2πn/N), or "rect"
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    cli_baud: int = 115200
+    data_baud: int = 921600
+
+
+@dataclass(frozen=True)
+class Config:
+    profile: ProfileConfig = field(default_factory=ProfileConfig)
+    chirp: ChirpFrameConfig = field(default_factory=ChirpFrameConfig)
+    antenna: AntennaConfig = field(default_factory=AntennaConfig)
+    scan: ScanConfig = field(default_factory=ScanConfig)
+    workspace: WorkspaceConfig = field(default_factory=WorkspaceConfig)
+    gate: GateConfig = field(default_factory=GateConfig)
+    processing: ProcessingConfig = field(default_factory=ProcessingConfig)
+    link: LinkConfig = field(default_factory=LinkConfig)
+
+    def replace(self, **sections: Any) -> "Config":
+        """Copy with some fields changed: ``cfg.replace(scan={"nx": 33}, gate={"num_bins": 12})``."""
+        changes = {}
+        for name, value in sections.items():
+            current = getattr(self, name)
+            changes[name] = dataclasses.replace(current, **value) if isinstance(value, dict) else value
+        return dataclasses.replace(self, **changes)
+
+
+# ---------------------------------------------------------------------------------------------- I/O
+
+def _to_plain(obj: Any) -> Any:
+    if is_dataclass(obj):
+        return {f.name: _to_plain(getattr(obj, f.name)) for f in fields(obj)}
+    if isinstance(obj, tuple):
+        return [_to_plain(v) for v in obj]
+    return obj
+
+
+def _coerce(key: str, hint: Any, value: Any) -> Any:
+    origin = getattr(hint, "__origin__", None)
+    if is_dataclass(hint):
+        if not isinstance(value, dict):
+            raise ConfigError(key, f"expected a table, got {value!r}")
+        return _from_dict(hint, value, key)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(key, f"expected an array, got {value!r}")
+        args = hint.__args__
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(f"{key}[{i}]", args[0], v) for i, v in enumerate(value))
+        if len(args) != len(value):
+            raise ConfigError(key, f"expected {len(args)} values, got {len(value)}")
+        return tuple(_coerce(f"{key}[{i}]", a, v) for i, (a, v) in enumerate(zip(args, value)))
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(key, f"expected a number, got {value!r}")
+        return float(value)
+    if hint is int:
+        if isinstance(value, bool) or not (isinstance(value, int) or (isinstance(value, float) and value.is_integer())):
+            raise ConfigError(key, f"expected an integer, got {value!r}")
+        return int(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ConfigError(key, f"expected a string, got {value!r}")
+        return value
+    return value
+
+
+def _from_dict(cls: type, data: dict, prefix: str = "") -> Any:
+    hints = get_type_hints(cls)
+    names = {f.name for f in fields(cls)}
+    for k in data:
+        if k not in names:
+            where = f"{prefix}.{k}" if prefix else k
+            raise ConfigError(where, f"unknown key (valid: {', '.join(sorted(names))})")
+    kwargs = {}
+    for k, v in data.items():
+        where = f"{prefix}.{k}" if prefix else k
+        kwargs[k] = _coerce(where, hints[k], v)
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict) -> Config:
+    """Build and validate a :class:`Config` from nested dicts (missing keys take defaults)."""
+    from .validate import validate
+
+    cfg = _from_dict(Config, data)
+    validate(cfg)
+    return cfg
+
+
+def config_to_dict(cfg: Config) -> dict:
+    return _to_plain(cfg)
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Read a TOML configuration (None: the defaults). Errors name the file and the key."""
+    if path is None:
+        return default_config()
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError("<file>", f"configuration file {path} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("<file>", f"{path} is not valid TOML: {exc}") from None
+    try:
+        return config_from_dict(data)
+    except ConfigError as exc:
+        raise ConfigError(exc.key, f"{exc.args[0].split(': ', 1)[1]} (in {path})") from None
+
+
+def dumps_config(cfg: Config) -> str:
+    return tomli_w.dumps(config_to_dict(cfg))
+
+
+def dump_config(cfg: Config, path: str | Path) -> None:
+    Path(path).write_text(dumps_config(cfg))
+
+
+def default_config() -> Config:
+    cfg = Config()
+    from .validate import validate
+
+    validate(cfg)
+    return cfg
