@@ -1,0 +1,286 @@
+"""Scan sessions: one MCAP file per scan, written by the simulator, the recorder and the emulator.
+
+Channels (docs/session-format.md is the reference):
+
+=================  ======================  ===============================================================
+topic              message encoding        payload
+=================  ======================  ===============================================================
+/config            ``toml``                the project configuration (``fusegrasp.config`` TOML)
+/config/cfg        ``ti-cfg``              the TI CLI lines sent to the radar (optional)
+/radar/frames      ``fusegrasp.wire``      one data-port frame, exactly the bytes of docs/wire-format.md
+/radar/adc         ``fusegrasp.adc.v1``    raw ADC of one frame (header + int16 I,Q), for the firmware path
+/arm/pose          ``fusegrasp.pose.v1``   one end-effector pose sample
+/calibration       ``json``                calibration parameters (``CalibrationParams.to_dict``)
+/truth             ``json``                simulator ground truth (scene, injected errors)
+=================  ======================  ===============================================================
+
+Every message's MCAP ``log_time`` is the host receive time and ``publish_time`` the sender's own clock
+(device ticks / tick rate for radar frames, the arm's timestamp for poses), both in nanoseconds.
+
+Writes use small chunks and are flushed as they go; a file whose writer crashed has no summary, and the
+reader then falls back to a linear scan that returns every complete chunk (nothing recorded before the
+crash but the last partial chunk is lost).
+"""
+from __future__ import annotations
+
+import json
+import struct
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+from mcap.reader import make_reader
+from mcap.records import Channel, Message, Metadata
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+from ..config import Config, config_from_dict, dumps_config
+
+TOPIC_CONFIG = "/config"
+TOPIC_TI_CFG = "/config/cfg"
+TOPIC_FRAMES = "/radar/frames"
+TOPIC_ADC = "/radar/adc"
+TOPIC_POSE = "/arm/pose"
+TOPIC_CALIBRATION = "/calibration"
+TOPIC_TRUTH = "/truth"
+
+ENCODINGS = {
+    TOPIC_CONFIG: "toml", TOPIC_TI_CFG: "ti-cfg", TOPIC_FRAMES: "fusegrasp.wire", TOPIC_ADC: "fusegrasp.adc.v1",
+    TOPIC_POSE: "fusegrasp.pose.v1", TOPIC_CALIBRATION: "json", TOPIC_TRUTH: "json",
+}
+
+#: seq, arm time (s), x y z (m), quaternion w x y z
+POSE = struct.Struct("<Id3d4d")
+#: frame_number, frame_start_ticks, tick_rate_hz, n_chirps, n_rx, n_samples, saturated(0/1)
+ADC_HEADER = struct.Struct("<IQIHHHH")
+
+POSE_DTYPE = np.dtype([("seq", "<u4"), ("arm_time_s", "<f8"), ("host_time_s", "<f8"),
+                       ("xyz_m", "<f8", (3,)), ("quat_wxyz", "<f8", (4,))])
+
+
+class SessionError(ValueError):
+    """A session file that cannot be read or lacks what the caller needs; says which file and stream."""
+
+
+def _ns(t_s: float) -> int:
+    return int(round(t_s * 1e9))
+
+
+class SessionWriter:
+    """Write a scan session. Use as a context manager; ``close`` writes the MCAP summary.
+
+    ``chunk_size`` is small (64 KiB) so a crash loses at most that much: the file stays readable.
+    """
+
+    def __init__(self, path: str | Path, config: Config, *, metadata: dict[str, str] | None = None,
+                 chunk_size: int = 64 * 1024):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(self.path, "wb")
+        self._w = Writer(self._fh, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._w.start(profile="fusegrasp", library="fusegrasp-edge")
+        self._channels: dict[str, int] = {}
+        self._seq: dict[str, int] = {}
+        self._closed = False
+        self.counts: dict[str, int] = {}
+        self._write(TOPIC_CONFIG, dumps_config(config).encode(), 0, 0)
+        if metadata:
+            self._w.add_metadata("session", {str(k): str(v) for k, v in metadata.items()})
+
+    def _channel(self, topic: str) -> int:
+        if topic not in self._channels:
+            self._channels[topic] = self._w.register_channel(topic, ENCODINGS.get(topic, "binary"), 0)
+        return self._channels[topic]
+
+    def _write(self, topic: str, data: bytes, log_ns: int, pub_ns: int) -> None:
+        if self._closed:
+            raise SessionError(f"{self.path}: write to {topic} after close")
+        ch = self._channel(topic)
+        seq = self._seq.get(topic, 0)
+        self._w.add_message(ch, log_time=max(log_ns, 0), data=data, publish_time=max(pub_ns, 0), sequence=seq)
+        self._seq[topic] = seq + 1
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+
+    def write_ti_cfg(self, lines: list[str]) -> None:
+        self._write(TOPIC_TI_CFG, ("\n".join(lines) + "\n").encode(), 0, 0)
+
+    def write_radar_frame(self, wire_bytes: bytes, host_time_s: float, device_time_s: float) -> None:
+        self._write(TOPIC_FRAMES, bytes(wire_bytes), _ns(host_time_s), _ns(device_time_s))
+
+    def write_adc_frame(self, adc: np.ndarray, frame_number: int, device_ticks: int, tick_rate_hz: int,
+                        host_time_s: float, *, saturated: bool = False) -> None:
+        """``adc``: complex (n_chirps, n_rx, n_samples) or int16 (…, 2) I,Q pairs."""
+        adc = np.asarray(adc)
+        if np.iscomplexobj(adc):
+            adc = np.stack([adc.real, adc.imag], axis=-1)
+        if adc.ndim != 4 or adc.shape[-1] != 2:
+            raise ValueError(f"adc must be (n_chirps, n_rx, n_samples) complex or (..., 2) int16, got {adc.shape}")
+        iq = np.clip(np.round(adc), -32768, 32767).astype("<i2")
+        hdr = ADC_HEADER.pack(frame_number & 0xFFFFFFFF, int(device_ticks), int(tick_rate_hz), *iq.shape[:3],
+                              int(bool(saturated)))
+        self._write(TOPIC_ADC, hdr + iq.tobytes(), _ns(host_time_s), _ns(device_ticks / tick_rate_hz))
+
+    def write_pose(self, seq: int, arm_time_s: float, host_time_s: float, xyz_m, quat_wxyz=(1.0, 0.0, 0.0, 0.0)) -> None:
+        self._write(TOPIC_POSE, POSE.pack(seq & 0xFFFFFFFF, arm_time_s, *map(float, xyz_m), *map(float, quat_wxyz)),
+                    _ns(host_time_s), _ns(arm_time_s))
+
+    def write_poses(self, poses: np.ndarray) -> None:
+        """Vectorised form: a structured array of :data:`POSE_DTYPE`."""
+        for p in poses:
+            self.write_pose(int(p["seq"]), float(p["arm_time_s"]), float(p["host_time_s"]), p["xyz_m"], p["quat_wxyz"])
+
+    def write_json(self, topic: str, obj: dict, log_time_s: float = 0.0) -> None:
+        self._write(topic, json.dumps(obj, default=_json_default).encode(), _ns(log_time_s), _ns(log_time_s))
+
+    def write_calibration(self, params: dict) -> None:
+        self.write_json(TOPIC_CALIBRATION, params)
+
+    def write_truth(self, truth: dict) -> None:
+        self.write_json(TOPIC_TRUTH, truth)
+
+    def flush(self) -> None:
+        self._fh.flush()
+
+    def close(self) -> None:
+        if not self._closed:
+            self._w.finish()
+            self._fh.close()
+            self._closed = True
+
+    def __enter__(self) -> "SessionWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        if np.iscomplexobj(o):
+            return {"re": o.real.tolist(), "im": o.imag.tolist()}
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, complex):
+        return {"re": o.real, "im": o.imag}
+    raise TypeError(f"cannot store {type(o).__name__} in a session JSON message")
+
+
+@dataclass(frozen=True)
+class RadarMessage:
+    host_time_s: float
+    device_time_s: float
+    data: bytes
+
+
+@dataclass(frozen=True)
+class AdcMessage:
+    frame_number: int
+    frame_start_ticks: int
+    tick_rate_hz: int
+    host_time_s: float
+    saturated: bool
+    adc: np.ndarray          # complex64 (n_chirps, n_rx, n_samples)
+
+
+class Session:
+    """A session read into memory by topic (a scan is tens of MB at most).
+
+    Raises :class:`SessionError` for a missing or unreadable file; ``require(topic)`` for a missing stream.
+    """
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        if not self.path.exists():
+            raise SessionError(f"session {self.path} does not exist")
+        self.truncated = False
+        self._msgs: dict[str, list] = {}
+        self.metadata: dict[str, str] = {}
+        try:
+            self._read(seeking=True)
+        except Exception:
+            self._msgs, self.truncated = {}, True
+            self._read(seeking=False)
+        if TOPIC_CONFIG not in self._msgs:
+            raise SessionError(f"session {self.path} has no {TOPIC_CONFIG} message: not a FuseGrasp session?")
+        text = self._msgs[TOPIC_CONFIG][0][2].decode()
+        self.config: Config = config_from_dict(tomllib.loads(text))
+
+    def _read(self, seeking: bool) -> None:
+        with open(self.path, "rb") as fh:
+            if fh.read(8)[:5] != b"\x89MCAP":
+                raise SessionError(f"{self.path} is not an MCAP file (bad magic)")
+            fh.seek(0)
+            if seeking:
+                reader = make_reader(fh)
+                for _schema, channel, msg in reader.iter_messages(log_time_order=False):
+                    self._msgs.setdefault(channel.topic, []).append((msg.log_time, msg.publish_time, msg.data))
+                for md in reader.iter_metadata():
+                    self.metadata.update(md.metadata)
+                return
+            # linear scan of a file without a summary (a crashed recording): keep every complete record
+            topics: dict[int, str] = {}
+            try:
+                for rec in StreamReader(fh, skip_magic=False, validate_crcs=True).records:
+                    if isinstance(rec, Channel):
+                        topics[rec.id] = rec.topic
+                    elif isinstance(rec, Message):
+                        self._msgs.setdefault(topics.get(rec.channel_id, "?"), []).append(
+                            (rec.log_time, rec.publish_time, rec.data))
+                    elif isinstance(rec, Metadata):
+                        self.metadata.update(rec.metadata)
+            except Exception:
+                pass   # the truncated tail
+
+    # ---------------------------------------------------------------------------------------------
+    @property
+    def topics(self) -> dict[str, int]:
+        return {t: len(v) for t, v in self._msgs.items()}
+
+    def require(self, topic: str, why: str = "") -> list:
+        msgs = self._msgs.get(topic)
+        if not msgs:
+            have = ", ".join(sorted(self._msgs)) or "nothing"
+            raise SessionError(f"session {self.path} has no {topic} stream{(' (needed ' + why + ')') if why else ''}; "
+                               f"it holds {have}")
+        return msgs
+
+    def radar_messages(self) -> list[RadarMessage]:
+        return [RadarMessage(lt / 1e9, pt / 1e9, d) for lt, pt, d in self.require(TOPIC_FRAMES, "for radar frames")]
+
+    def adc_frames(self) -> Iterator[AdcMessage]:
+        for lt, _pt, d in self.require(TOPIC_ADC, "for raw ADC frames"):
+            fn, ticks, rate, nc, nr, ns, sat = ADC_HEADER.unpack_from(d, 0)
+            iq = np.frombuffer(d, "<i2", offset=ADC_HEADER.size).reshape(nc, nr, ns, 2).astype(np.float32)
+            yield AdcMessage(fn, ticks, rate, lt / 1e9, bool(sat), (iq[..., 0] + 1j * iq[..., 1]).astype(np.complex64))
+
+    def poses(self) -> np.ndarray:
+        msgs = self.require(TOPIC_POSE, "for arm poses")
+        out = np.empty(len(msgs), POSE_DTYPE)
+        for i, (lt, _pt, d) in enumerate(msgs):
+            seq, at, x, y, z, qw, qx, qy, qz = POSE.unpack(d)
+            out[i] = (seq, at, lt / 1e9, (x, y, z), (qw, qx, qy, qz))
+        return out
+
+    def json(self, topic: str) -> dict | None:
+        msgs = self._msgs.get(topic)
+        return json.loads(msgs[-1][2]) if msgs else None
+
+    @property
+    def calibration(self) -> dict | None:
+        return self.json(TOPIC_CALIBRATION)
+
+    @property
+    def truth(self) -> dict | None:
+        return self.json(TOPIC_TRUTH)
+
+    @property
+    def ti_cfg(self) -> str | None:
+        msgs = self._msgs.get(TOPIC_TI_CFG)
+        return msgs[-1][2].decode() if msgs else None
+
+
+def open_session(path: str | Path) -> Session:
+    return Session(path)
