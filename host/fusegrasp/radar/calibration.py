@@ -1,0 +1,685 @@
+"""Radar channel calibration from a static point target (paper §III-A-2, Eq. 10–11; appendix B).
+
+Design is separate from apply, as in SciPy's ``savgol_coeffs`` / ``savgol_filter``:
+:func:`estimate_calibration` turns a scan of a point target (a corner reflector on the table) into a
+:class:`CalibrationParams`; :func:`apply_calibration` removes those errors from any later scan. All
+functions are pure: no I/O, no hidden state; inputs are never modified.
+
+Conventions (DESIGN.md §3)
+--------------------------
+* ``samples`` is complex ``(n_frames, n_channels, nf)``: wavenumber-domain samples at ``freqs_hz``
+  (``nf``,) — uniform, increasing, Hz; ``k = 2π f / c``. Channel ``v = 4 t + r`` for chirp slot ``t``
+  (TX in ``chirp.tx_order``: TX1 then TX3) and RX ``r``.
+* ``tx_m``, ``rx_m`` are ``(n_frames, n_channels, 3)``: the TX and RX antenna of every channel in
+  world coordinates (metres) at each frame (arm pose + antenna offsets). A channel's monostatic
+  phase centre is ``(tx + rx) / 2``.
+* "Range" is half the round-trip path, so a monostatic target at distance R gives
+  ``s(k) = g e^{+j 2 k R}`` and a bistatic one ``g e^{+j k (|p - tx| + |p - rx|)}``.
+* The error model (paper Eq. 10) of channel ``v`` is a complex gain and a delay::
+
+      s_v(f) = G_v · exp(+j 2π (f - f_ref) T_v) · r_v(f),   r_v(f) = exp(+j k (|p - tx_v| + |p - rx_v|))
+
+  with ``T_v = τ_b + τ_v``: a delay ``τ_b = 2 b / c`` common to all channels (it looks exactly like a
+  range bias ``b``, i.e. a height change of the radar) plus a per-channel residual ``τ_v`` (a fraction
+  of a range bin). The gain is defined at the reference frequency ``f_ref`` (the band centre by
+  default) rather than at f = 0: that keeps its phase well conditioned (an error δT in the delay
+  turns into a phase error 2π (f - f_ref) δT, which averages to zero over the band, instead of the
+  2π f δT ≈ 2π · 62 GHz · δT it would be at f = 0). The paper's ``α = e^{j2π f_0 τ_l}`` is the same
+  idea with ``f_ref = f_0``.
+* Only ``T_v`` is observable, so its split is a convention: ``range_bias_m = c · mean_v(T_v) / 2`` and
+  ``delays_s = T_v - mean_v(T_v)`` (zero mean). Gains are normalised so that the reference channel
+  (``reference_channel``, channel 0 = TX1/RX0 by default) is exactly 1: a gain common to all channels
+  only scales the image. (A "mean = 1" normalisation is ill defined for random channel phases.)
+
+Firmware / host split
+---------------------
+The ``compRangeBiasAndRxChanPhase`` line (:meth:`CalibrationParams.comp_line`) carries the range bias
+and, per channel, the *compensation* coefficient ``1 / G_v`` that the firmware multiplies into each
+channel's profile (TI's convention: the line holds multipliers, not the measured gains; Q15, scaled
+together if any exceeds 1). A per-channel delay cannot be written to that line (a sub-bin delay is a
+phase ramp over range bins), so the delays are always applied on the host. When the firmware has
+applied the line, call ``apply_calibration(..., gains=False, bias=False)`` so nothing is removed
+twice.
+
+Triangulation conditioning
+--------------------------
+From ranges alone, a planar aperture at height ``h`` above the target sees
+``d(ρ) = sqrt(h² + ρ²) + b ≈ (h + b) + ρ² / (2 h)``: the constant term cannot tell the height from the
+bias; only the curvature of the hyperbola ``1 / (2 h)`` over the aperture separates them. The
+height's standard error is roughly ``σ_h ≈ 2 h² σ_d / (ρ_max² √K)`` for K positions with range
+noise σ_d spread over radius ρ_max: it falls with the *square* of the aperture size. At h = 0.4 m,
+σ_d = 0.1 mm and K ≈ 700, a 3 × 3 cm aperture (ρ_max ≈ 2 cm) gives σ_h of millimetres; a
+15 × 12 cm one (ρ_max ≈ 9 cm) gives tens of µm. :class:`TriangulationResult` reports the standard
+errors and the height–bias correlation from the Jacobian so a caller can see when a calibration
+scan is too small. The positions need not be dense (no imaging happens here): a coarse raster over
+a wide area is best.
+
+References
+----------
+FuseGrasp paper (``seed/fusegrasp-paper.tex``), §III-A-2 Eq. (2), (10), (11) and appendix B.
+Peak interpolation: the three-point parabola through the log-magnitude (a Gaussian-lobe fit).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from fusegrasp.config import C, RangePhaseComp
+
+__all__ = [
+    "CalibrationParams",
+    "TriangulationResult",
+    "apply_calibration",
+    "estimate_calibration",
+    "measure_ranges",
+    "reference_signal",
+    "triangulate_point_target",
+]
+
+_WINDOWS = ("hann", "rect")
+_FORMAT = "fusegrasp.calibration/1"
+
+
+# ---------------------------------------------------------------------------------------- checks
+
+def _finite_array(name: str, value: Any, *, complex_ok: bool = True) -> np.ndarray:
+    arr = np.asarray(value)
+    if arr.dtype == object or not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
+        raise ValueError(f"{name}: expected a numeric array, got dtype {arr.dtype}")
+    if not complex_ok and np.iscomplexobj(arr):
+        raise ValueError(f"{name}: expected real values, got a complex array")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.size(arr) - np.count_nonzero(np.isfinite(arr)))
+        raise ValueError(f"{name}: {bad} non-finite value(s) (NaN or inf)")
+    return arr
+
+
+def _check_freqs(freqs_hz: Any, nf: int | None = None) -> np.ndarray:
+    f = _finite_array("freqs_hz", freqs_hz, complex_ok=False).astype(float)
+    if f.ndim != 1 or f.size < 2:
+        raise ValueError(f"freqs_hz: expected a 1-D array of at least 2 frequencies, got shape {f.shape}")
+    if nf is not None and f.size != nf:
+        raise ValueError(f"freqs_hz has {f.size} frequencies but the samples' frequency axis has {nf}")
+    df = np.diff(f)
+    if np.any(df <= 0) or np.ptp(df) > 1e-6 * abs(df.mean()):
+        raise ValueError("freqs_hz: frequencies must be uniformly spaced and increasing")
+    return f
+
+
+def _check_window(window: str) -> None:
+    if window not in _WINDOWS:
+        raise ValueError(f"window: {window!r} is not one of {_WINDOWS}")
+
+
+def _check_pad(pad_factor: int) -> int:
+    if int(pad_factor) != pad_factor or pad_factor < 1:
+        raise ValueError(f"pad_factor: expected a positive integer, got {pad_factor!r}")
+    return int(pad_factor)
+
+
+def _parabolic_peak(y_m1: np.ndarray, y_0: np.ndarray, y_p1: np.ndarray) -> np.ndarray:
+    """Offset in (-0.5, 0.5) of the vertex of the parabola through (-1, y_m1), (0, y_0), (1, y_p1)."""
+    den = y_m1 - 2 * y_0 + y_p1
+    with np.errstate(divide="ignore", invalid="ignore"):
+        off = np.where(den < 0, 0.5 * (y_m1 - y_p1) / den, 0.0)
+    return np.clip(off, -0.5, 0.5)
+
+
+def _refined_peak(power: np.ndarray, search: np.ndarray | None = None) -> np.ndarray:
+    """Fractional index of the maximum of ``power`` along its last axis (circular), log-parabola refined.
+
+    ``search`` (boolean, last-axis length) restricts where the maximum may be.
+    """
+    p = np.asarray(power, float)
+    n = p.shape[-1]
+    masked = p if search is None else np.where(search, p, -np.inf)
+    i0 = np.argmax(masked, axis=-1)
+    tiny = np.finfo(float).tiny
+    take = lambda i: np.log(np.maximum(np.take_along_axis(p, (i % n)[..., None], -1)[..., 0], tiny))
+    off = _parabolic_peak(take(i0 - 1), take(i0), take(i0 + 1))
+    return i0 + off
+
+
+# ---------------------------------------------------------------------------------------- ranges
+
+def measure_ranges(samples: np.ndarray, freqs_hz: np.ndarray, *, pad_factor: int = 16,
+                   window: str = "hann", range_window_m: tuple[float, float] | None = None) -> np.ndarray:
+    """Range of the strongest target in each range profile.
+
+    The profile is the zero-padded FFT over the wavenumber samples (a target ``e^{+j 2 k R}`` lands at
+    a positive bin, NumPy's forward sign); its peak is refined by a three-point parabola through the
+    log-magnitude.
+
+    Parameters
+    ----------
+    samples : array_like, complex, shape (..., nf)
+        Wavenumber-domain samples; the last axis is frequency.
+    freqs_hz : array_like, shape (nf,)
+        Uniform, increasing sample frequencies in Hz.
+    pad_factor : int, optional
+        Zero-padding factor of the FFT (16: a padded bin is 1/16 of a range bin; the parabola then
+        leaves a bias far below 1e-3 of a range bin).
+    window : {"hann", "rect"}, optional
+        Taper over k before the FFT (suppresses sidelobes of nearby clutter).
+    range_window_m : (float, float), optional
+        Only look for the peak between these ranges (metres). The profile is periodic in range with
+        period ``c / (2 Δf)`` (``Δf`` the frequency step; 16 × 4.16 cm for a 16-bin gate): a range
+        outside ``[0, c / (2 Δf))`` is reported modulo that period, shifted into ``range_window_m``
+        when one is given.
+
+    Returns
+    -------
+    ranges_m : ndarray, float, shape (...)
+        Half the round-trip path (metres) of the strongest target in each profile.
+
+    Raises
+    ------
+    ValueError
+        Non-finite samples or frequencies, non-uniform frequencies, mismatched lengths, an unknown
+        window, or an empty search window.
+    """
+    x = _finite_array("samples", samples)
+    if x.ndim < 1:
+        raise ValueError("samples: expected an array whose last axis is frequency")
+    f = _check_freqs(freqs_hz, x.shape[-1])
+    _check_window(window)
+    pad = _check_pad(pad_factor)
+    nf = f.size
+    df = f[1] - f[0]
+    unamb = C / (2 * df)                              # range period of the profile
+    npad = nf * pad
+    taper = np.hanning(nf + 2)[1:-1] if window == "hann" else np.ones(nf)
+    power = np.abs(np.fft.fft(x * taper, n=npad, axis=-1)) ** 2
+    r_bin = unamb / npad                              # range step of a padded bin
+    search = None
+    lo = 0.0
+    if range_window_m is not None:
+        lo, hi = (float(v) for v in range_window_m)
+        if not hi > lo:
+            raise ValueError(f"range_window_m: expected (low, high) with high > low, got {range_window_m!r}")
+        r = lo + np.mod(np.arange(npad) * r_bin - lo, unamb)   # each bin's range, mapped into [lo, lo + unamb)
+        search = r <= hi
+        if not np.any(search):
+            raise ValueError(f"range_window_m {range_window_m!r} contains no profile bin")
+    m = _refined_peak(power, search)
+    return lo + np.mod(m * r_bin - lo, unamb)
+
+
+# ---------------------------------------------------------------------------------------- triangulation
+
+@dataclass(frozen=True, eq=False)
+class TriangulationResult:
+    """Result of :func:`triangulate_point_target`.
+
+    Attributes
+    ----------
+    position_m : ndarray, shape (3,)
+        Target position (world frame, metres).
+    range_bias_m : float
+        Fitted range bias (measured minus geometric range); 0 when ``fit_bias=False``.
+    residual_rms_m : float
+        RMS of the range residuals at the solution.
+    position_std_m : ndarray, shape (3,)
+        Standard errors of the position from the Jacobian and the residual RMS.
+    range_bias_std_m : float
+        Standard error of the bias (0 when not fitted).
+    z_bias_correlation : float
+        Correlation of the height and bias estimates (near ±1: the aperture is too small to tell a
+        height change from a delay; 0 when the bias is not fitted).
+    """
+    position_m: np.ndarray
+    range_bias_m: float
+    residual_rms_m: float
+    position_std_m: np.ndarray
+    range_bias_std_m: float
+    z_bias_correlation: float
+
+    def to_dict(self) -> dict:
+        return {
+            "position_m": [float(v) for v in self.position_m],
+            "range_bias_m": float(self.range_bias_m),
+            "residual_rms_m": float(self.residual_rms_m),
+            "position_std_m": [float(v) for v in self.position_std_m],
+            "range_bias_std_m": float(self.range_bias_std_m),
+            "z_bias_correlation": float(self.z_bias_correlation),
+        }
+
+
+def triangulate_point_target(ranges_m: np.ndarray, phase_centres_m: np.ndarray, *, fit_bias: bool = True,
+                             initial: np.ndarray | None = None, loss: str = "linear") -> TriangulationResult:
+    """Least-squares position of a point target from ranges measured at known positions.
+
+    Solves ``min Σ_i (|p - c_i| + b - d_i)²`` over ``p`` (and the common range bias ``b`` when
+    ``fit_bias``) with :func:`scipy.optimize.least_squares` — the paper's
+    ``(x_k - x̂)² + (y_k - ŷ)² + (z_k - ẑ)² = d_k²`` with an offset term.
+
+    A bias common to all ranges looks like a height change; for a planar aperture the two are told
+    apart only by the curvature of the range hyperbola over the aperture (module docstring,
+    "Triangulation conditioning"). Use a wide aperture; check ``position_std_m`` and
+    ``z_bias_correlation``.
+
+    Parameters
+    ----------
+    ranges_m : array_like, shape (K,)
+        Measured range (half round-trip path) at each position, metres.
+    phase_centres_m : array_like, shape (K, 3)
+        Monostatic phase centre of each measurement (world frame, metres).
+    fit_bias : bool, optional
+        Also fit a range bias common to all measurements (default True).
+    initial : array_like, shape (3,) or (4,), optional
+        Starting position (and bias). By default: the position with the smallest range, moved
+        that range along -z (the radar looks down at a target below the aperture; a planar
+        aperture cannot tell the target from its mirror image above, so pass ``initial`` for any
+        other geometry).
+    loss : str, optional
+        Passed to :func:`scipy.optimize.least_squares` (e.g. ``"soft_l1"`` if some ranges may be
+        from the wrong peak).
+
+    Returns
+    -------
+    TriangulationResult
+
+    Raises
+    ------
+    ValueError
+        Mismatched shapes, non-finite values, or fewer positions than unknowns.
+    """
+    d = _finite_array("ranges_m", ranges_m, complex_ok=False).astype(float).ravel()
+    c = _finite_array("phase_centres_m", phase_centres_m, complex_ok=False).astype(float)
+    if c.ndim != 2 or c.shape[1] != 3:
+        raise ValueError(f"phase_centres_m: expected shape (K, 3), got {c.shape}")
+    if c.shape[0] != d.size:
+        raise ValueError(f"ranges_m has {d.size} values but phase_centres_m has {c.shape[0]} positions")
+    n_par = 4 if fit_bias else 3
+    if d.size < n_par + 1:
+        raise ValueError(f"ranges_m: need more than {n_par} positions to fit {n_par} unknowns, got {d.size}")
+    if initial is None:
+        i = int(np.argmin(d))
+        x0 = np.array([c[i, 0], c[i, 1], c[i, 2] - d[i], 0.0])
+    else:
+        x0 = _finite_array("initial", initial, complex_ok=False).astype(float).ravel()
+        if x0.size not in (3, 4):
+            raise ValueError(f"initial: expected 3 (position) or 4 (position, bias) values, got {x0.size}")
+        x0 = np.append(x0, 0.0) if x0.size == 3 else x0
+    x0 = x0[:n_par]
+
+    def residuals(q: np.ndarray) -> np.ndarray:
+        r = np.linalg.norm(c - q[:3], axis=1) - d
+        return r + q[3] if fit_bias else r
+
+    def jacobian(q: np.ndarray) -> np.ndarray:
+        diff = q[:3] - c
+        u = diff / np.linalg.norm(diff, axis=1, keepdims=True)
+        return np.hstack([u, np.ones((d.size, 1))]) if fit_bias else u
+
+    sol = least_squares(residuals, x0, jac=jacobian, loss=loss, x_scale="jac",
+                        xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
+    res = residuals(sol.x)
+    rms = float(np.sqrt(np.mean(res ** 2)))
+    jac = jacobian(sol.x)
+    dof = max(d.size - n_par, 1)
+    sigma2 = float(res @ res) / dof
+    try:
+        cov = np.linalg.inv(jac.T @ jac) * sigma2
+        std = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        corr = float(cov[2, 3] / (std[2] * std[3])) if fit_bias and std[2] > 0 and std[3] > 0 else 0.0
+    except np.linalg.LinAlgError:
+        std = np.full(n_par, np.inf)
+        corr = 1.0 if fit_bias else 0.0
+    return TriangulationResult(
+        position_m=sol.x[:3].copy(),
+        range_bias_m=float(sol.x[3]) if fit_bias else 0.0,
+        residual_rms_m=rms,
+        position_std_m=std[:3].copy(),
+        range_bias_std_m=float(std[3]) if fit_bias else 0.0,
+        z_bias_correlation=corr,
+    )
+
+
+# ---------------------------------------------------------------------------------------- model
+
+def reference_signal(target_m: np.ndarray, freqs_hz: np.ndarray, tx_m: np.ndarray, rx_m: np.ndarray) -> np.ndarray:
+    """Ideal bistatic point-target signal ``exp(+j k (|p - tx| + |p - rx|))`` (paper Eq. 2).
+
+    Parameters
+    ----------
+    target_m : array_like, shape (3,)
+        Point target (world frame, metres).
+    freqs_hz : array_like, shape (nf,)
+        Frequencies in Hz.
+    tx_m, rx_m : array_like, shape (..., 3)
+        Antenna positions (world frame, metres), same shape.
+
+    Returns
+    -------
+    ndarray, complex, shape (..., nf)
+        Unit-amplitude reference.
+    """
+    p = np.asarray(target_m, float).reshape(3)
+    tx = np.asarray(tx_m, float)
+    rx = np.asarray(rx_m, float)
+    f = np.asarray(freqs_hz, float)
+    path = np.linalg.norm(p - tx, axis=-1) + np.linalg.norm(p - rx, axis=-1)
+    return np.exp(1j * (2 * np.pi / C) * path[..., None] * f)
+
+
+# ---------------------------------------------------------------------------------------- params
+
+@dataclass(frozen=True, eq=False)
+class CalibrationParams:
+    """Per-channel calibration of the radar (the output of :func:`estimate_calibration`).
+
+    The error model is ``s_v(f) = gains[v] · exp(+j 2π (f - ref_freq_hz) T_v) · r_v(f)`` with
+    ``T_v = delays_s[v] + 2 range_bias_m / c`` (module docstring).
+
+    Attributes
+    ----------
+    gains : ndarray, complex, shape (n_channels,)
+        Channel gains at ``ref_freq_hz``; ``gains[reference_channel] == 1``.
+    delays_s : ndarray, float, shape (n_channels,)
+        Per-channel residual delays (seconds, zero mean).
+    range_bias_m : float
+        Common range bias, metres (measured minus true range; ``c · mean(T_v) / 2``).
+    target_m : ndarray, shape (3,)
+        The calibration target used (given or triangulated).
+    ref_freq_hz : float
+        Frequency at which ``gains`` are defined.
+    reference_channel : int
+        Channel whose gain is 1.
+    diagnostics : dict
+        JSON-friendly extras: ``coherence`` (per channel, |Σ model-corrected product| / Σ|product|, 1 for
+        a perfect point target), ``residual_phase_rms_rad`` (per channel), ``n_frames``, and
+        ``triangulation`` (a :meth:`TriangulationResult.to_dict`, or None when the target was given).
+    """
+    gains: np.ndarray
+    delays_s: np.ndarray
+    range_bias_m: float
+    target_m: np.ndarray
+    ref_freq_hz: float
+    reference_channel: int = 0
+    diagnostics: dict = field(default_factory=dict)
+
+    @property
+    def n_channels(self) -> int:
+        return int(self.gains.size)
+
+    @property
+    def total_delays_s(self) -> np.ndarray:
+        """``T_v = delays_s + 2 range_bias_m / c`` per channel (seconds)."""
+        return self.delays_s + 2 * self.range_bias_m / C
+
+    def compensation(self) -> np.ndarray:
+        """Per-channel multipliers ``1 / gains`` (what the firmware's comp line holds, before Q15 scaling)."""
+        return 1.0 / self.gains
+
+    def comp(self, tx_order: tuple[int, ...] = (1, 3)) -> RangePhaseComp:
+        """The firmware's :class:`~fusegrasp.config.RangePhaseComp` (range bias and ``1 / gains``)."""
+        return RangePhaseComp.from_channel_gains(self.range_bias_m, self.compensation(), tx_order)
+
+    def comp_line(self, tx_order: tuple[int, ...] = (1, 3)) -> str:
+        """The ``compRangeBiasAndRxChanPhase`` CLI line. Per-channel delays are not in it (host-side)."""
+        return self.comp(tx_order).line()
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict (complex gains as ``[re, im]`` pairs); inverse of :meth:`from_dict`."""
+        return {
+            "format": _FORMAT,
+            "gains": [[float(g.real), float(g.imag)] for g in self.gains],
+            "delays_s": [float(v) for v in self.delays_s],
+            "range_bias_m": float(self.range_bias_m),
+            "target_m": [float(v) for v in self.target_m],
+            "ref_freq_hz": float(self.ref_freq_hz),
+            "reference_channel": int(self.reference_channel),
+            "diagnostics": _jsonable(self.diagnostics),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "CalibrationParams":
+        """Rebuild from :meth:`to_dict`'s output; raises ValueError on a malformed dict."""
+        if not isinstance(data, dict):
+            raise ValueError(f"calibration: expected a dict, got {type(data).__name__}")
+        if data.get("format") != _FORMAT:
+            raise ValueError(f"calibration: format {data.get('format')!r} is not {_FORMAT!r}")
+        missing = [k for k in ("gains", "delays_s", "range_bias_m", "target_m", "ref_freq_hz") if k not in data]
+        if missing:
+            raise ValueError(f"calibration: missing key(s) {missing}")
+        g = _finite_array("calibration.gains", data["gains"], complex_ok=False).astype(float)
+        if g.ndim != 2 or g.shape[1] != 2:
+            raise ValueError(f"calibration.gains: expected [[re, im], ...], got shape {g.shape}")
+        delays = _finite_array("calibration.delays_s", data["delays_s"], complex_ok=False).astype(float).ravel()
+        if delays.size != g.shape[0]:
+            raise ValueError(f"calibration: {g.shape[0]} gains but {delays.size} delays")
+        target = _finite_array("calibration.target_m", data["target_m"], complex_ok=False).astype(float).ravel()
+        if target.size != 3:
+            raise ValueError(f"calibration.target_m: expected 3 values, got {target.size}")
+        return cls(
+            gains=g[:, 0] + 1j * g[:, 1],
+            delays_s=delays,
+            range_bias_m=float(data["range_bias_m"]),
+            target_m=target,
+            ref_freq_hz=float(data["ref_freq_hz"]),
+            reference_channel=int(data.get("reference_channel", 0)),
+            diagnostics=dict(data.get("diagnostics") or {}),
+        )
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (complex, np.complexfloating)):
+        return [float(obj.real), float(obj.imag)]
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (np.floating,)):
+        return float(obj)
+    return obj
+
+
+# ---------------------------------------------------------------------------------------- estimate
+
+def estimate_calibration(samples: np.ndarray, freqs_hz: np.ndarray, tx_m: np.ndarray, rx_m: np.ndarray,
+                         target_m: np.ndarray | None = None, *, pad_factor: int = 16, reference_channel: int = 0,
+                         ref_freq_hz: float | None = None, range_window_m: tuple[float, float] | None = None,
+                         initial: np.ndarray | None = None, max_delay_bins: float = 2.0) -> CalibrationParams:
+    """Estimate per-channel gains, delays and the range bias from a scan of a static point target.
+
+    Steps (paper §III-A-2):
+
+    1. Target position (skipped when ``target_m`` is given): per frame, the range of the strongest
+       peak (:func:`measure_ranges`) averaged over the channels — the paper's "averaging the distances
+       reported by adjacent antennas", which also turns the per-channel delays into one common bias —
+       then :func:`triangulate_point_target` on the frames' mean phase centres with a fitted bias.
+    2. Reference ``r_v(f)`` for that target (Eq. 2) and, per channel, the conjugate product
+       ``z = s · r*`` over frames and k (Eq. 11's integrand).
+    3. Delay ``T_v`` (Eq. 11): the peak over delay of ``Σ_frames |W(τ)|²`` with ``W`` the zero-padded FFT
+       of ``z`` over k (``pad_factor``), refined by a log-parabola. Summing power over frames keeps
+       the estimate robust to per-frame phase errors (pose noise).
+    4. Gain ``G_v``: the least-squares complex amplitude of ``z`` once ``exp(+j 2π (f - f_ref) T_v)``
+       is removed (Eq. 10's residual complex gain), normalised so ``G_ref = 1``.
+    5. Split ``T_v`` into the common bias ``c · mean(T_v) / 2`` and zero-mean residual delays.
+
+    Parameters
+    ----------
+    samples : array_like, complex, shape (n_frames, n_channels, nf)
+        Calibration scan (after frame decoding and pose sync), frequency last.
+    freqs_hz : array_like, shape (nf,)
+        Uniform increasing frequencies (``derive(cfg).freqs_hz`` or ``gate_freqs_hz``).
+    tx_m, rx_m : array_like, shape (n_frames, n_channels, 3)
+        TX and RX positions of each channel at each frame, world frame, metres.
+    target_m : array_like, shape (3,), optional
+        Known target position; triangulated from the data when omitted.
+    pad_factor : int, optional
+        Zero-padding factor for both FFTs (16).
+    reference_channel : int, optional
+        Channel whose gain is normalised to 1 (0: TX1/RX0).
+    ref_freq_hz : float, optional
+        Frequency at which the gains are defined; default the mean of ``freqs_hz``.
+    range_window_m : (float, float), optional
+        Range window for the peak search of step 1 (see :func:`measure_ranges`).
+    initial : array_like, shape (3,), optional
+        Starting point of the triangulation.
+    max_delay_bins : float, optional
+        Largest ``|T_v|`` searched, in range bins (``1 / B`` with B the sampled bandwidth); keeps the
+        delay peak from locking on clutter. Default 2 (≈ 8 cm of bias).
+
+    Returns
+    -------
+    CalibrationParams
+
+    Raises
+    ------
+    ValueError
+        Mismatched shapes, non-finite values, non-uniform frequencies, a bad reference channel.
+    """
+    s = _finite_array("samples", samples)
+    if s.ndim != 3:
+        raise ValueError(f"samples: expected shape (n_frames, n_channels, nf), got {s.shape}")
+    n_frames, n_ch, nf = s.shape
+    f = _check_freqs(freqs_hz, nf)
+    tx = _finite_array("tx_m", tx_m, complex_ok=False).astype(float)
+    rx = _finite_array("rx_m", rx_m, complex_ok=False).astype(float)
+    for name, a in (("tx_m", tx), ("rx_m", rx)):
+        if a.shape != (n_frames, n_ch, 3):
+            raise ValueError(f"{name}: expected shape {(n_frames, n_ch, 3)} to match samples {s.shape}, got {a.shape}")
+    if not (isinstance(reference_channel, (int, np.integer)) and 0 <= reference_channel < n_ch):
+        raise ValueError(f"reference_channel: expected an integer in [0, {n_ch}), got {reference_channel!r}")
+    pad = _check_pad(pad_factor)
+    f_ref = float(f.mean()) if ref_freq_hz is None else float(ref_freq_hz)
+    if not np.isfinite(f_ref):
+        raise ValueError(f"ref_freq_hz: expected a finite frequency, got {ref_freq_hz!r}")
+    if not max_delay_bins > 0:
+        raise ValueError(f"max_delay_bins: expected a positive number, got {max_delay_bins!r}")
+
+    tri = None
+    if target_m is None:
+        ranges = measure_ranges(s, f, pad_factor=pad, range_window_m=range_window_m)   # (n_frames, n_ch)
+        centres = ((tx + rx) / 2).mean(axis=1)                                          # (n_frames, 3)
+        tri = triangulate_point_target(ranges.mean(axis=1), centres, fit_bias=True, initial=initial)
+        target = tri.position_m
+    else:
+        target = _finite_array("target_m", target_m, complex_ok=False).astype(float).ravel()
+        if target.size != 3:
+            raise ValueError(f"target_m: expected 3 coordinates, got {target.size}")
+
+    ref = reference_signal(target, f, tx, rx)                    # (n_frames, n_ch, nf)
+    z = s * np.conj(ref)
+
+    # Eq. 11: W(τ) = Σ_k z(k) e^{-j 2π f τ}; the FFT over the uniform f-grid evaluates it at
+    # τ_m = m / (Δf · npad) (circular in τ with period 1 / Δf).
+    df = f[1] - f[0]
+    npad = nf * pad
+    power = (np.abs(np.fft.fft(z, n=npad, axis=-1)) ** 2).sum(axis=0)      # (n_ch, npad)
+    tau_step = 1.0 / (df * npad)
+    bin_delay = 1.0 / (nf * df)                                            # one range bin, in delay
+    m = np.arange(npad)
+    tau_grid = np.where(m < npad / 2, m, m - npad) * tau_step
+    search = np.abs(tau_grid) <= max_delay_bins * bin_delay
+    mi = _refined_peak(power, search)
+    mi = np.where(mi >= npad / 2, mi - npad, mi)
+    total_delay = mi * tau_step                                            # T_v, seconds
+
+    steer = np.exp(-2j * np.pi * (f - f_ref)[None, :] * total_delay[:, None])     # (n_ch, nf)
+    zc = z * steer[None]
+    g_raw = zc.sum(axis=(0, 2)) / np.sum(np.abs(ref) ** 2, axis=(0, 2))
+    coherence = np.abs(zc.sum(axis=(0, 2))) / np.maximum(np.abs(zc).sum(axis=(0, 2)), np.finfo(float).tiny)
+    resid = np.angle(zc / g_raw[None, :, None])
+    weights = np.abs(zc)
+    resid_rms = np.sqrt((weights * resid ** 2).sum(axis=(0, 2)) / np.maximum(weights.sum(axis=(0, 2)), 1e-300))
+    if g_raw[reference_channel] == 0:
+        raise ValueError(f"reference_channel {reference_channel} has no signal from the target")
+    gains = g_raw / g_raw[reference_channel]
+    mean_delay = float(total_delay.mean())
+    diagnostics = {
+        "coherence": coherence.tolist(),
+        "residual_phase_rms_rad": resid_rms.tolist(),
+        "n_frames": int(n_frames),
+        "range_bin_delay_s": float(bin_delay),
+        "triangulation": None if tri is None else tri.to_dict(),
+    }
+    return CalibrationParams(
+        gains=gains,
+        delays_s=total_delay - mean_delay,
+        range_bias_m=C * mean_delay / 2,
+        target_m=np.asarray(target, float).copy(),
+        ref_freq_hz=f_ref,
+        reference_channel=int(reference_channel),
+        diagnostics=diagnostics,
+    )
+
+
+# ---------------------------------------------------------------------------------------- apply
+
+def apply_calibration(samples: np.ndarray, params: CalibrationParams, freqs_hz: np.ndarray, *,
+                      channel_axis: int = 1, freq_axis: int = -1, gains: bool = True, delays: bool = True,
+                      bias: bool = True) -> np.ndarray:
+    """Remove the channel errors of ``params`` from wavenumber-domain samples.
+
+    Multiplies channel ``v`` by ``exp(-j 2π (f - f_ref) D_v) / G_v`` with ``D_v`` the parts selected
+    (``delays_s[v]`` and/or ``2 range_bias_m / c``) and ``G_v = gains[v]`` (or 1). The result equals the
+    ideal signal up to one complex constant common to every channel (the normalisation).
+
+    Parameters
+    ----------
+    samples : array_like, complex
+        Any shape with a channel axis of length ``params.n_channels`` and a frequency axis of
+        length ``len(freqs_hz)``.
+    params : CalibrationParams
+    freqs_hz : array_like, shape (nf,)
+        Frequencies of ``samples`` (they may differ from the calibration scan's, e.g. gated).
+    channel_axis, freq_axis : int, optional
+        Axes of ``samples`` (default 1 and -1: ``(n_frames, n_channels, nf)``).
+    gains, delays, bias : bool, optional
+        Which parts to remove. After firmware that applied :meth:`CalibrationParams.comp_line`, use
+        ``gains=False, bias=False`` (the delays are host-only).
+
+    Returns
+    -------
+    ndarray, complex
+        A new array; ``samples`` is not modified.
+
+    Raises
+    ------
+    ValueError
+        Wrong axis lengths, non-finite input, or identical axes.
+    """
+    if not isinstance(params, CalibrationParams):
+        raise ValueError(f"params: expected CalibrationParams, got {type(params).__name__}")
+    x = _finite_array("samples", samples)
+    f = _finite_array("freqs_hz", freqs_hz, complex_ok=False).astype(float)
+    if f.ndim != 1:
+        raise ValueError(f"freqs_hz: expected a 1-D array, got shape {f.shape}")
+    ca = _axis("channel_axis", channel_axis, x.ndim)
+    fa = _axis("freq_axis", freq_axis, x.ndim)
+    if ca == fa:
+        raise ValueError(f"channel_axis and freq_axis are the same axis ({ca})")
+    if x.shape[ca] != params.n_channels:
+        raise ValueError(f"samples: channel axis {ca} has length {x.shape[ca]}, params have {params.n_channels} channels")
+    if x.shape[fa] != f.size:
+        raise ValueError(f"samples: frequency axis {fa} has length {x.shape[fa]}, freqs_hz has {f.size}")
+    delay = np.zeros(params.n_channels)
+    if delays:
+        delay = delay + params.delays_s
+    if bias:
+        delay = delay + 2 * params.range_bias_m / C
+    corr = np.exp(-2j * np.pi * delay[:, None] * (f - params.ref_freq_hz)[None, :])      # (n_ch, nf)
+    if gains:
+        corr = corr / params.gains[:, None]
+    if ca > fa:
+        corr = corr.T
+    shape = [1] * x.ndim
+    shape[ca] = params.n_channels
+    shape[fa] = f.size
+    return x * corr.reshape(shape)
+
+
+def _axis(name: str, axis: int, ndim: int) -> int:
+    if not isinstance(axis, (int, np.integer)) or not -ndim <= axis < ndim:
+        raise ValueError(f"{name}: {axis!r} is out of range for an array with {ndim} dimensions")
+    return int(axis) % ndim
