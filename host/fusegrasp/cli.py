@@ -1,0 +1,162 @@
+"""``fusegrasp`` command line: one entry point, one subcommand per job.
+
+Subcommands import their modules lazily, so a missing optional dependency only fails the command that
+needs it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+log = logging.getLogger("fusegrasp")
+
+
+def _cmd_config(args) -> int:
+    from .config import default_config, dumps_config, load_config, write_cfg
+
+    cfg = load_config(args.config) if args.config else default_config()
+    if args.write_cfg:
+        write_cfg(cfg, args.write_cfg)
+        print(f"wrote {args.write_cfg}")
+    if args.read_cfg:
+        from .config import read_cfg
+
+        parsed = read_cfg(args.read_cfg, base=cfg)
+        for lineno, cmd in parsed.ignored:
+            print(f"warning: {args.read_cfg}:{lineno}: {cmd} is a demo detection command; ignored", file=sys.stderr)
+        cfg = parsed.config
+    if args.summary or not (args.write_cfg or args.read_cfg):
+        from .config import derive
+
+        d = derive(cfg)
+        print(dumps_config(cfg) if args.dump else "", end="")
+        print(f"band {d.freqs_hz[0] / 1e9:.3f}-{d.freqs_hz[-1] / 1e9:.3f} GHz (B = {d.bandwidth_hz / 1e9:.2f} GHz, "
+              f"centre {d.centre_freq_hz / 1e9:.3f} GHz), range bin {d.range_resolution_m * 100:.2f} cm")
+        print(f"aperture {cfg.scan.nx} x {d.ny} at {d.dx_m * 1e3:.3f} x {d.channel_pitch_m * 1e3:.3f} mm = "
+              f"{d.aperture_size_m[0] * 100:.1f} x {d.aperture_size_m[1] * 100:.1f} cm, z0 {cfg.scan.z0_m} m, "
+              f"resolution {d.cross_range_resolution_m()[0] * 1e3:.1f} x {d.cross_range_resolution_m()[1] * 1e3:.1f} mm")
+        g0, g1 = d.gate_range_m
+        print(f"gate bins {cfg.gate.first_bin}..{cfg.gate.first_bin + cfg.gate.num_bins - 1} ({g0:.2f}-{g1:.2f} m); "
+              f"frame {d.frame_bytes} B, link load {100 * d.link_load:.1f}% of {cfg.link.data_baud} baud "
+              f"(max {d.max_gate_bins()} bins)")
+        print(f"scan speed {d.scan_speed_m_s * 1e3:.1f} mm/s, about {d.scan_duration_s:.1f} s")
+    return 0
+
+
+def _load_calibration(path):
+    if not path:
+        return None
+    from .radar.calibration import CalibrationParams
+
+    try:
+        return CalibrationParams.from_dict(json.loads(Path(path).read_text()))
+    except FileNotFoundError:
+        raise SystemExit(f"error: calibration file {path} does not exist") from None
+    except (ValueError, KeyError) as exc:
+        raise SystemExit(f"error: {path} is not a calibration file: {exc}") from None
+
+
+def _cmd_image(args) -> int:
+    import numpy as np
+
+    from .figures import save_radar_image
+    from .radar.imaging import image_session
+    from .session import open_session
+
+    session = open_session(args.session)
+    cal = _load_calibration(args.calibration)
+    bg = open_session(args.background) if args.background else None
+    imgs = image_session(session, calibration=cal, background=bg, method=args.pose,
+                         latency_s=args.latency_ms * 1e-3 if args.latency_ms is not None else None)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = Path(args.session).stem
+    ws = session.config.workspace
+    extent = (-ws.table_size_m[0] / 2, ws.table_size_m[0] / 2, -ws.table_size_m[1] / 2, ws.table_size_m[1] / 2)
+    for name, img in (("raw", imgs.raw), ("calibrated", imgs.calibrated), ("cancelled", imgs.cancelled)):
+        if img is None:
+            continue
+        np.save(out / f"{stem}_{name}.npy", img.image)
+        np.savez(out / f"{stem}_{name}_grid.npz", x_m=img.x_m, y_m=img.y_m, z0_m=img.z0_m)
+        save_radar_image(img, out / f"{stem}_{name}.png", title=f"{stem}: {name}", extent_m=extent)
+        print(f"wrote {out / f'{stem}_{name}.png'} and .npy ({img.image.shape[1]} x {img.image.shape[0]} px)")
+    return 0
+
+
+def _cmd_calibrate(args) -> int:
+    from .radar.calibrate_scan import calibrate_session
+    from .session import open_session
+
+    session = open_session(args.session)
+    result = calibrate_session(session, target_m=args.target, estimate_delay=not args.no_latency)
+    Path(args.out).write_text(json.dumps(result.params.to_dict(), indent=1))
+    print(result.summary())
+    print(result.params.comp_line(session.config.chirp.tx_order))
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _cmd_simulate(args) -> int:
+    from fusegrasp_tools.sim.cli import run as sim_run
+
+    return sim_run(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="fusegrasp", description="FuseGrasp edge: radar-camera fusion for "
+                                 "grasping transparent objects")
+    ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("config", help="show, check and convert configurations")
+    c.add_argument("--config", help="project TOML configuration (default: built-in defaults)")
+    c.add_argument("--write-cfg", metavar="OUT.cfg", help="write the TI CLI .cfg for the configuration")
+    c.add_argument("--read-cfg", metavar="IN.cfg", help="read a TI CLI .cfg (checked against the limits)")
+    c.add_argument("--dump", action="store_true", help="print the full TOML")
+    c.add_argument("--summary", action="store_true", help="print derived quantities")
+    c.set_defaults(func=_cmd_config)
+
+    i = sub.add_parser("image", help="form the radar image of a scan session (PNG + .npy)")
+    i.add_argument("session")
+    i.add_argument("--out", default="out/image", help="output folder")
+    i.add_argument("--calibration", help="calibration JSON from `fusegrasp calibrate`")
+    i.add_argument("--background", help="session of the empty workspace, same raster")
+    i.add_argument("--pose", choices=("interp", "nearest"), default="interp", help="pose look-up per frame")
+    i.add_argument("--latency-ms", type=float, help="radar-arm offset to remove (default: the calibration's)")
+    i.set_defaults(func=_cmd_image)
+
+    k = sub.add_parser("calibrate", help="estimate channel calibration and radar-arm latency from a point-target scan")
+    k.add_argument("session")
+    k.add_argument("--out", default="calibration.json")
+    k.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"), help="rough target position (m)")
+    k.add_argument("--no-latency", action="store_true", help="do not estimate the radar-arm offset")
+    k.set_defaults(func=_cmd_calibrate)
+
+    s = sub.add_parser("simulate", help="simulate a scan session (scene simulator)")
+    try:
+        from fusegrasp_tools.sim.cli import add_arguments
+        add_arguments(s)
+    except ImportError:
+        pass
+    s.set_defaults(func=_cmd_simulate)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    from .config import ConfigError
+    from .session import SessionError
+
+    try:
+        return args.func(args)
+    except (ConfigError, SessionError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

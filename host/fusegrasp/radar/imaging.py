@@ -1,0 +1,120 @@
+"""The imaging pipeline: session → synchronised frames → calibrated monostatic aperture → RMA image.
+
+``image_session`` is what ``fusegrasp image`` runs. The stages are the pure functions of
+:mod:`fusegrasp.sync`, :mod:`.aperture`, :mod:`.calibration`, :mod:`.background` and :mod:`.sar`; this
+module only strings them together in the order of DESIGN.md §4.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..config import Config
+from ..session import Session
+from ..sync.streams import PoseTrack, RadarFrames, pose_track_from_session, radar_frames_from_session, synchronise
+from .aperture import Aperture, channel_positions, grid_aperture, to_monostatic, wavenumber_samples
+
+log = logging.getLogger(__name__)
+
+#: default image size: 512 × 512 × 1.21 mm ≈ 62 cm covers the 50 × 50 cm workspace (DESIGN.md §3)
+DEFAULT_PAD = (512, 512)
+
+
+@dataclass
+class RadarImage:
+    """Complex reflectivity ``image`` (ny, nx) at the table plane on the grid ``x_m`` × ``y_m``."""
+    image: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    z0_m: float
+    info: dict = field(default_factory=dict)
+
+    @property
+    def magnitude_db(self) -> np.ndarray:
+        a = np.abs(self.image)
+        return 20 * np.log10(np.maximum(a / max(a.max(), 1e-30), 1e-6))
+
+    @property
+    def pixel_m(self) -> tuple[float, float]:
+        return float(self.x_m[1] - self.x_m[0]), float(self.y_m[1] - self.y_m[0])
+
+
+def form_aperture(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
+                  calibration=None, method: str = "interp") -> Aperture:
+    """Synchronise, rebuild k samples, calibrate (if given), convert to monostatic and grid."""
+    from .calibration import apply_calibration
+
+    scan = synchronise(frames, arm, cfg, latency_s=latency_s, method=method)
+    s, freqs = wavenumber_samples(scan.frames, cfg)
+    tx, rx = channel_positions(scan, cfg)
+    if calibration is not None:
+        s = apply_calibration(s, calibration, freqs, channel_axis=1)
+    mono, centres = to_monostatic(s, tx, rx, freqs)
+    ap = grid_aperture(mono, centres, freqs, cfg)
+    if ap.fill_ratio < 0.9:
+        log.warning("only %.0f%% of the aperture grid received samples (dropped frames or a short scan)",
+                    100 * ap.fill_ratio)
+    return ap
+
+
+def image_from_aperture(ap: Aperture, *, pad_to: tuple[int, int] | None = DEFAULT_PAD,
+                        window: str | None = None) -> RadarImage:
+    from .sar import image_coordinates, rma
+
+    img = rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m, pad_to=pad_to, window=window)
+    x, y = image_coordinates(ap.x_m, ap.y_m, img.shape)
+    return RadarImage(img, x, y, ap.z0_m, {"fill_ratio": ap.fill_ratio, "rms_offset_m": ap.rms_offset_m.tolist()})
+
+
+def image_from_frames(frames: RadarFrames, arm: PoseTrack, cfg: Config, **kw) -> RadarImage:
+    pad = kw.pop("pad_to", DEFAULT_PAD)
+    return image_from_aperture(form_aperture(frames, arm, cfg, **kw), pad_to=pad)
+
+
+@dataclass
+class SessionImages:
+    raw: RadarImage
+    calibrated: RadarImage | None = None
+    cancelled: RadarImage | None = None
+
+    @property
+    def final(self) -> RadarImage:
+        return self.cancelled or self.calibrated or self.raw
+
+
+def image_session(session: Session, *, calibration=None, background: Session | None = None,
+                  latency_s: float | None = None, pad_to: tuple[int, int] | None = DEFAULT_PAD,
+                  method: str = "interp") -> SessionImages:
+    """Raw, calibrated and background-cancelled images of a scan session.
+
+    ``latency_s`` None takes the calibration's estimate (0 without calibration). The background is a
+    scan of the empty workspace with the same raster; it is subtracted as complex aperture data
+    (:mod:`.background` explains why).
+    """
+    from .background import subtract_background
+
+    cfg = session.config
+    frames, arm = radar_frames_from_session(session), pose_track_from_session(session)
+    if latency_s is None:
+        latency_s = float(getattr(calibration, "diagnostics", {}).get("latency_s", 0.0)) if calibration else 0.0
+    raw_ap = form_aperture(frames, arm, cfg, latency_s=latency_s, method=method)
+    out = SessionImages(image_from_aperture(raw_ap, pad_to=pad_to))
+    if calibration is None and background is None:
+        return out
+    cal_ap = form_aperture(frames, arm, cfg, latency_s=latency_s, calibration=calibration, method=method) \
+        if calibration is not None else raw_ap
+    if calibration is not None:
+        out.calibrated = image_from_aperture(cal_ap, pad_to=pad_to)
+    if background is not None:
+        bcfg = background.config
+        bg_ap = form_aperture(radar_frames_from_session(background), pose_track_from_session(background), bcfg,
+                              latency_s=latency_s, calibration=calibration, method=method)
+        if bg_ap.data.shape != cal_ap.data.shape:
+            raise ValueError(f"background scan {background.path} has aperture {bg_ap.data.shape}, the scan "
+                             f"{session.path} {cal_ap.data.shape}: they must use the same raster")
+        cancelled = Aperture(subtract_background(cal_ap.data, bg_ap.data), cal_ap.x_m, cal_ap.y_m, cal_ap.freqs_hz,
+                             cal_ap.z0_m, cal_ap.filled & bg_ap.filled, cal_ap.rms_offset_m)
+        out.cancelled = image_from_aperture(cancelled, pad_to=pad_to)
+    return out
