@@ -249,7 +249,8 @@ class TriangulationResult:
 
 
 def triangulate_point_target(ranges_m: np.ndarray, phase_centres_m: np.ndarray, *, fit_bias: bool = True,
-                             initial: np.ndarray | None = None, loss: str = "linear") -> TriangulationResult:
+                             initial: np.ndarray | None = None, loss: str = "linear",
+                             f_scale_m: float = 1e-3) -> TriangulationResult:
     """Least-squares position of a point target from ranges measured at known positions.
 
     Solves ``min Σ_i (|p - c_i| + b - d_i)²`` over ``p`` (and the common range bias ``b`` when
@@ -275,8 +276,11 @@ def triangulate_point_target(ranges_m: np.ndarray, phase_centres_m: np.ndarray, 
         aperture cannot tell the target from its mirror image above, so pass ``initial`` for any
         other geometry).
     loss : str, optional
-        Passed to :func:`scipy.optimize.least_squares` (e.g. ``"soft_l1"`` if some ranges may be
+        Passed to :func:`scipy.optimize.least_squares` (e.g. ``"cauchy"`` if some ranges may be
         from the wrong peak).
+    f_scale_m : float, optional
+        Residual scale of a robust ``loss`` (metres, default 1 mm: residuals well above it count as
+        outliers). Ignored for ``"linear"``.
 
     Returns
     -------
@@ -315,7 +319,9 @@ def triangulate_point_target(ranges_m: np.ndarray, phase_centres_m: np.ndarray, 
         u = diff / np.linalg.norm(diff, axis=1, keepdims=True)
         return np.hstack([u, np.ones((d.size, 1))]) if fit_bias else u
 
-    sol = least_squares(residuals, x0, jac=jacobian, loss=loss, x_scale="jac",
+    if not f_scale_m > 0:
+        raise ValueError(f"f_scale_m: expected a positive scale in metres, got {f_scale_m!r}")
+    sol = least_squares(residuals, x0, jac=jacobian, loss=loss, f_scale=f_scale_m, x_scale="jac",
                         xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=200)
     res = residuals(sol.x)
     rms = float(np.sqrt(np.mean(res ** 2)))
@@ -595,6 +601,7 @@ def estimate_calibration(samples: np.ndarray, freqs_hz: np.ndarray, tx_m: np.nda
     if g_raw[reference_channel] == 0:
         raise ValueError(f"reference_channel {reference_channel} has no signal from the target")
     gains = g_raw / g_raw[reference_channel]
+    gains[reference_channel] = 1.0                     # exactly, not 1 + 1e-17j
     mean_delay = float(total_delay.mean())
     diagnostics = {
         "coherence": coherence.tolist(),
