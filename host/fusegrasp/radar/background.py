@@ -185,8 +185,10 @@ def subtract_background(data: np.ndarray, background: Background, *, positions_m
         (same aperture grid, same frame order). ``"image"``: the object scan's image (complex or
         magnitude), the background image's shape. ``"static"``: complex samples whose shape matches
         ``background.data`` except along its aperture axes.
-    background : Background
-        From :func:`estimate_background`; its ``mode`` selects the method.
+    background : Background or array_like
+        From :func:`estimate_background`; its ``mode`` selects the method. A plain array is taken
+        as a ``"complex"`` background (``estimate_background(array)``), the common case of
+        subtracting an aligned empty scan.
     positions_m : array_like, optional
         ``"complex"``: the object scan's positions. When both scans carry positions, the largest
         distance between corresponding positions must not exceed ``max_misregistration_m``.
@@ -204,10 +206,15 @@ def subtract_background(data: np.ndarray, background: Background, *, positions_m
     Raises
     ------
     ValueError
-        Shape mismatch, non-finite data, misaligned positions, a non-Background argument.
+        Shape mismatch, non-finite data, misaligned positions, a background that is neither a
+        Background nor an array.
     """
     if not isinstance(background, Background):
-        raise ValueError(f"background: expected a Background from estimate_background, got {type(background).__name__}")
+        if isinstance(background, (np.ndarray, list, tuple)):
+            background = estimate_background(_finite("background", background), mode="complex")
+        else:
+            raise ValueError("background: expected a Background from estimate_background or an array, "
+                             f"got {type(background).__name__}")
     _check_mode(background.mode)
     x = _finite("data", data)
     bg = background.data
