@@ -38,21 +38,23 @@ and, per channel, the *compensation* coefficient ``1 / G_v`` that the firmware m
 channel's profile (TI's convention: the line holds multipliers, not the measured gains; Q15, scaled
 together if any exceeds 1). A per-channel delay cannot be written to that line (a sub-bin delay is a
 phase ramp over range bins), so the delays are always applied on the host. When the firmware has
-applied the line, call ``apply_calibration(..., gains=False, bias=False)`` so nothing is removed
-twice.
+applied the line's gains, call ``apply_calibration(..., gains=False)`` so nothing is removed twice,
+and ``bias=False`` as well if it also removed the bias from the streamed profiles (TI's demo only
+subtracts it from reported detections; that is the firmware's contract, the flags follow either).
 
 Triangulation conditioning
 --------------------------
 From ranges alone, a planar aperture at height ``h`` above the target sees
 ``d(ρ) = sqrt(h² + ρ²) + b ≈ (h + b) + ρ² / (2 h)``: the constant term cannot tell the height from the
-bias; only the curvature of the hyperbola ``1 / (2 h)`` over the aperture separates them. The
-height's standard error is roughly ``σ_h ≈ 2 h² σ_d / (ρ_max² √K)`` for K positions with range
-noise σ_d spread over radius ρ_max: it falls with the *square* of the aperture size. At h = 0.4 m,
-σ_d = 0.1 mm and K ≈ 700, a 3 × 3 cm aperture (ρ_max ≈ 2 cm) gives σ_h of millimetres; a
-15 × 12 cm one (ρ_max ≈ 9 cm) gives tens of µm. :class:`TriangulationResult` reports the standard
-errors and the height–bias correlation from the Jacobian so a caller can see when a calibration
-scan is too small. The positions need not be dense (no imaging happens here): a coarse raster over
-a wide area is best.
+bias; only the curvature of the hyperbola ``1 / (2 h)`` over the aperture separates them. For a
+square aperture of side L with K positions and range noise σ_d the height's standard error is about
+``σ_h ≈ 2 h² σ_d · 9.5 / (L² √K)`` (9.5 = √90 from the spread of ρ² over the square): it falls with
+the *square* of the aperture size. At h = 0.4 m, σ_d = 0.1 mm (pose noise) and 31 × 24 positions:
+≈ 9 mm over the 3.7 × 2.8 cm imaging pitch, 0.44 mm over 15 × 15 cm, 0.18 mm over 24 × 24 cm; the
+default 161 × 88 raster (19.5 × 10.6 cm) gives ≈ 0.09 mm. :class:`TriangulationResult` reports the
+standard errors and the height–bias correlation from the Jacobian so a caller can see when a
+calibration scan is too small. The positions need not be dense (no imaging happens here): a coarse
+raster over a wide area is best (docs/calibration.md has the table).
 
 References
 ----------
@@ -643,8 +645,9 @@ def apply_calibration(samples: np.ndarray, params: CalibrationParams, freqs_hz: 
     channel_axis, freq_axis : int, optional
         Axes of ``samples`` (default 1 and -1: ``(n_frames, n_channels, nf)``).
     gains, delays, bias : bool, optional
-        Which parts to remove. After firmware that applied :meth:`CalibrationParams.comp_line`, use
-        ``gains=False, bias=False`` (the delays are host-only).
+        Which parts to remove. After firmware that applied the gains of
+        :meth:`CalibrationParams.comp_line`, use ``gains=False`` (plus ``bias=False`` if it also removed
+        the bias from the profiles); the delays are host-only.
 
     Returns
     -------
