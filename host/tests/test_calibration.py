@@ -195,7 +195,6 @@ def _params_from_truth(gains, tau, bias, ref_freq_hz):
 
 
 def _ideal(poses, freqs):
-    tx, rx = antennas(poses)
     return synth(poses, freqs, np.ones(8), np.zeros(8), 0.0)
 
 
