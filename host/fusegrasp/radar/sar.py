@@ -22,7 +22,8 @@ fall-off. ``x`` and ``y`` are uniform and increasing (metres), ``freqs`` uniform
 Output grid. By default the image is sampled on the aperture's own grid: ``image[j, i]`` is the
 reflectivity at ``(x[i], y[j], z0)``. ``pad_to`` widens the field of view on the same pitch (the aperture
 sits in the middle of the larger grid) and ``upsample`` refines the pitch by an integer factor;
-:func:`image_grid` returns the coordinates of any such grid. Both image formers use that same grid.
+:func:`image_grid` (from the options) and :func:`image_coordinates` (from an image's shape)
+return the coordinates of any such grid. Both image formers use that same grid.
 
 Matched filter and scale. Back-projection is ``sum_{i,j,n} w_ij s_ijn exp(-1j 2 k_n R_ij(pixel))``, so a
 unit point target focused on a pixel gives ``sum(w) * nf`` (real, positive). The RMA is Eq. 8 with each
@@ -62,7 +63,7 @@ _BP_BLOCK_ELEMENTS = 1 << 21
 #: Back-projection recomputes exp(-j 2 k R) exactly every this many frequencies (bounds recurrence drift)
 _BP_RESYNC = 64
 
-__all__ = ["C", "PRECISIONS", "WINDOWS", "backprojection", "clear_phase_cache", "image_grid",
+__all__ = ["C", "PRECISIONS", "WINDOWS", "backprojection", "clear_phase_cache", "image_coordinates", "image_grid",
            "point_target_data", "rma", "set_phase_cache_limit"]
 
 
@@ -262,6 +263,34 @@ def image_grid(x, y, *, pad_to=None, upsample=1) -> tuple[np.ndarray, np.ndarray
     u = _as_int("upsample", upsample, 1)
     py, px = _as_pad(pad_to, y.size, x.size)
     return _grid_axis(x[0], dx, x.size, px, u), _grid_axis(y[0], dy, y.size, py, u)
+
+
+def image_coordinates(x, y, shape, *, upsample=1) -> tuple[np.ndarray, np.ndarray]:
+    """Coordinates of an image returned by :func:`rma` / :func:`backprojection`, from its shape.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (nx,), (ny,)
+        The aperture positions the image was formed from (m).
+    shape : tuple of int
+        The image's shape; its last two entries are ``(ny_img, nx_img)`` (a z-stack's leading axis is
+        ignored).
+    upsample : int, optional
+        The ``upsample`` the image was formed with (the padded size is ``(n_img - 1) / upsample + 1``).
+
+    Returns
+    -------
+    x_img, y_img : ndarray
+        As :func:`image_grid` with the matching ``pad_to``.
+    """
+    u = _as_int("upsample", upsample, 1)
+    try:
+        ny_img, nx_img = (int(v) for v in tuple(shape)[-2:])
+    except (TypeError, ValueError):
+        raise ValueError(f"shape must be a tuple ending in (ny_img, nx_img); got {shape!r}") from None
+    if (ny_img - 1) % u or (nx_img - 1) % u:
+        raise ValueError(f"image shape {(ny_img, nx_img)} is not an upsample={u} grid (n = u (N - 1) + 1)")
+    return image_grid(x, y, pad_to=((ny_img - 1) // u + 1, (nx_img - 1) // u + 1), upsample=u)
 
 
 def _grid_axis(first: float, pitch: float, n: int, n_out: int, u: int) -> np.ndarray:
