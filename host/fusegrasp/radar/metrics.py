@@ -198,14 +198,15 @@ def pslr_db(image, *, peak=None) -> tuple[float, float]:
     return _pslr_1d(m[j, :], i), _pslr_1d(m[:, i], j)
 
 
-def outer_diameter(image, x, y, *, threshold_db=-6.0, peak=None, axis="x") -> float:
+def outer_diameter(image, x, y, *, threshold_db=-6.0, roi=None, axis="x") -> float:
     """Outer diameter (m) of a round object along the scan direction, from its radar image (Sec. V-A-1).
 
-    The object is the 8-connected region of pixels with ``|I| >= 10^(threshold_db/20) |I[peak]|`` that
-    contains the peak (for a bowl, its rim: a ring or a disc). Its centre along the other axis is the
-    middle of the region's extent; on the row (``axis='x'``) or column (``axis='y'``) through that
-    centre, the diameter is the distance between the region's outermost samples, each edge refined by
-    linear interpolation of the amplitude to the threshold.
+    The object's profile along ``axis`` is the largest amplitude over the other axis (inside ``roi``):
+    for a round object (a bowl's rim images as a ring or a disc) its extent is the chord through the
+    centre. The diameter is the distance between the profile's outermost samples at or above
+    ``threshold_db`` relative to the object's peak, each edge refined by linear interpolation of the
+    amplitude to the threshold. Breaks in the rim's image (uneven brightness round the ring) do not
+    matter; other objects and strong clutter must be kept out with ``roi``.
 
     Parameters
     ----------
@@ -215,8 +216,8 @@ def outer_diameter(image, x, y, *, threshold_db=-6.0, peak=None, axis="x") -> fl
         Increasing pixel coordinates (m).
     threshold_db : float, optional
         Edge level relative to the object's peak, amplitude dB (negative; default -6 dB = half amplitude).
-    peak : (int, int), optional
-        Index ``(iy, ix)`` of a pixel on the object, its reference level; default the image's maximum.
+    roi : (x_min, x_max, y_min, y_max), optional
+        Box (m) holding the object and nothing else bright; default the whole image.
     axis : {'x', 'y'}, optional
         Direction of the diameter (default 'x', the arm's scan direction).
 
@@ -225,34 +226,44 @@ def outer_diameter(image, x, y, *, threshold_db=-6.0, peak=None, axis="x") -> fl
     float
         Estimated outer diameter (m).
 
+    Raises
+    ------
+    ValueError
+        If the object reaches the edge of the image or ROI at the threshold, the ROI holds no pixel or
+        no signal, or on bad inputs.
+
     Notes
     -----
-    The image's point-spread function widens the region: the estimate exceeds the true diameter by
-    about the mainlobe width at ``threshold_db`` (≈ 1.2 λ z0 / (2 L) at -6 dB for an unweighted
-    aperture, ≈ 6 mm along x for the default scan).
+    The image's point-spread function widens the object: the estimate exceeds the true outer diameter
+    by about the point-target mainlobe width at ``threshold_db`` along ``axis`` (``mainlobe_width(...,
+    level_db=threshold_db)``; ≈ 1.2 λ z0 / (2 L), 6 mm along x for the default scan at -6 dB).
     """
-    from scipy import ndimage
-
     if axis not in ("x", "y"):
         raise ValueError(f"axis must be one of 'x', 'y'; got {axis!r}")
     m = _magnitude(image)
     xc = _coords("x", x, m.shape[1])
     yc = _coords("y", y, m.shape[0])
-    j, i = _peak(m, peak)
-    thresh = _level(threshold_db) * m[j, i]
-    labels, _ = ndimage.label(m >= thresh, structure=np.ones((3, 3), bool))
-    region = labels == labels[j, i]
-    if axis == "y":
-        m, region, xc, yc = m.T, region.T, yc, xc
-    rows = np.flatnonzero(region.any(axis=1))
-    row = int(round((rows[0] + rows[-1]) / 2))
-    cols = np.flatnonzero(region[row])
-    if cols.size == 0:                        # a ring with an odd row count: take the nearest populated row
-        row = int(rows[np.argmin(np.abs(rows - (rows[0] + rows[-1]) / 2))])
-        cols = np.flatnonzero(region[row])
-    prof = m[row]
-    lo, hi = int(cols[0]), int(cols[-1])
-    left = xc[lo] if lo == 0 else xc[lo] + (prof[lo] - thresh) / (prof[lo] - prof[lo - 1]) * (xc[lo - 1] - xc[lo])
-    right = xc[hi] if hi == prof.size - 1 else \
-        xc[hi] + (prof[hi] - thresh) / (prof[hi] - prof[hi + 1]) * (xc[hi + 1] - xc[hi])
+    if roi is not None:
+        try:
+            x0, x1, y0, y1 = (float(v) for v in roi)
+        except (TypeError, ValueError):
+            raise ValueError(f"roi must be (x_min, x_max, y_min, y_max) in metres; got {roi!r}") from None
+        cols = np.flatnonzero((xc >= x0) & (xc <= x1))
+        rows = np.flatnonzero((yc >= y0) & (yc <= y1))
+        if cols.size == 0 or rows.size == 0:
+            raise ValueError(f"roi {roi!r} holds no pixel of the image")
+        m = m[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1]
+        xc, yc = xc[cols[0]:cols[-1] + 1], yc[rows[0]:rows[-1] + 1]
+    prof, coords = (m.max(axis=0), xc) if axis == "x" else (m.max(axis=1), yc)
+    peak = prof.max()
+    if peak <= 0:
+        raise ValueError("no signal in the image (or roi)")
+    thresh = _level(threshold_db) * peak
+    above = np.flatnonzero(prof >= thresh)
+    lo, hi = int(above[0]), int(above[-1])
+    if lo == 0 or hi == prof.size - 1:
+        raise ValueError(f"the object reaches the edge of the image (or roi) along {axis} at {threshold_db} dB; "
+                         "widen the field of view (rma pad_to) or the roi")
+    left = coords[lo] + (prof[lo] - thresh) / (prof[lo] - prof[lo - 1]) * (coords[lo - 1] - coords[lo])
+    right = coords[hi] + (prof[hi] - thresh) / (prof[hi] - prof[hi + 1]) * (coords[hi + 1] - coords[hi])
     return float(right - left)
