@@ -142,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     except ImportError:
         pass
     s.set_defaults(func=_cmd_simulate)
+
+    from .flash.cli import add_subcommands as add_flash_subcommands  # metaimage, flash (issue 5)
+    add_flash_subcommands(sub)
     return ap
 
 
