@@ -154,14 +154,19 @@ def _buffer(name: str, shape: tuple) -> np.ndarray:
     return cur[:n].reshape(shape)
 
 
-def _cis(x: np.ndarray) -> np.ndarray:
+def _cis(x: np.ndarray, exact: bool = False) -> np.ndarray:
     """e^{jx} for real x: argument reduced to [−π, π] in float64, then float32 SIMD sin/cos.
 
     About 4× faster than ``np.exp(1j * x)``; the error is that of float32 trigonometry on a reduced
-    argument, ≈ 1e-7 (absolute, per term), independent of |x|.
+    argument, ≈ 1e-7 (absolute, per term), independent of |x|. ``exact``: float64 sin/cos (for
+    factors that are raised to high powers).
     """
-    y = (x - np.round(x * (1 / (2 * np.pi))) * (2 * np.pi)).astype(np.float32)
     out = np.empty(x.shape, complex)
+    if exact:
+        out.real = np.cos(x)
+        out.imag = np.sin(x)
+        return out
+    y = (x - np.round(x * (1 / (2 * np.pi))) * (2 * np.pi)).astype(np.float32)
     out.real = np.cos(y)
     out.imag = np.sin(y)
     return out
@@ -188,7 +193,9 @@ def _phase_sum(D: np.ndarray, A: np.ndarray, starts: np.ndarray, w: _Work) -> np
         return out
     U = _buffer("U", (F, n1, P))
     V = _buffer("V", (F, n2, P))
-    v = _cis(w.dk * D)
+    # the step factors are raised to powers up to n1, n2: float32 trig error would grow with them
+    exact = max(n1, n2) > 8
+    v = _cis(w.dk * D, exact)
     V[:, 0] = 1.0
     if n2 > 1:
         V[:, 1] = v
@@ -196,7 +203,7 @@ def _phase_sum(D: np.ndarray, A: np.ndarray, starts: np.ndarray, w: _Work) -> np
             np.multiply(V[:, b - 1], v, out=V[:, b])
     U[:, 0] = z
     if n1 > 1:
-        u = V[:, n2 - 1] * v                     # v^{n2}
+        u = _cis((w.dk * n2) * D, exact)          # v^{n2}
         for a in range(1, n1):
             np.multiply(U[:, a - 1], u, out=U[:, a])
     ends = np.r_[starts[1:], P]
