@@ -128,6 +128,26 @@ def test_resolution_matches_theory_default_aperture():
     assert max(pslr_db(img_h)) < -25.0
 
 
+def test_transfer_function_is_eq8():
+    """An impulse at the first aperture position has a flat spectrum, so the image's 2-D spectrum is the
+    RMA's transfer function itself: pi z0 / (j k dx dy) exp(-j kz z0) where 4k² >= kx² + ky², 0 elsewhere."""
+    nx, ny = 40, 32                                           # FFT-friendly: no internal padding
+    x, y = np.arange(nx) * DX, np.arange(ny) * DX
+    f = np.array([60.2e9, 61.0e9])
+    d = np.zeros((ny, nx, 2), complex)
+    d[0, 0, 0] = 1.0                                          # one frequency only
+    img = rma(d, x, y, f, Z0, precision="double")
+    spec = np.fft.fft2(img)
+    k = 2 * np.pi * f[0] / sar.C
+    kx = 2 * np.pi * np.fft.fftfreq(nx, DX)
+    ky = 2 * np.pi * np.fft.fftfreq(ny, DX)
+    kz2 = 4 * k ** 2 - kx[None, :] ** 2 - ky[:, None] ** 2
+    prop = kz2 >= 0
+    assert 0.2 < (~prop).mean() < 0.5                         # dx = λ/4 at 62 GHz: corners are evanescent at 60.2
+    expect = np.where(prop, np.pi * Z0 / (1j * k * DX * DX) * np.exp(-1j * np.sqrt(np.abs(kz2)) * Z0), 0)
+    np.testing.assert_allclose(spec, expect, atol=1e-9 * np.abs(expect).max())
+
+
 # ------------------------------------------------------------------------------------- options
 
 def test_chunked_equals_unchunked(data, img_rma):

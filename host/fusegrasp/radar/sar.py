@@ -335,20 +335,30 @@ def _evict(incoming: int) -> None:
 
 def _phase_factors(k: np.ndarray, kx2: np.ndarray, ky2: np.ndarray, z: float, dx: float, dy: float,
                    real_dtype) -> np.ndarray:
-    """(Ny, Nx, len(k)) factors ``pi z / (1j k dx dy) * exp(-1j kz z)``, zero where ``4k² < kx² + ky²``."""
-    kz2 = (4.0 * k * k)[None, None, :] - (ky2[:, None] + kx2[None, :])[:, :, None]
-    prop = kz2 >= 0
-    phi = (np.sqrt(np.where(prop, kz2, 0.0)) * z).astype(real_dtype, copy=False)
-    scale = (np.pi * z / (k * dx * dy)).astype(real_dtype)           # times 1/j, applied below
+    """(Ny, Nx, len(k)) factors ``pi z / (1j k dx dy) * exp(-1j kz z)``, zero where ``4k² < kx² + ky²``.
+
+    ``kx2``, ``ky2`` are squared FFT-ordered wavenumbers (``fftfreq``), symmetric under i -> N - i, so the
+    factors are computed on one quadrant and mirrored (4x fewer sines and cosines).
+    """
+    ny, nx = ky2.size, kx2.size
+    fold_y = np.minimum(np.arange(ny), ny - np.arange(ny))
+    fold_x = np.minimum(np.arange(nx), nx - np.arange(nx))
+    kxy2 = ky2[: ny // 2 + 1, None] + kx2[None, : nx // 2 + 1]
+    kz2 = (4.0 * k * k)[None, None, :] - kxy2[:, :, None]          # float64: the phase is ~1000 rad
+    evanescent = kz2 < 0
+    np.maximum(kz2, 0.0, out=kz2)
+    np.sqrt(kz2, out=kz2)
+    kz2 *= z
+    phi = kz2.astype(real_dtype, copy=False)
+    amp = np.empty(phi.shape, real_dtype)
+    amp[...] = (-np.pi * z / (k * dx * dy)).astype(real_dtype)     # pi z / (j k dx dy) = -j pi z / (k dx dy)
+    amp[evanescent] = 0
     cdt = np.complex64 if real_dtype == np.float32 else np.complex128
-    out = np.empty(phi.shape, cdt)
+    quad = np.empty(phi.shape, cdt)
     # (1/j) exp(-j phi) = -sin(phi) - j cos(phi)
-    c = np.cos(phi)
-    s = np.sin(phi)
-    np.multiply(s, -scale, out=out.real)
-    np.multiply(c, -scale, out=out.imag)
-    out[~prop] = 0
-    return out
+    np.multiply(np.sin(phi), amp, out=quad.real)
+    np.multiply(np.cos(phi), amp, out=quad.imag)
+    return np.take(np.take(quad, fold_y, axis=0), fold_x, axis=1)
 
 
 class _Phase:
@@ -499,7 +509,9 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
                 blk = blk.astype(cplx_dt)
                 if w3 is not None:
                     blk *= w3
-            spec = sfft.fft2(blk, s=(fy, fx), axes=(0, 1), workers=1, overwrite_x=own)
+            # x first: only the ny aperture rows need it; then y over every column of the padded grid
+            spec = sfft.fft(blk, n=fx, axis=1, workers=1, overwrite_x=own and fx == nx)
+            spec = sfft.fft(spec, n=fy, axis=0, workers=1, overwrite_x=True)
             spec = np.ascontiguousarray(spec)[:, :, None, :]
             for iz, ph in enumerate(phases):
                 acc[iz] += np.matmul(spec, ph.chunk(i)[:, :, :, None])[:, :, 0, 0]

@@ -1,0 +1,174 @@
+#!/usr/bin/env python3
+"""Benchmark of the SAR image formers (prints numbers, asserts nothing): ``make bench``.
+
+Times ``fusegrasp.radar.sar.rma`` on the default aperture (161 × 88 positions) for
+
+* the full band (256 wavenumbers) and the gated path (M = 16 rebuilt wavenumbers at gate_freqs_hz),
+* on the aperture's own grid and on the default padded field of view (512 × 512),
+
+against one plain ``scipy.fft.fft2`` pass over the same cube (axes y, x; same dtype, same workers) and
+against back-projection, which is far too slow to run on the whole grid: it is timed on a small pixel
+subgrid and scaled by the pixel count (its cost is linear in pixels). Memory: the tracemalloc peak of
+NumPy allocations during the call (pocketfft's internal scratch is not tracked) and, in a fresh child
+process, the growth of peak RSS over one cold call (everything: scratch, threads, the phase cache).
+Cold = first call for a geometry (phase factors computed), warm = cached phase factors.
+
+Usage: ``.venv/bin/python scripts/bench_sar.py [--repeats N] [--quick]``
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "host"))
+
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+import scipy.fft as sfft  # noqa: E402
+
+from fusegrasp.config import default_config, derive  # noqa: E402
+from fusegrasp.radar import sar  # noqa: E402
+
+
+def timeit(fn, repeats):
+    ts = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t0)
+    return min(ts), statistics.median(ts)
+
+
+def peak_alloc(fn):
+    tracemalloc.start()
+    tracemalloc.reset_peak()
+    fn()
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    return peak
+
+
+def bp_scaled(data, x, y, freqs, z0, pad_to, sub):
+    """Back-projection on a sub × sub pixel patch of the output grid, scaled to the whole grid."""
+    xi, yi = sar.image_grid(x, y, pad_to=pad_to)
+    cx, cy = xi.size // 2, yi.size // 2
+    xs, ys = xi[cx - sub // 2: cx - sub // 2 + sub], yi[cy - sub // 2: cy - sub // 2 + sub]
+    t0 = time.perf_counter()
+    sar.backprojection(data, x, y, freqs, z0, x_img=xs, y_img=ys)
+    t = time.perf_counter() - t0
+    return t * (xi.size * yi.size) / (sub * sub), t, sub * sub, xi.size * yi.size
+
+
+def _cube(ny, nx, nf, seed=0):
+    """Random complex64 cube, filled row by row (no complex128 temporaries to inflate peak RSS)."""
+    rng = np.random.default_rng(seed)
+    cube = np.empty((ny, nx, nf), np.complex64)
+    for j in range(ny):
+        cube[j].real = rng.standard_normal((nx, nf), np.float32)
+        cube[j].imag = rng.standard_normal((nx, nf), np.float32)
+    return cube
+
+
+def child(case: str) -> int:
+    """One cold rma call in a fresh process; print the growth of peak RSS (KiB) as JSON."""
+    dv = derive(default_config())
+    gated, padded = case.split(",")
+    freqs = dv.gate_freqs_hz if gated == "gated" else dv.freqs_hz
+    pad = (512, 512) if padded == "pad" else None
+    x, y = dv.aperture_x_m, dv.aperture_y_m
+    cube = _cube(y.size, x.size, freqs.size)
+    sar.rma(cube[:2, :2, :1], x[:2], y[:2], freqs[:1], 0.4)          # threads, imports, small buffers
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    sar.rma(cube, x, y, freqs, dv.cfg.scan.z0_m, pad_to=pad)
+    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(json.dumps({"before_kib": before, "after_kib": after}))
+    return 0
+
+
+def rss_growth_mib(gated: bool, padded: bool) -> float:
+    case = f"{'gated' if gated else 'full'},{'pad' if padded else 'own'}"
+    out = subprocess.run([sys.executable, __file__, "--child", case], capture_output=True, text=True, check=True)
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    return (r["after_kib"] - r["before_kib"]) / 1024
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=15, help="timed repeats per case (min and median printed)")
+    ap.add_argument("--quick", action="store_true", help="fewer repeats, smaller back-projection patches")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        return child(args.child)
+    reps = 3 if args.quick else args.repeats
+
+    dv = derive(default_config())
+    x, y, z0 = dv.aperture_x_m, dv.aperture_y_m, dv.cfg.scan.z0_m
+    rng = np.random.default_rng(0)
+    ny, nx = y.size, x.size
+    print(f"SAR benchmark: aperture {nx} x {ny}, z0 = {z0} m, {os.cpu_count()} CPU(s), "
+          f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
+          f"NumPy {np.__version__}, SciPy {scipy.__version__}")
+    print("rma: precision single, workers -1 (all CPUs), default chunking; times are min / median of "
+          f"{reps} runs (ms)\n")
+
+    cases = [("full band", dv.freqs_hz), ("gated M=16", dv.gate_freqs_hz)]
+    rows = []
+    for label, freqs in cases:
+        nf = freqs.size
+        cube128 = (rng.standard_normal((ny, nx, nf)) + 1j * rng.standard_normal((ny, nx, nf)))
+        cube64 = cube128.astype(np.complex64)
+        for pad in (None, (512, 512)):
+            grid = f"{nx}x{ny}" if pad is None else "512x512 pad"
+            r = max(2, reps // (4 if pad and nf > 16 else 1))
+            sar.clear_phase_cache()
+            t0 = time.perf_counter()
+            sar.rma(cube64, x, y, freqs, z0, pad_to=pad)
+            cold = time.perf_counter() - t0
+            warm64 = timeit(lambda: sar.rma(cube64, x, y, freqs, z0, pad_to=pad), r)
+            warm128 = timeit(lambda: sar.rma(cube128, x, y, freqs, z0, pad_to=pad), r)
+            fy, fx = (ny, nx) if pad is None else pad
+            fft64 = timeit(lambda: sfft.fft2(cube64, s=(fy, fx), axes=(0, 1), workers=-1), r)
+            fft128 = timeit(lambda: sfft.fft2(cube128, s=(fy, fx), axes=(0, 1), workers=-1), r)
+            mem = peak_alloc(lambda: sar.rma(cube64, x, y, freqs, z0, pad_to=pad))
+            rss = rss_growth_mib(nf == 16, pad is not None)
+            sub = (8 if args.quick else 16) if nf > 16 else (16 if args.quick else 32)
+            bp_est, bp_t, bp_pix, all_pix = bp_scaled(cube64, x, y, freqs, z0, pad, sub)
+            rows.append((label, grid, nf, cold, warm64, warm128, fft64, fft128, mem, rss, bp_est))
+            print(f"[{label}, {grid}, nf={nf}]")
+            print(f"  rma complex64 input : cold {cold * 1e3:8.1f}   warm {warm64[0] * 1e3:8.1f} / "
+                  f"{warm64[1] * 1e3:8.1f}")
+            print(f"  rma complex128 input:                 warm {warm128[0] * 1e3:8.1f} / {warm128[1] * 1e3:8.1f}")
+            print(f"  one scipy.fft.fft2 pass over the cube (zero-padded to {fy}x{fx}): complex64 "
+                  f"{fft64[0] * 1e3:.1f} / {fft64[1] * 1e3:.1f}, complex128 {fft128[0] * 1e3:.1f} / "
+                  f"{fft128[1] * 1e3:.1f}")
+            print(f"  rma / fft2 pass (same dtype, min): complex64 {warm64[0] / fft64[0]:.2f}x, "
+                  f"complex128 {warm128[0] / fft128[0]:.2f}x")
+            print(f"  back-projection: {bp_t:.2f} s on a {sub}x{sub} patch ({bp_pix} px), scaled x{all_pix / bp_pix:.0f} "
+                  f"to {all_pix} px = {bp_est:.0f} s (estimate) -> rma is {bp_est / warm64[0]:.0f}x faster")
+            print(f"  memory: peak NumPy allocation during a warm rma (tracemalloc, input excluded) {mem / 2**20:.1f} MiB; "
+                  f"peak-RSS growth over a cold call in a fresh process {rss:.1f} MiB; input cube "
+                  f"{cube64.nbytes / 2**20:.1f} MiB (c64)\n")
+    print(f"phase cache now holds {sum(sum(a.nbytes for a in v) for v in sar._phase_cache.values()) / 2**20:.1f} MiB "
+          f"(limit {sar._phase_cache_limit / 2**20:.0f} MiB)")
+    print(f"this process's peak RSS (the baselines' complex128 padded cube dominates it): "
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB\n")
+    print("summary (warm, complex64 input, min ms):  target: full band < 100 ms, gated < 20 ms (own grid, 2 cores)")
+    for label, grid, nf, cold, w64, w128, f64, f128, mem, rss, bpe in rows:
+        print(f"  {label:11s} {grid:12s} rma {w64[0] * 1e3:7.1f} ms (median {w64[1] * 1e3:7.1f}, cold {cold * 1e3:7.1f})"
+              f" = {w64[0] / f64[0]:.2f}x one fft2 pass, 1/{bpe / w64[0]:.0f} of back-projection (scaled), "
+              f"+{rss:.0f} MiB RSS")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
