@@ -195,6 +195,7 @@ class Flasher:
     def _resync(self) -> list[str]:
         """Send filler zeros to complete any partial packet; return the kinds of frames that follow."""
         self.report.resyncs += 1
+        self._parser = P.ResponseParser(max_len=4)   # a partial frame left over is garbage: drop it
         self._send(bytes(FILLER))
         kinds = [self._kind(f) for f in self._frames(self.ack_timeout_s, stop_at_first=False, settle_s=self.settle_s)]
         self._parser = P.ResponseParser(max_len=4)
