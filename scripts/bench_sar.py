@@ -78,6 +78,18 @@ def _cube(ny, nx, nf, seed=0):
     return cube
 
 
+def _peak_rss_kib() -> int:
+    """Peak RSS of this process image: VmHWM (Linux; ru_maxrss would inherit the parent's across exec)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+
+
 def child(case: str) -> int:
     """One cold rma call in a fresh process; print the growth of peak RSS (KiB) as JSON."""
     dv = derive(default_config())
@@ -87,9 +99,9 @@ def child(case: str) -> int:
     x, y = dv.aperture_x_m, dv.aperture_y_m
     cube = _cube(y.size, x.size, freqs.size)
     sar.rma(cube[:2, :2, :1], x[:2], y[:2], freqs[:1], 0.4)          # threads, imports, small buffers
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    before = _peak_rss_kib()
     sar.rma(cube, x, y, freqs, dv.cfg.scan.z0_m, pad_to=pad)
-    after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    after = _peak_rss_kib()
     print(json.dumps({"before_kib": before, "after_kib": after}))
     return 0
 
@@ -161,7 +173,7 @@ def main() -> int:
     print(f"phase cache now holds {sum(sum(a.nbytes for a in v) for v in sar._phase_cache.values()) / 2**20:.1f} MiB "
           f"(limit {sar._phase_cache_limit / 2**20:.0f} MiB)")
     print(f"this process's peak RSS (the baselines' complex128 padded cube dominates it): "
-          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB\n")
+          f"{_peak_rss_kib() / 1024:.0f} MiB\n")
     print("summary (warm, complex64 input, min ms):  target: full band < 100 ms, gated < 20 ms (own grid, 2 cores)")
     for label, grid, nf, cold, w64, w128, f64, f128, mem, rss, bpe in rows:
         print(f"  {label:11s} {grid:12s} rma {w64[0] * 1e3:7.1f} ms (median {w64[1] * 1e3:7.1f}, cold {cold * 1e3:7.1f})"

@@ -367,7 +367,7 @@ class _Phase:
     Chunks are contiguous (Ny, Nx, kc) arrays, the layout the reduction over k wants.
     """
 
-    def __init__(self, freqs, starts, kc, kx2, ky2, z, dx, dy, real_dtype):
+    def __init__(self, freqs, starts, kc, kx2, ky2, z, dx, dy, real_dtype, nplanes=1):
         global _phase_cache_bytes
         self.k = 2 * np.pi * freqs / C
         self.starts, self.kc = starts, kc
@@ -375,7 +375,7 @@ class _Phase:
         self.chunks = None
         itemsize = 2 * np.dtype(real_dtype).itemsize
         nbytes = ky2.size * kx2.size * freqs.size * itemsize
-        if nbytes <= _phase_cache_limit:
+        if nplanes * nbytes <= _phase_cache_limit:          # a z-stack is cached only if all its planes fit
             key = (freqs.tobytes(), kc, kx2.size, ky2.size, float(dx), float(dy), float(z),
                    np.dtype(real_dtype).str)
             with _cache_lock:
@@ -497,7 +497,7 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
     kc = min(kc, nf)
     starts = list(range(0, nf, kc))
     nthreads = min(nthreads, len(starts))
-    phases = [_Phase(freqs, starts, kc, kx2, ky2, float(z), dx, dy, real_dt) for z in zs]
+    phases = [_Phase(freqs, starts, kc, kx2, ky2, float(z), dx, dy, real_dt, nplanes=zs.size) for z in zs]
 
     def work(part: int) -> np.ndarray:
         acc = np.zeros((len(zs), fy, fx), cplx_dt)
