@@ -166,7 +166,7 @@ def _cis(x: np.ndarray, exact: bool = False) -> np.ndarray:
         out.real = np.cos(x)
         out.imag = np.sin(x)
         return out
-    y = (x - np.round(x * (1 / (2 * np.pi))) * (2 * np.pi)).astype(np.float32)
+    y = (x - np.rint(x * (1 / (2 * np.pi))) * (2 * np.pi)).astype(np.float32)
     out.real = np.cos(y)
     out.imag = np.sin(y)
     return out
@@ -187,7 +187,8 @@ def _phase_sum(D: np.ndarray, A: np.ndarray, starts: np.ndarray, w: _Work) -> np
     n1, n2 = w.split
     C_ = len(starts)
     out = np.empty((F, C_, w.nk), complex)
-    z = A * _cis(w.k0 * D)
+    z = _cis(w.k0 * D)
+    z *= A
     if w.nk == 1:
         out[..., 0] = np.add.reduceat(z, starts, axis=-1)
         return out
@@ -203,7 +204,10 @@ def _phase_sum(D: np.ndarray, A: np.ndarray, starts: np.ndarray, w: _Work) -> np
             np.multiply(V[:, b - 1], v, out=V[:, b])
     U[:, 0] = z
     if n1 > 1:
-        u = _cis((w.dk * n2) * D, exact)          # v^{n2}
+        if n2 <= 8:
+            u = V[:, n2 - 1] * v                  # v^{n2}, error ≤ n2 × float32 trig error
+        else:
+            u = _cis((w.dk * n2) * D, exact)
         for a in range(1, n1):
             np.multiply(U[:, a - 1], u, out=U[:, a])
     ends = np.r_[starts[1:], P]
@@ -212,15 +216,16 @@ def _phase_sum(D: np.ndarray, A: np.ndarray, starts: np.ndarray, w: _Work) -> np
     return out
 
 
-def _gate_and_sg(D: np.ndarray, A: np.ndarray, w: _Work) -> np.ndarray:
-    if w.gate_bins is None and not w.sg:
+def _in_gate(D: np.ndarray, A: np.ndarray, w: _Work) -> np.ndarray:
+    if w.gate_bins is None:
         return A
     m = D * w.beat_per_m
-    if w.gate_bins is not None:
-        A = np.where((m >= w.gate_bins[0]) & (m <= w.gate_bins[1]), A, 0.0)
-    if w.sg:
-        A = A * sg_gain(w.cfg, m)
-    return A
+    return np.where((m >= w.gate_bins[0]) & (m <= w.gate_bins[1]), A, 0.0)
+
+
+def _gate_and_sg(D: np.ndarray, A: np.ndarray, w: _Work) -> np.ndarray:
+    A = _in_gate(D, A, w)
+    return A * sg_gain(w.cfg, D * w.beat_per_m) if w.sg else A
 
 
 def _precull(cs: CompiledScene, idx: np.ndarray, txe: np.ndarray, rc: np.ndarray, w: _Work) -> np.ndarray:
@@ -247,7 +252,11 @@ def _precull(cs: CompiledScene, idx: np.ndarray, txe: np.ndarray, rc: np.ndarray
 
 def _facet_block(tx: np.ndarray, rx: np.ndarray, cs: CompiledScene, w: _Work, n_classes: int,
                  mirror_tx: bool, mirror_rx: bool) -> np.ndarray:
-    """Facet sums for one chirp slot and one path type: (F, n_rx, n_classes, nk)."""
+    """Facet sums for one chirp slot and one path type: (F, n_rx, n_classes, nk).
+
+    Geometry is done component-wise on (F, P) arrays. The RX distances are exact:
+    ``|rx_r − p|² = |c − p|² + 2 (c − p)·o_r + |o_r|²`` with c the RX centre and o_r = rx_r − c.
+    """
     F, nrx = rx.shape[:2]
     out = np.zeros((F, nrx, n_classes, w.nk), complex)
     idx = np.arange(cs.num_facets) if not (mirror_tx or mirror_rx) else np.nonzero(cs.image_paths)[0]
@@ -264,51 +273,67 @@ def _facet_block(tx: np.ndarray, rx: np.ndarray, cs: CompiledScene, w: _Work, n_
     if not len(idx):
         return out
     P, N = cs.position_m[idx], cs.normal[idx]
-    vt = txe[:, None, :] - P[None]                           # (F, P, 3)
-    dt = _norm(vt)
-    vc = rc[:, None, :] - P[None]
-    dc = _norm(vc)
-    vis = (np.einsum("fpk,pk->fp", vt, N) > 0) & (np.einsum("fpk,pk->fp", vc, N) > 0)
+    tX, tY, tZ = (txe[:, k, None] - P[None, :, k] for k in range(3))
+    cX, cY, cZ = (rc[:, k, None] - P[None, :, k] for k in range(3))
+    nt = tX * N[:, 0] + tY * N[:, 1] + tZ * N[:, 2]
+    nc = cX * N[:, 0] + cY * N[:, 1] + cZ * N[:, 2]
+    vis = (nt > 0) & (nc > 0)
     # cavity facets: the open copy is visible iff the ray to the array centre leaves through the opening
     cav = cs.cavity[idx]
     if (cav >= 0).any():
         centre = (txe + rc) / 2
         for ci in np.unique(cav[cav >= 0]):
             _, cx, cy, zr, ropen, mode = cs.cavities[ci]
-            m = cav == ci
+            m = np.nonzero(cav == ci)[0]
             Pm = P[m]
             dz = centre[:, None, 2] - Pm[None, :, 2]
             safe = np.where(np.abs(dz) > 1e-12, dz, 1.0)
             s = np.where(np.abs(dz) > 1e-12, (zr - Pm[None, :, 2]) / safe, -1.0)
-            q = Pm[None, :, :2] + s[..., None] * (centre[:, None, :2] - Pm[None, :, :2])
-            through_open = (np.hypot(q[..., 0] - cx, q[..., 1] - cy) < ropen) & (s > 0) & (s <= 1)
+            qx = Pm[None, :, 0] + s * (centre[:, None, 0] - Pm[None, :, 0]) - cx
+            qy = Pm[None, :, 1] + s * (centre[:, None, 1] - Pm[None, :, 1]) - cy
+            through_open = (qx * qx + qy * qy < ropen * ropen) & (s > 0) & (s <= 1)
             vis[:, m] &= through_open if mode == "open" else ~through_open
+    dt = np.sqrt(tX * tX + tY * tY + tZ * tZ)
+    dc2 = cX * cX + cY * cY + cZ * cZ
+    dc = np.sqrt(dc2)
     if w.gate_bins is not None:
         mc = (dt + dc) * w.beat_per_m
         vis &= (mc >= w.gate_bins[0] - 0.5) & (mc <= w.gate_bins[1] + 0.5)
     keep = vis.any(axis=0)
     if not keep.any():
         return out
-    kidx = np.nonzero(keep)[0]
-    vis, vt, dt, vc, dc = vis[:, kidx], vt[:, kidx], dt[:, kidx], vc[:, kidx], dc[:, kidx]
-    Nk = N[kidx]
-    ut = vt / dt[..., None]
-    uc = vc / dc[..., None]
-    bis = ut + uc
-    cosb = np.einsum("fpk,pk->fp", bis, Nk) / np.maximum(_norm(bis), 1e-12)
+    if not keep.all():
+        kidx = np.nonzero(keep)[0]
+        vis, nt, nc, dt, dc, dc2 = vis[:, kidx], nt[:, kidx], nc[:, kidx], dt[:, kidx], dc[:, kidx], dc2[:, kidx]
+        tX, tY, tZ, cX, cY, cZ = (a[:, kidx] for a in (tX, tY, tZ, cX, cY, cZ))
+    else:
+        kidx = np.arange(len(idx))
+    # lobe: cos of the angle between the normal and the bisector (u_t + u_c) / |u_t + u_c|
+    cos_tc = (tX * cX + tY * cY + tZ * cZ) / (dt * dc)
+    cosb = (nt / dt + nc / dc) / np.sqrt(np.maximum(2 + 2 * cos_tc, 1e-24))
     lobe = np.where(vis, np.maximum(cosb, 0.0), 0.0)
     if w.opts.lobe_exponent != 1.0:
         lobe = lobe ** w.opts.lobe_exponent
-    amp = cs.area_m2[idx[kidx]][None] * lobe * (np.abs(ut[..., 2]) * np.abs(uc[..., 2])) ** w.q_ant   # (F, P')
+    pat = np.abs(tZ * cZ) / (dt * dc)
+    if w.q_ant != 1.0:
+        pat = pat ** w.q_ant
+    amp = cs.area_m2[idx[kidx]][None] * lobe * pat                           # (F, P')
+    if w.sg:
+        amp = amp * sg_gain(w.cfg, (dt + dc) * w.beat_per_m)                  # S-G gain on the centre path
     cls = cs.spectral_class[idx[kidx]]
     starts = np.nonzero(np.r_[True, cls[1:] != cls[:-1]])[0]
     ucls = cls[starts]
-    Pk = P[kidx]
+    off = rxe - rc[:, None, :]                                                # (F, n_rx, 3) RX offsets
     for r in range(nrx):
-        dr = _norm(rxe[:, r, None, :] - Pk[None])
+        o = off[:, r]
+        dr2 = dc2 + np.sum(o * o, axis=-1)[:, None]
+        for k, ck in ((0, cX), (1, cY), (2, cZ)):
+            if np.any(o[:, k] != 0):
+                dr2 = dr2 + 2 * ck * o[:, k, None]
+        dr = np.sqrt(dr2)
         D = dt + dr
         A = amp / (dt * dr) if w.opts.spreading else amp
-        A = _gate_and_sg(D, A, w)
+        A = _in_gate(D, A, w)
         out[:, r][:, ucls] = _phase_sum(D, A, starts, w)
     return out
 
@@ -403,7 +428,7 @@ def echo_samples(cfg: Config, scene: CompiledScene, radar_xyz_m: np.ndarray, fre
     sg : bool
         Multiply each scatterer by the S-G smoother's gain at its beat frequency.
     workers : int
-        Threads over frame chunks.
+        Worker processes (forked; threads where fork is unavailable) over frame chunks.
     chunk_elements : int
         Frames × facets per chunk (memory bound: roughly 100 bytes each).
 
@@ -449,12 +474,36 @@ def echo_samples(cfg: Config, scene: CompiledScene, radar_xyz_m: np.ndarray, fre
         return res
 
     slices = [slice(i, min(i + fchunk, F)) for i in range(0, F, fchunk)]
-    if workers > 1 and len(slices) > 1:
-        with ThreadPoolExecutor(max_workers=workers) as ex:
-            parts = list(ex.map(run, slices))
-    else:
-        parts = [run(s) for s in slices]
+    parts = _map_chunks(run, slices, workers)
     return np.concatenate(parts, axis=0) if parts else np.zeros((0, nch, nrx, len(freqs)), complex)
+
+
+_JOBS: dict = {}
+
+
+def _run_job(key: int, sl: slice) -> np.ndarray:
+    return _JOBS[key](sl)
+
+
+def _map_chunks(fn, slices: list, workers: int) -> list:
+    """Evaluate ``fn`` on every slice: in forked worker processes when ``workers`` > 1 (the scene and
+    positions are inherited, only the slices and results travel), else in this process. Falls back to
+    threads where fork is unavailable. Results come back in order, so the output does not depend on
+    ``workers``."""
+    if workers <= 1 or len(slices) <= 1:
+        return [fn(s) for s in slices]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+    if "fork" not in mp.get_all_start_methods():
+        with ThreadPoolExecutor(max_workers=workers) as ex:
+            return list(ex.map(fn, slices))
+    key = id(fn)
+    _JOBS[key] = fn
+    try:
+        with ProcessPoolExecutor(max_workers=min(workers, len(slices)), mp_context=mp.get_context("fork")) as ex:
+            return list(ex.map(_run_job, [key] * len(slices), slices))
+    finally:
+        _JOBS.pop(key, None)
 
 
 # ---------------------------------------------------------------------------------- gated path
