@@ -663,10 +663,10 @@ def main(argv: list[str] | None = None) -> int:
 
     emu = RomEmulator(faults, mode=args.mode, on_commit=commit)
     server = Rfc2217Server(emu, args.host, args.port).start()
-    print(server.url, flush=True)
     if args.url_file:
         with open(args.url_file, "w") as fh:
             fh.write(server.url + "\n")
+    print(server.url, flush=True)
     try:
         while True:
             time.sleep(0.5)
