@@ -482,8 +482,10 @@ class EmulatorPort:
         return len(data)
 
     def read(self, n: int = 1) -> bytes:
-        with self._cv:
-            if not self._buf and self.timeout:
+        with self._cv:      # pyserial semantics: timeout None blocks for a byte, 0 never waits
+            if self.timeout is None:
+                self._cv.wait_for(lambda: self._buf or not self.is_open)
+            elif not self._buf and self.timeout > 0:
                 self._cv.wait(self.timeout)
             out = bytes(self._buf[:n])
             del self._buf[:n]
