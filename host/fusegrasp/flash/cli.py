@@ -66,8 +66,8 @@ def _default_mss() -> str:
     if len(found) == 1:
         return found[0]
     if not found:
-        raise ValueError(f"no MSS ELF found at {DEFAULT_MSS_GLOB}: build the firmware (make -C firmware) "
-                         "or pass --mss")
+        raise ValueError(f"no MSS ELF found at {DEFAULT_MSS_GLOB}: build the firmware (make -C firmware r4f "
+                         "for the SDK-free build, make -C firmware iwr6843 with TI's SDK) or pass --mss")
     raise ValueError(f"several ELFs match {DEFAULT_MSS_GLOB} ({', '.join(found)}): pass --mss")
 
 
