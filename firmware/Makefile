@@ -97,7 +97,7 @@ $(QEMU_DIR)/tests/%.o: tests/%.c $(CORE_HDR) tests/fg_test.h
 
 $(QEMU_DIR)/board/%.o: board/qemu/%.c $(CORE_HDR) $(wildcard board/qemu/*.h)
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(ARM_CFLAGS) -Iboard/qemu -c $< -o $@
+	$(ARM_CC) $(ARM_CFLAGS) -Iboard/qemu -Iboard/armv7r -c $< -o $@
 
 $(QEMU_DIR)/board/%.o: board/qemu/%.S
 	@mkdir -p $(dir $@)
@@ -117,7 +117,7 @@ r4f: $(R4F_DIR)/fg_iwr6843_nosdk.elf
 
 $(R4F_DIR)/board/%.o: board/iwr6843/%.c $(CORE_HDR) $(wildcard board/iwr6843/*.h)
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(ARM_CFLAGS) -Iboard/iwr6843 -c $< -o $@
+	$(ARM_CC) $(ARM_CFLAGS) -Iboard/iwr6843 -Iboard/armv7r -c $< -o $@
 
 $(R4F_DIR)/board/%.o: board/iwr6843/%.S
 	@mkdir -p $(dir $@)

@@ -79,7 +79,7 @@ static bool load_vector(const char *name, vec_t *v, long *bin_len)
     g_txt[n] = '\0';
     while ((l = next_line(&p)) != NULL) {
         int nt = split(l, tok, 70);
-        unsigned long long u;
+        unsigned long long u = 0;
         double re, im;
         if (nt == 0)
             continue;
@@ -94,7 +94,7 @@ static bool load_vector(const char *name, vec_t *v, long *bin_len)
             parse_u64(tok[1], &u);
             v->fi.num_chirps = (uint32_t)u;
             for (k = 0; k < (int)u && k + 2 < nt; k++) {
-                unsigned long long o;
+                unsigned long long o = 0;
                 parse_u64(tok[2 + k], &o);
                 g_off[k] = (uint32_t)o;
             }
@@ -103,7 +103,7 @@ static bool load_vector(const char *name, vec_t *v, long *bin_len)
         else if (strcmp(tok[0], "saturation_mask") == 0 && parse_u64(tok[1], &u))
             v->fi.saturation_mask = (uint32_t)u;
         else if (strcmp(tok[0], "shape") == 0) {
-            unsigned long long c, m;
+            unsigned long long c = 0, m = 0;
             parse_u64(tok[1], &c);
             parse_u64(tok[2], &m);
             v->fi.num_channels = (uint32_t)c;
