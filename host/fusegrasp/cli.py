@@ -91,7 +91,8 @@ def _cmd_calibrate(args) -> int:
     from .session import open_session
 
     session = open_session(args.session)
-    result = calibrate_session(session, target_m=args.target, estimate_delay=not args.no_latency)
+    bg = open_session(args.background) if args.background else None
+    result = calibrate_session(session, target_m=args.target, estimate_delay=not args.no_latency, background=bg)
     Path(args.out).write_text(json.dumps(result.params.to_dict(), indent=1))
     print(result.summary())
     print(result.params.comp_line(session.config.chirp.tx_order))
@@ -133,6 +134,7 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--out", default="calibration.json")
     k.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"), help="rough target position (m)")
     k.add_argument("--no-latency", action="store_true", help="do not estimate the radar-arm offset")
+    k.add_argument("--background", help="session of the same raster without the target (removes the table)")
     k.set_defaults(func=_cmd_calibrate)
 
     s = sub.add_parser("simulate", help="simulate a scan session (scene simulator)")

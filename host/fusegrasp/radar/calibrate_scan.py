@@ -5,15 +5,20 @@ into wrong channel phases), then the channels are calibrated on the re-synchroni
 """
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..session import Session
 from ..sync.latency import LatencyEstimate, estimate_latency
-from ..sync.streams import pose_track_from_session, radar_frames_from_session, synchronise
+from ..sync.streams import (PoseTrack, RadarFrames, frame_times, pose_track_from_session, radar_frames_from_session,
+                            synchronise)
 from .aperture import channel_positions, wavenumber_samples
 from .calibration import CalibrationParams, estimate_calibration
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -35,9 +40,36 @@ class CalibrationResult:
         return "\n".join(lines)
 
 
-def calibrate_session(session: Session, *, target_m=None, estimate_delay: bool = True) -> CalibrationResult:
+def subtract_background_frames(frames: RadarFrames, arm: PoseTrack, background: Session) -> RadarFrames:
+    """Subtract, from every frame, the empty-workspace frame recorded nearest to the same position.
+
+    The calibration target usually stands on the table, whose flat echo is far stronger than the
+    target's; both scans follow the same raster, so matching by position (nearest radar position at the
+    first chirp, before any latency correction — both scans carry the same latency) removes it coherently.
+    """
+    cfg = background.config
+    bf, barm = radar_frames_from_session(background), pose_track_from_session(background)
+    if bf.profiles.shape[1:] != frames.profiles.shape[1:] or bf.first_bin != frames.first_bin:
+        raise ValueError(f"background {background.path} has gate {bf.first_bin}+{bf.profiles.shape[-1]}, the scan "
+                         f"{frames.first_bin}+{frames.profiles.shape[-1]}: record both with one configuration")
+    t_s, _ = frame_times(frames, cfg)
+    t_b, _ = frame_times(bf, cfg)
+    p_s = arm.at(np.clip(t_s[:, 0], arm.t_first, arm.t_last))[0]
+    p_b = barm.at(np.clip(t_b[:, 0], barm.t_first, barm.t_last))[0]
+    dist, idx = cKDTree(p_b).query(p_s)
+    out = frames.subset(np.arange(len(frames.frame_number)))
+    out.profiles = frames.profiles - bf.profiles[idx]
+    log.info("background: matched %d frames, median position mismatch %.1f um", len(idx), 1e6 * np.median(dist))
+    return out
+
+
+def calibrate_session(session: Session, *, target_m=None, estimate_delay: bool = True,
+                      background: Session | None = None) -> CalibrationResult:
+    """Latency, then channel calibration, from a point-target scan (``background``: the same raster, empty)."""
     cfg = session.config
     frames, arm = radar_frames_from_session(session), pose_track_from_session(session)
+    if background is not None:
+        frames = subtract_background_frames(frames, arm, background)
     lat = None
     latency = 0.0
     if estimate_delay:

@@ -10,13 +10,16 @@ gain/delay errors (not yet calibrated) do not bias δ.
 """
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import minimize, minimize_scalar
 
 from ..config import C, Config, derive
 from .streams import PoseTrack, RadarFrames, frame_times
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -58,7 +61,7 @@ def estimate_latency(frames: RadarFrames, arm: PoseTrack, cfg: Config, target_m=
     margin = max(abs(lo), abs(hi))
     inside = (t_chirp.min(axis=1) - margin >= arm.t_first) & (t_chirp.max(axis=1) + margin <= arm.t_last)
     if target_m is None:
-        target_m = _strongest_point(frames, arm, cfg, inside)
+        target_m = _strongest_point(frames, arm, cfg, inside, s, freqs)
     target = np.asarray(target_m, float)
     xyz0, _ = arm.at(t_chirp, "interp")
     near = inside & (np.linalg.norm(xyz0[:, 0, :2] - target[:2], axis=1) < beam_radius_m)
@@ -67,33 +70,81 @@ def estimate_latency(frames: RadarFrames, arm: PoseTrack, cfg: Config, target_m=
                          f"{np.round(target, 3).tolist()}: cannot estimate the latency")
     s_n, t_n = s[near].astype(np.complex128), t_chirp[near]
 
-    def energy(delta: float, p: np.ndarray) -> float:
-        xyz, _ = arm.at(t_n - delta, "interp")
-        tx, rx = _channel_world(xyz, tx_local, rx_local, chirp_of_channel)
-        path = np.linalg.norm(p - tx, axis=-1) + np.linalg.norm(p - rx, axis=-1)      # (n, 8)
-        mf = np.exp(-1j * path[..., None] * k)                                          # (n, 8, M)
-        return float(np.sum(np.abs(np.sum(s_n * mf, axis=(0, 2))) ** 2))
+    xyz_dir, _ = arm.at(t_n[:, 0], "interp")
+    # pass direction of each frame from the arm's along-track velocity; turns (slow x) are left out
+    dt = 2e-3
+    vx = (arm.at(t_n[:, 0] + dt)[0][:, 0] - arm.at(t_n[:, 0] - dt)[0][:, 0]) / (2 * dt)
+    v_nom = d.scan_speed_m_s
+    fwd, bwd = vx > 0.8 * v_nom, vx < -0.8 * v_nom
+    if fwd.sum() < 8 or bwd.sum() < 8:
+        raise ValueError("the target is not seen on both forward and backward passes: cannot estimate the latency")
 
+    def energy(delta: float, p: np.ndarray, sel=slice(None), shift_x: float = 0.0) -> float:
+        xyz, _ = arm.at(t_n[sel] - delta, "interp")
+        tx, rx = _channel_world(xyz, tx_local, rx_local, chirp_of_channel)
+        q = p + np.array([shift_x, 0.0, 0.0])
+        path = np.linalg.norm(q - tx, axis=-1) + np.linalg.norm(q - rx, axis=-1)      # (n, 8)
+        mf = np.exp(-1j * path[..., None] * k)                                          # (n, 8, M)
+        return float(np.sum(np.abs(np.sum(s_n[sel] * mf, axis=(0, 2))) ** 2))
+
+    simplex = np.vstack([np.zeros(3), np.eye(3)])          # 1 mm steps (units of mm below)
+
+    def refine_target(delta: float, p: np.ndarray) -> np.ndarray:
+        res = minimize(lambda v: -energy(delta, p + v * 1e-3), x0=np.zeros(3), method="Nelder-Mead",
+                       options={"xatol": 1e-3, "fatol": 1e-12 * energy(delta, p), "maxiter": 600,
+                                "initial_simplex": simplex})
+        return p + res.x * 1e-3
+
+    # 1. the target where the unshifted scan focuses it best
+    e_zero = energy(0.0, target)
+    target = refine_target(0.0, target)
+    # 2. coarse δ on a grid (the whole scan focuses best when the passes line up), then the target again
     grid = np.arange(lo, hi + step_s / 2, step_s)
     e_grid = np.array([energy(g, target) for g in grid])
-    d0 = float(grid[np.argmax(e_grid)])
-    e_zero = energy(0.0, target)
-    scale = 1e-3   # optimise δ in ms so the simplex is balanced with metres·1e-3
-    res = minimize(lambda v: -energy(v[0] * scale, target + v[1:] * 1e-3),
-                   x0=np.array([d0 / scale, 0.0, 0.0, 0.0]), method="Nelder-Mead",
-                   options={"xatol": 1e-3, "fatol": 1e-9 * max(e_grid.max(), 1e-30), "maxiter": 600,
-                            "initial_simplex": np.array([[d0 / scale, 0, 0, 0], [d0 / scale + 0.3, 0, 0, 0],
-                                                         [d0 / scale, 0.5, 0, 0], [d0 / scale, 0, 0.5, 0],
-                                                         [d0 / scale, 0, 0, 0.5]])})
-    delta = float(res.x[0] * scale)
-    p = target + res.x[1:] * 1e-3
-    return LatencyEstimate(delta, tuple(map(float, p)), float(-res.fun / max(e_zero, 1e-300)), int(near.sum()))
+    delta = float(grid[np.argmax(e_grid)])
+    if delta in (grid[0], grid[-1]):
+        raise ValueError(f"the latency search hit its bound ({delta * 1e3:.1f} ms): widen search_s or check the target")
+    target = refine_target(delta, target)
+    # 3. fine: forward and backward passes focus the target at x_p ± |v| ε for a residual ε;
+    #    their separation gives ε directly, insensitive to what both directions share (channel errors)
+    for _ in range(2):
+        shifts = []
+        for sel in (fwd, bwd):
+            r = minimize_scalar(lambda sx: -energy(delta, target, sel, sx), bounds=(-3e-3, 3e-3), method="bounded",
+                                options={"xatol": 1e-7})
+            shifts.append(r.x)
+        v_f, v_b = np.mean(vx[fwd]), -np.mean(vx[bwd])
+        eps = (shifts[0] - shifts[1]) / (v_f + v_b)
+        log.debug("latency: delta %.4f ms, forward/backward focus shifts %.1f / %.1f um", delta * 1e3, shifts[0] * 1e6, shifts[1] * 1e6)
+        delta += float(eps)
+        if abs(eps) < 1e-6:
+            break
+    return LatencyEstimate(delta, tuple(map(float, target)), float(energy(delta, target) / max(e_zero, 1e-300)),
+                           int(near.sum()))
 
 
-def _strongest_point(frames: RadarFrames, arm: PoseTrack, cfg: Config, inside: np.ndarray) -> np.ndarray:
-    """Brightest pixel of the δ = 0 image at the table plane, as (x, y, 0)."""
-    from ..radar.imaging import image_from_frames
+def _strongest_point(frames: RadarFrames, arm: PoseTrack, cfg: Config, inside: np.ndarray, samples: np.ndarray,
+                     freqs_hz: np.ndarray) -> np.ndarray:
+    """Rough target position: (x, y) from the brightest pixel of the table-plane image, the height from the
+    shortest measured range, then the best-focused pixel of a stack of image planes around that height."""
+    from ..radar.calibration import measure_ranges
+    from ..radar.imaging import form_aperture
+    from ..radar.sar import image_coordinates, rma
 
-    img = image_from_frames(frames.subset(inside), arm, cfg)
-    iy, ix = np.unravel_index(np.argmax(np.abs(img.image)), img.image.shape)
-    return np.array([img.x_m[ix], img.y_m[iy], 0.0])
+    ap = form_aperture(frames.subset(inside), arm, cfg)
+    img = rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m)
+    iy, ix = np.unravel_index(np.argmax(np.abs(img)), img.shape)
+    x, y = ap.x_m[ix], ap.y_m[iy]
+    t, _ = frame_times(frames, cfg)
+    xyz, _ = arm.at(np.clip(t[:, 0], arm.t_first, arm.t_last), "interp")
+    near = inside & (np.hypot(xyz[:, 0] - x, xyz[:, 1] - y) < 0.01)
+    if near.sum() == 0:
+        return np.array([x, y, 0.0])
+    r = measure_ranges(samples[near, 0, :], freqs_hz)
+    z_est = float(np.median(xyz[near][:, 2] - r))
+    depths = ap.z0_m - (z_est + np.arange(-0.03, 0.0301, 0.002))
+    depths = depths[depths > 0.02]
+    stack = np.abs(rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m, z_planes=depths))
+    iz, iy, ix = np.unravel_index(np.argmax(stack), stack.shape)
+    xs, ys = image_coordinates(ap.x_m, ap.y_m, stack.shape[1:])
+    return np.array([xs[ix], ys[iy], ap.z0_m - depths[iz]])
