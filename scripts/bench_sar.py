@@ -48,6 +48,22 @@ def timeit(fn, repeats):
     return min(ts), statistics.median(ts)
 
 
+def paired(fn_a, fn_b, repeats):
+    """Time a and b alternately; (min, median) of each and the median of the per-pair ratios a / b.
+
+    This VM's speed drifts by 2-4x over seconds, so a ratio of neighbouring runs is steadier than a
+    ratio of separately taken minima.
+    """
+    ta, tb = [], []
+    for _ in range(repeats):
+        for fn, ts in ((fn_a, ta), (fn_b, tb)):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+    ratio = statistics.median(a / b for a, b in zip(ta, tb))
+    return (min(ta), statistics.median(ta)), (min(tb), statistics.median(tb)), ratio
+
+
 def peak_alloc(fn):
     tracemalloc.start()
     tracemalloc.reset_peak()
@@ -131,7 +147,7 @@ def main() -> int:
           f"{platform.processor() or platform.machine()}, Python {platform.python_version()}, "
           f"NumPy {np.__version__}, SciPy {scipy.__version__}")
     print("rma: precision single, workers -1 (all CPUs), default chunking; times are min / median of "
-          f"{reps} runs (ms)\n")
+          f"{reps} runs (ms; a quarter as many runs for the padded full band)\n")
 
     cases = [("full band", dv.freqs_hz), ("gated M=16", dv.gate_freqs_hz)]
     rows = []
@@ -146,16 +162,16 @@ def main() -> int:
             t0 = time.perf_counter()
             sar.rma(cube64, x, y, freqs, z0, pad_to=pad)
             cold = time.perf_counter() - t0
-            warm64 = timeit(lambda: sar.rma(cube64, x, y, freqs, z0, pad_to=pad), r)
-            warm128 = timeit(lambda: sar.rma(cube128, x, y, freqs, z0, pad_to=pad), r)
             fy, fx = (ny, nx) if pad is None else pad
-            fft64 = timeit(lambda: sfft.fft2(cube64, s=(fy, fx), axes=(0, 1), workers=-1), r)
-            fft128 = timeit(lambda: sfft.fft2(cube128, s=(fy, fx), axes=(0, 1), workers=-1), r)
+            warm64, fft64, ratio64 = paired(lambda: sar.rma(cube64, x, y, freqs, z0, pad_to=pad),
+                                            lambda: sfft.fft2(cube64, s=(fy, fx), axes=(0, 1), workers=-1), r)
+            warm128, fft128, ratio128 = paired(lambda: sar.rma(cube128, x, y, freqs, z0, pad_to=pad),
+                                               lambda: sfft.fft2(cube128, s=(fy, fx), axes=(0, 1), workers=-1), r)
             mem = peak_alloc(lambda: sar.rma(cube64, x, y, freqs, z0, pad_to=pad))
             rss = rss_growth_mib(nf == 16, pad is not None)
             sub = (8 if args.quick else 16) if nf > 16 else (16 if args.quick else 32)
             bp_est, bp_t, bp_pix, all_pix = bp_scaled(cube64, x, y, freqs, z0, pad, sub)
-            rows.append((label, grid, nf, cold, warm64, warm128, fft64, fft128, mem, rss, bp_est))
+            rows.append((label, grid, nf, cold, warm64, ratio64, mem, rss, bp_est))
             print(f"[{label}, {grid}, nf={nf}]")
             print(f"  rma complex64 input : cold {cold * 1e3:8.1f}   warm {warm64[0] * 1e3:8.1f} / "
                   f"{warm64[1] * 1e3:8.1f}")
@@ -163,22 +179,24 @@ def main() -> int:
             print(f"  one scipy.fft.fft2 pass over the cube (zero-padded to {fy}x{fx}): complex64 "
                   f"{fft64[0] * 1e3:.1f} / {fft64[1] * 1e3:.1f}, complex128 {fft128[0] * 1e3:.1f} / "
                   f"{fft128[1] * 1e3:.1f}")
-            print(f"  rma / fft2 pass (same dtype, min): complex64 {warm64[0] / fft64[0]:.2f}x, "
-                  f"complex128 {warm128[0] / fft128[0]:.2f}x")
-            print(f"  back-projection: {bp_t:.2f} s on a {sub}x{sub} patch ({bp_pix} px), scaled x{all_pix / bp_pix:.0f} "
-                  f"to {all_pix} px = {bp_est:.0f} s (estimate) -> rma is {bp_est / warm64[0]:.0f}x faster")
-            print(f"  memory: peak NumPy allocation during a warm rma (tracemalloc, input excluded) {mem / 2**20:.1f} MiB; "
-                  f"peak-RSS growth over a cold call in a fresh process {rss:.1f} MiB; input cube "
-                  f"{cube64.nbytes / 2**20:.1f} MiB (c64)\n")
-    print(f"phase cache now holds {sum(sum(a.nbytes for a in v) for v in sar._phase_cache.values()) / 2**20:.1f} MiB "
+            print(f"  rma / fft2 pass (same dtype, median of back-to-back pairs): complex64 {ratio64:.2f}x, "
+                  f"complex128 {ratio128:.2f}x")
+            print(f"  back-projection: {bp_t:.2f} s on a {sub}x{sub} patch ({bp_pix} px), "
+                  f"scaled x{all_pix / bp_pix:.0f} to {all_pix} px = {bp_est:.0f} s (estimate) "
+                  f"-> rma is {bp_est / warm64[0]:.0f}x faster")
+            print(f"  memory: peak NumPy allocation during a warm rma (tracemalloc, input excluded) "
+                  f"{mem / 2**20:.1f} MiB; peak-RSS growth over a cold call in a fresh process {rss:.1f} MiB; "
+                  f"input cube {cube64.nbytes / 2**20:.1f} MiB (c64)\n")
+    cached = sum(sum(a.nbytes for a in v) for v in sar._phase_cache.values())
+    print(f"phase cache now holds {cached / 2**20:.1f} MiB "
           f"(limit {sar._phase_cache_limit / 2**20:.0f} MiB)")
     print(f"this process's peak RSS (the baselines' complex128 padded cube dominates it): "
           f"{_peak_rss_kib() / 1024:.0f} MiB\n")
     print("summary (warm, complex64 input, min ms):  target: full band < 100 ms, gated < 20 ms (own grid, 2 cores)")
-    for label, grid, nf, cold, w64, w128, f64, f128, mem, rss, bpe in rows:
-        print(f"  {label:11s} {grid:12s} rma {w64[0] * 1e3:7.1f} ms (median {w64[1] * 1e3:7.1f}, cold {cold * 1e3:7.1f})"
-              f" = {w64[0] / f64[0]:.2f}x one fft2 pass, 1/{bpe / w64[0]:.0f} of back-projection (scaled), "
-              f"+{rss:.0f} MiB RSS")
+    for label, grid, nf, cold, w64, ratio, mem, rss, bpe in rows:
+        print(f"  {label:11s} {grid:12s} rma {w64[0] * 1e3:7.1f} ms (median {w64[1] * 1e3:7.1f}, "
+              f"cold {cold * 1e3:7.1f}) = {ratio:.2f}x one fft2 pass, "
+              f"1/{bpe / w64[0]:.0f} of back-projection (scaled), +{rss:.0f} MiB RSS")
     return 0
 
 

@@ -32,7 +32,8 @@ def test_entropy_known_values():
     two[0, 0], two[4, 4] = 1.0, 1j                 # equal power → ln 2, whatever the phase
     assert image_entropy(two) == pytest.approx(math.log(2))
     # p = |I|² / Σ|I|²: amplitudes 1 and √3 → p = 1/4, 3/4
-    assert image_entropy(np.array([1.0, math.sqrt(3)])) == pytest.approx(-(0.25 * math.log(0.25) + 0.75 * math.log(0.75)))
+    expect = -(0.25 * math.log(0.25) + 0.75 * math.log(0.75))
+    assert image_entropy(np.array([1.0, math.sqrt(3)])) == pytest.approx(expect)
 
 
 def test_entropy_scale_invariant_and_lower_when_focused():

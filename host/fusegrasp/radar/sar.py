@@ -31,6 +31,9 @@ wavenumber's term scaled by ``pi z0 / (1j k dx dy)`` (the stationary-phase ampli
 spectrum of a spherical wave): a unit point target then gives ``≈ sum_ij w_ij z0² / R_ij²`` per
 frequency, i.e. the back-projection value up to the obliquity factor (≈ 0.97 for the default
 aperture), with the same phase.
+
+State: none that changes results. :func:`rma` keeps a bounded LRU cache of its phase factors
+(:func:`set_phase_cache_limit`, :func:`clear_phase_cache`). docs/sar.md has the derivation and numbers.
 """
 from __future__ import annotations
 
@@ -443,7 +446,7 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
     precision : {'single', 'double'}, optional
         Arithmetic: complex64 (default, fast) or complex128.
     workers : int, optional
-        Threads (each FFT-ing its own chunks); -1 (default) uses every CPU, 1 runs inline.
+        Threads (each FFT-ing its own chunks); -1 (default) uses every CPU, 1 (or None) runs inline.
 
     Returns
     -------
@@ -462,7 +465,9 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
     -----
     The image is periodic with the (padded) FFT size: targets outside the field of view wrap around.
     Internally each axis is padded to the next fast FFT length and cropped back, which only widens the
-    wrap-around distance. Identical results (to rounding) for any ``chunk`` and ``workers``.
+    wrap-around distance. Identical results (to rounding) for any ``chunk`` and ``workers``. The phase
+    factors of a geometry (freqs, pitch, grid, depth, chunking) are cached when they fit the cache limit
+    (:func:`set_phase_cache_limit`, default 64 MiB): repeated calls skip their computation.
 
     References
     ----------
