@@ -11,8 +11,8 @@ D = derive(CFG)
 
 
 def _scene():
-    return Scene(objects=(Bowl((0.0, 0.0), 0.05, 0.04, 0.003, "soda_lime_glass"),
-                          Cup((0.05, 0.02), 0.03, 0.08, 0.0005, "polypropylene")),
+    return Scene(objects=(Bowl((0.0, 0.0), 0.03, 0.025, 0.003, "soda_lime_glass"),
+                          Cup((0.04, 0.02), 0.02, 0.04, 0.0005, "polypropylene")),
                  points=(PointTarget.from_rcs((-0.04, -0.02, 0.0), 1e-3),), table=Table())
 
 

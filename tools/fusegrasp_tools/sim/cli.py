@@ -57,7 +57,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write the session described by ``args``; print a summary."""
-    from fusegrasp.config import default_config, load_config
+    from fusegrasp.config import default_config, derive, load_config
 
     from .frontend import HardwareErrors
     from .scan import simulate_scan, write_session
@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     rng = np.random.default_rng(args.seed)
     clocks = SimClocks(radar_arm_latency_s=args.latency_ms * 1e-3)
     kw = dict(position_noise_std_m=args.position_noise_um * 1e-6, clocks=clocks)
-    errors = HardwareErrors.random(rng, **kw) if args.errors == "random" else HardwareErrors(**kw)
+    errors = HardwareErrors.random(rng, n_channels=derive(cfg).num_channels, range_bin_m=derive(cfg).range_resolution_m,
+                                   **kw) if args.errors == "random" else HardwareErrors(**kw)
     scene = preset_scene(args.scene, table=not args.no_table)
     t0 = time.perf_counter()
     res = simulate_scan(cfg, scene, path=args.path, errors=errors, rng=rng, noise=not args.no_noise,

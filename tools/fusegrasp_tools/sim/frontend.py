@@ -214,10 +214,14 @@ class HardwareErrors:
 
     @classmethod
     def random(cls, rng: np.random.Generator, *, n_channels: int = 8, gain_db_std: float = 1.0,
-               phase_std_rad: float = np.pi, delay_bins_std: float = 0.1, range_bin_m: float = 0.0416378,
+               phase_std_rad: float = np.pi, delay_bins_std: float = 0.1, range_bin_m: float | None = None,
                **kwargs) -> "HardwareErrors":
         """Random channel errors: gain N(0, gain_db_std) dB, phase N(0, phase_std) rad (uniform when π),
-        delay N(0, delay_bins_std) range bins; other fields from ``kwargs``."""
+        delay N(0, delay_bins_std) range bins of ``range_bin_m`` (default: the default configuration's
+        c / 2B); other fields from ``kwargs``."""
+        if range_bin_m is None:
+            from fusegrasp.config import default_config, derive
+            range_bin_m = derive(default_config()).range_resolution_m
         amp = 10 ** (rng.normal(0.0, gain_db_std, n_channels) / 20)
         if phase_std_rad >= np.pi:
             ph = rng.uniform(-np.pi, np.pi, n_channels)
