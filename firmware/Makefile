@@ -21,7 +21,7 @@ CORE_HDR  := $(wildcard core/*.h) $(LIMITS_H)
 TEST_SRC  := $(wildcard tests/*.c)
 
 WARN      := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wno-missing-field-initializers
-COMMON    := -std=c99 -pedantic -O2 -g -ffp-contract=off -fno-strict-aliasing $(WARN) -Icore -I$(GEN) -Itests
+COMMON    := -std=c99 -pedantic -O2 -g -ffp-contract=off -fno-strict-aliasing $(WARN) -Icore -I$(GEN)
 
 # ---------------------------------------------------------------- host (POSIX, gcc)
 HOST      := $(BUILD)/host
@@ -69,13 +69,18 @@ $(HOST)/core/%.o: core/%.c $(CORE_HDR)
 
 $(HOST)/tests/%.o: tests/%.c $(CORE_HDR) tests/fg_test.h
 	@mkdir -p $(dir $@)
-	$(HOST_CC) $(HOST_CFLAGS) $(SAN) -c $< -o $@
+	$(HOST_CC) $(HOST_CFLAGS) $(SAN) -Itests -Iboard/iwr6843 -c $< -o $@
 
 $(HOST)/board/%.o: board/host/%.c $(CORE_HDR) $(wildcard board/host/*.h)
 	@mkdir -p $(dir $@)
-	$(HOST_CC) $(HOST_CFLAGS) $(SAN) -Iboard/host -c $< -o $@
+	$(HOST_CC) $(HOST_CFLAGS) $(SAN) -Iboard/host -Itests -c $< -o $@
 
-$(HOST)/test_host: $(HOST_OBJ) $(patsubst tests/%.c,$(HOST)/tests/%.o,$(TEST_SRC)) $(HOST)/board/test_main_host.o
+$(HOST)/iwr6843/%.o: board/iwr6843/%.c $(CORE_HDR) $(wildcard board/iwr6843/*.h)
+	@mkdir -p $(dir $@)
+	$(HOST_CC) $(HOST_CFLAGS) $(SAN) -Iboard/iwr6843 -c $< -o $@
+
+$(HOST)/test_host: $(HOST_OBJ) $(patsubst tests/%.c,$(HOST)/tests/%.o,$(TEST_SRC)) $(HOST)/board/test_main_host.o \
+                   $(HOST)/iwr6843/adcbuf_layout.o
 	$(HOST_CC) $(SAN) $^ -lm -o $@
 
 $(HOST)/rangeproc: $(HOST_OBJ) $(HOST)/board/rangeproc_main.o $(HOST)/board/host_port.o
@@ -93,11 +98,11 @@ $(QEMU_DIR)/core/%.o: core/%.c $(CORE_HDR)
 
 $(QEMU_DIR)/tests/%.o: tests/%.c $(CORE_HDR) tests/fg_test.h
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
+	$(ARM_CC) $(ARM_CFLAGS) -Itests -Iboard/iwr6843 -c $< -o $@
 
 $(QEMU_DIR)/board/%.o: board/qemu/%.c $(CORE_HDR) $(wildcard board/qemu/*.h)
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(ARM_CFLAGS) -Iboard/qemu -Iboard/armv7r -c $< -o $@
+	$(ARM_CC) $(ARM_CFLAGS) -Iboard/qemu -Iboard/armv7r -Itests -c $< -o $@
 
 $(QEMU_DIR)/board/%.o: board/qemu/%.S
 	@mkdir -p $(dir $@)
@@ -109,7 +114,7 @@ $(QEMU_DIR)/fg_qemu.elf: $(ARM_CORE_OBJ) $(QEMU_BOARD) $(QEMU_DIR)/board/main_qe
 	$(ARM_CC) $(ARM_LDFLAGS) -T board/qemu/qemu.ld $(filter %.o,$^) -lm -Wl,-Map,$@.map -o $@
 
 $(QEMU_DIR)/test_qemu.elf: $(ARM_CORE_OBJ) $(QEMU_BOARD) $(patsubst tests/%.c,$(QEMU_DIR)/tests/%.o,$(TEST_SRC)) \
-                           $(QEMU_DIR)/board/test_main_qemu.o board/qemu/qemu.ld
+                           $(QEMU_DIR)/board/test_main_qemu.o $(R4F_DIR)/board/adcbuf_layout.o board/qemu/qemu.ld
 	$(ARM_CC) $(ARM_LDFLAGS) -T board/qemu/qemu.ld $(filter %.o,$^) -lm -o $@
 
 # ---------------------------------------------------------------- iwr6843 (SDK-free parts, linked for the size report)
@@ -126,8 +131,12 @@ $(R4F_DIR)/board/%.o: board/iwr6843/%.S
 R4F_BOARD := $(R4F_DIR)/board/r4f_startup.o $(R4F_DIR)/board/r4f_pmu.o $(R4F_DIR)/board/adcbuf_layout.o \
              $(R4F_DIR)/board/nosdk_main.o
 
-$(R4F_DIR)/fg_iwr6843_nosdk.elf: $(ARM_CORE_OBJ) $(R4F_BOARD) board/iwr6843/mss_tcm.ld
-	$(ARM_CC) $(ARM_LDFLAGS) -T board/iwr6843/mss_tcm.ld $(filter %.o,$^) -lm -Wl,-Map,$@.map -o $@
+$(R4F_DIR)/mss_tcm.ld: board/iwr6843/mss_tcm.ld.in $(LIMITS_H)
+	@mkdir -p $(dir $@)
+	$(ARM_CC) -E -P -x c -I$(GEN) $< -o $@
+
+$(R4F_DIR)/fg_iwr6843_nosdk.elf: $(ARM_CORE_OBJ) $(R4F_BOARD) $(R4F_DIR)/mss_tcm.ld
+	$(ARM_CC) $(ARM_LDFLAGS) -T $(R4F_DIR)/mss_tcm.ld $(filter %.o,$^) -lm -Wl,-Map,$@.map -o $@
 
 size: $(R4F_DIR)/fg_iwr6843_nosdk.elf $(QEMU_DIR)/fg_qemu.elf
 	$(ARM_SIZE) -A $(R4F_DIR)/fg_iwr6843_nosdk.elf | grep -E '^\.(text|rodata|data|bss|stack)|Total'
@@ -168,14 +177,14 @@ $(FUZZ_DIR)/fuzz_%: fuzz/fuzz_%.c $(CORE_SRC) $(CORE_HDR)
 fuzz-short: $(FUZZERS)
 	@for f in cli frame; do mkdir -p $(FUZZ_DIR)/corpus-$$f; \
 	  $(FUZZ_DIR)/fuzz_$$f -max_total_time=$(FUZZ_SHORT_SECONDS) -timeout=5 -rss_limit_mb=1024 \
-	    -print_final_stats=1 $(FUZZ_DIR)/corpus-$$f fuzz/seeds/$$f 2>$(FUZZ_DIR)/fuzz_$$f.log \
+	    -print_final_stats=1 $(FUZZ_DIR)/corpus-$$f $$(if [ $$f = frame ]; then echo $(WIRE_VEC); else echo fuzz/seeds/cli; fi) 2>$(FUZZ_DIR)/fuzz_$$f.log \
 	    || { tail -40 $(FUZZ_DIR)/fuzz_$$f.log; exit 1; }; \
 	  grep -E 'stat::number_of_executed_units|stat::peak_rss' $(FUZZ_DIR)/fuzz_$$f.log | sed "s/^/fuzz_$$f: /"; done
 
 fuzz: $(FUZZERS)
 	@for f in cli frame; do mkdir -p $(FUZZ_DIR)/corpus-$$f; \
 	  $(FUZZ_DIR)/fuzz_$$f -max_total_time=$(FUZZ_SECONDS) -timeout=5 -rss_limit_mb=2048 -print_final_stats=1 \
-	    $(FUZZ_DIR)/corpus-$$f fuzz/seeds/$$f || exit 1; done
+	    $(FUZZ_DIR)/corpus-$$f $$(if [ $$f = frame ]; then echo $(WIRE_VEC); else echo fuzz/seeds/cli; fi) || exit 1; done
 
 clean:
 	rm -rf $(BUILD)

@@ -113,7 +113,7 @@ int fg_run_all_tests(fg_test_ctx *ctx)
     static const suite_t suites[] = {
         {"str", test_str},   {"timing", test_timing}, {"fft", test_fft}, {"sg", test_sg},
         {"rangeproc", test_rangeproc}, {"tlv", test_tlv}, {"cfg", test_cfg}, {"cli", test_cli},
-        {"app", test_app},
+        {"app", test_app},   {"board", test_board},
     };
     size_t i;
     g_t = ctx;

@@ -53,6 +53,7 @@ void test_timing(void);
 void test_cfg(void);
 void test_cli(void);
 void test_app(void);
+void test_board(void);
 
 /** Runs every suite; returns the number of failures. */
 int fg_run_all_tests(fg_test_ctx *ctx);
