@@ -125,26 +125,19 @@ def estimate_latency(frames: RadarFrames, arm: PoseTrack, cfg: Config, target_m=
 
 def _strongest_point(frames: RadarFrames, arm: PoseTrack, cfg: Config, inside: np.ndarray, samples: np.ndarray,
                      freqs_hz: np.ndarray) -> np.ndarray:
-    """Rough target position: (x, y) from the brightest pixel of the table-plane image, the height from the
-    shortest measured range, then the best-focused pixel of a stack of image planes around that height."""
-    from ..radar.calibration import measure_ranges
-    from ..radar.imaging import form_aperture
-    from ..radar.sar import image_coordinates, rma
+    """Rough target position by triangulation of channel 0's strongest range in every frame.
 
-    ap = form_aperture(frames.subset(inside), arm, cfg)
-    img = rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m)
-    iy, ix = np.unravel_index(np.argmax(np.abs(img)), img.shape)
-    x, y = ap.x_m[ix], ap.y_m[iy]
+    Ranges, unlike phases, are untouched by uncalibrated channel phases (which put ghosts into an
+    image); a robust loss discards frames whose strongest echo is something else.
+    """
+    from ..radar.calibration import measure_ranges, triangulate_point_target
+
+    d = derive(cfg)
     t, _ = frame_times(frames, cfg)
-    xyz, _ = arm.at(np.clip(t[:, 0], arm.t_first, arm.t_last), "interp")
-    near = inside & (np.hypot(xyz[:, 0] - x, xyz[:, 1] - y) < 0.01)
-    if near.sum() == 0:
-        return np.array([x, y, 0.0])
-    r = measure_ranges(samples[near, 0, :], freqs_hz)
-    z_est = float(np.median(xyz[near][:, 2] - r))
-    depths = ap.z0_m - (z_est + np.arange(-0.03, 0.0301, 0.002))
-    depths = depths[depths > 0.02]
-    stack = np.abs(rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m, z_planes=depths))
-    iz, iy, ix = np.unravel_index(np.argmax(stack), stack.shape)
-    xs, ys = image_coordinates(ap.x_m, ap.y_m, stack.shape[1:])
-    return np.array([xs[ix], ys[iy], ap.z0_m - depths[iz]])
+    xyz, _ = arm.at(np.clip(t[inside, 0], arm.t_first, arm.t_last), "interp")
+    centre0 = xyz + d.phase_centres_m[0]
+    lo, hi = d.gate_range_m
+    half = d.range_resolution_m / 2
+    r = measure_ranges(samples[inside, 0, :], freqs_hz, range_window_m=(lo - half, hi + half))
+    tri = triangulate_point_target(r, centre0, loss="cauchy", f_scale_m=2e-3)
+    return np.asarray(tri.position_m, float)
