@@ -19,6 +19,8 @@ demo: setup
 ## make bench: the budget benchmarks (print numbers, assert nothing)
 bench: setup
 	$(PY) scripts/bench_sar.py
+	$(PY) scripts/bench_sim.py
+	@if [ -f scripts/bench_firmware.py ]; then $(PY) scripts/bench_firmware.py; fi
 
 clean:
 	rm -rf out .pytest_cache
