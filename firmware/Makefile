@@ -51,7 +51,7 @@ FUZZ_CFLAGS := -std=c99 -O1 -g -fsanitize=fuzzer,address,undefined -Icore -I$(GE
 FUZZ_SECONDS ?= 600
 FUZZ_SHORT_SECONDS ?= 10
 
-.PHONY: all host qemu r4f test test-host test-qemu fuzz fuzz-short fuzz-build size iwr6843 vectors clean
+.PHONY: all host qemu r4f test test-host test-qemu test-tools fuzz fuzz-short fuzz-build size iwr6843 vectors clean
 
 all: host qemu r4f fuzz-build
 
@@ -163,7 +163,10 @@ test-qemu: $(QEMU_DIR)/test_qemu.elf vectors
 	timeout 300 $(QEMU_RUN) -kernel $(QEMU_DIR)/test_qemu.elf \
 	  -append "$(VEC) $(WIRE_VEC) $(if $(wildcard $(STOCK_CFG)),$(dir $(STOCK_CFG)))" </dev/null
 
-test: all test-host test-qemu fuzz-short
+test-tools: host
+	cd $(ROOT) && $(PY) -m pytest -q -p no:cacheprovider firmware/tests/test_host_tools.py
+
+test: all test-host test-qemu test-tools fuzz-short
 	@echo "firmware: all tests passed"
 
 # ---------------------------------------------------------------- fuzzing

@@ -117,6 +117,10 @@ static void app_status(void *ctx, fg_strbuf *o)
     fg_sb_uint(o, s->proc_ticks_last);
     fg_sb_puts(o, " / ");
     fg_sb_uint(o, s->proc_ticks_max);
+    fg_sb_puts(o, "\r\nChirp accumulation ticks per frame (last/max): ");
+    fg_sb_uint(o, s->chirp_ticks_last);
+    fg_sb_puts(o, " / ");
+    fg_sb_uint(o, s->chirp_ticks_max);
     fg_sb_puts(o, "\r\nTick rate (Hz): ");
     fg_sb_uint(o, app->port->tick_rate_hz);
     fg_sb_puts(o, "\r\n");
@@ -158,6 +162,8 @@ const fg_adc_layout *fg_app_layout(const fg_app *app) { return &app->layout; }
 
 fg_status fg_app_adc_chirp(fg_app *app, uint32_t k, const int16_t *samples, fg_iq_order order)
 {
+    const fg_board_port *port = app->port;
+    uint32_t t0 = 0;
     fg_status st;
     if (!app->running)
         return FG_ERR_STATE;
@@ -165,7 +171,13 @@ fg_status fg_app_adc_chirp(fg_app *app, uint32_t k, const int16_t *samples, fg_i
         app->stats.frames_dropped_overrun++;
         rangeproc_frame_reset(&app->frame);
     }
+    if (k == 0)
+        app->chirp_ticks = 0;
+    if (port->ticks32)
+        t0 = port->ticks32(port->ctx);
     st = rangeproc_add_chirp(&app->rp, &app->frame, k, samples, order);
+    if (port->ticks32)
+        app->chirp_ticks += port->ticks32(port->ctx) - t0;
     if (st != FG_OK) {
         app->stats.frames_dropped_overrun++;
         rangeproc_frame_reset(&app->frame);
@@ -209,6 +221,9 @@ fg_status fg_app_adc_frame_end(fg_app *app, uint32_t start_ticks32)
         app->stats.proc_ticks_last = dt;
         if (dt > app->stats.proc_ticks_max)
             app->stats.proc_ticks_max = dt;
+        app->stats.chirp_ticks_last = app->chirp_ticks;
+        if (app->chirp_ticks > app->stats.chirp_ticks_max)
+            app->stats.chirp_ticks_max = app->chirp_ticks;
     }
     if (st != FG_OK)
         return st;

@@ -33,6 +33,8 @@ typedef struct {
     uint32_t frames_dropped_overrun;    /**< chirps of a new frame arrived while one was in flight, or
                                              a frame came incomplete */
     uint32_t proc_ticks_last, proc_ticks_max;   /**< ticks of processing + packing of one frame */
+    uint32_t chirp_ticks_last, chirp_ticks_max; /**< ticks of accumulating one frame's chirps (the board's
+                                                     chirp handler on the radar) */
 } fg_app_stats;
 
 typedef struct {
@@ -48,6 +50,7 @@ typedef struct {
     uint32_t frame_number;
     uint32_t chirp_offsets[FG_APP_MAX_CHIRPS];
     uint32_t sat_mask;
+    uint32_t chirp_ticks;                   /**< accumulation ticks of the frame in flight */
     fg_app_stats stats;
     /* memory of the chain (4-byte aligned through the union) */
     union { uint32_t align; uint8_t b[FG_APP_TABLE_BYTES]; } tables;

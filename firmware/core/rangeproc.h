@@ -3,10 +3,19 @@
  *   for each virtual channel c = 4 t + r (chirp slot t of the loop, RX r):
  *     x[n]  = sum over loops of the ADC samples (int32, exact)
  *     x[n] -= mean_n x[n]                          DC removal over the chirp's samples
- *     x     = S-G(x)                               sg_filter.h (window 0 = off)
+ *     x     = S-G(x)                               sg_filter.h: SciPy's savgol_filter(mode='interp')
  *     x[n] *= w[n]                                 rect or periodic Hann 0.5 - 0.5 cos(2 pi n / N)
- *     X[m]  = sum_n x[n] e^(-j 2 pi m n / N)       fft.h (NumPy's sign)
+ *     X[m]  = sum_n x[n] e^(-j 2 pi m n / N)       N-point FFT (fft.h), NumPy's sign
  *     P[c][i] = X[b0 + i] * g_c,  i < M            gate, then complex calibration gain
+ *
+ * How it is computed (the same linear operator, cheaper on the R4F): the DC-removed samples go through
+ * the N-point FFT; the S-G filter is applied to the bins the gate needs as the spectrum of its circular
+ * convolution, H[m] X[m] with H[m] = sum_k c_k e^(+j 2 pi m (k - h) / N), plus the spectrum of its edge
+ * correction (the first and last h outputs, where mode='interp' fits a polynomial instead of wrapping:
+ * 2h samples, so a short sum); the periodic Hann window, whose DFT has three taps, becomes
+ * P[m] = Y[m]/2 - (Y[m-1] + Y[m+1])/4. So the time-domain passes over all N samples reduce to one (DC
+ * removal, written straight into the FFT's bit-reversed input order). The tests compare with the
+ * time-domain NumPy/SciPy chain (firmware/tests/fgref.py).
  *
  * Float32 arithmetic (the R4F's VFPv3-D16 does it in hardware; see firmware/README.md for why not
  * fixed point). Saturation: bit c of the mask is set when a sample component of channel c reaches
@@ -47,15 +56,16 @@ typedef struct {
 } rangeproc_config;
 
 #define RANGEPROC_TABLE_BYTES(n, sg_window) \
-    (FFT_CF32_MEM_BYTES(n) + SG_FILTER_MEM_BYTES(sg_window) + (size_t)(n) * sizeof(float))
+    (FFT_CF32_MEM_BYTES(n) + SG_FILTER_MEM_BYTES(sg_window) + (RANGEPROC_MAX_BINS + 2u) * sizeof(fg_cf32))
 #define RANGEPROC_FRAME_BYTES(n, tx, rx) ((size_t)(n) * (size_t)(tx) * (size_t)(rx) * 2u * sizeof(int32_t))
-#define RANGEPROC_WORK_BYTES(n) (2u * (size_t)(n) * sizeof(fg_cf32))
+#define RANGEPROC_WORK_BYTES(n) \
+    (((size_t)(n) + 2u * SG_MAX_WINDOW + SG_MAX_WINDOW + RANGEPROC_MAX_BINS + 2u) * sizeof(fg_cf32))
 
 typedef struct {
     rangeproc_config cfg;
     fft_instance_cf32 fft;
     sg_filter_instance_f32 sg;
-    const float *window;        /**< [N] */
+    const fg_cf32 *sg_response; /**< [M + 2]: H[m] of the S-G filter at m = b0 - 1 .. b0 + M */
 } rangeproc_instance;
 
 /** Accumulation state of one frame (the caller's int32 buffer). */

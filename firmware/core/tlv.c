@@ -54,17 +54,18 @@ int tlv_block_exponent(const fg_cf32 *v, size_t count)
     return e;
 }
 
-static int16_t quant(float v, int e)
+/* v * 2^-e in float (exact: a power-of-two scale; ``scale`` = 2^-e, 0 when it is not a normal float),
+ * rounded half away from zero in float as NumPy does it (np.sign(v) * np.floor(np.abs(v) + 0.5) on
+ * float32), then clipped. For a >= 0, truncating a + 0.5 is its floor. */
+static int16_t quant(float v, int e, float scale)
 {
-    /* v * 2^-e in float (exact: a power-of-two scale), rounded half away from zero in float as
-     * NumPy does it (np.sign(v) * np.floor(np.abs(v) + 0.5) on float32), then clipped */
-    const float s = ldexpf(v, -e);
-    const float r = floorf(fabsf(s) + 0.5f);
-    float q = s < 0.0f ? -r : r;
-    if (q > 32767.0f)
-        q = 32767.0f;
-    if (q < -32768.0f)
-        q = -32768.0f;
+    const float s = scale != 0.0f ? v * scale : ldexpf(v, -e);
+    const float a = (s < 0.0f ? -s : s) + 0.5f;
+    int32_t q = a < 32768.0f ? (int32_t)a : 32768;
+    if (s < 0.0f)
+        q = -q;
+    if (q > 32767)
+        q = 32767;
     return (int16_t)q;
 }
 
@@ -105,10 +106,13 @@ fg_status tlv_pack_frame(const tlv_frame_info *fi, uint8_t *out, size_t cap, siz
     out[pos + 6] = (uint8_t)fi->saturation_mask;
     out[pos + 7] = 0;
     pos += TLV_PROFILES_FIXED_BYTES;
-    for (i = 0; i < count; i++) {
-        put16(out + pos, (uint16_t)quant(fi->profiles[i].re, e));
-        put16(out + pos + 2, (uint16_t)quant(fi->profiles[i].im, e));
-        pos += 4;
+    {
+        const float scale = (e > -126 && e < 126) ? ldexpf(1.0f, -e) : 0.0f;
+        for (i = 0; i < count; i++) {
+            put16(out + pos, (uint16_t)quant(fi->profiles[i].re, e, scale));
+            put16(out + pos + 2, (uint16_t)quant(fi->profiles[i].im, e, scale));
+            pos += 4;
+        }
     }
     put32(out + pos, TLV_TYPE_TIMING);
     put32(out + pos + 4, (uint32_t)tim_len);

@@ -137,8 +137,17 @@ static void sg_coeff_file(const char *file, double tol, const char *label)
         fg_sb_puts(&sb, label);
         fg_sb_int(&sb, rows);
         fg_sb_puts(&sb, " rows, max abs error ");
-        fg_sb_fixed(&sb, worst * 1e15, 2);
-        fg_sb_puts(&sb, "e-15");
+        {   /* d.dd e-x */
+            int ex = 0;
+            double m = worst;
+            while (m != 0.0 && m < 1.0 && ex < 30) {
+                m *= 10.0;
+                ex++;
+            }
+            fg_sb_fixed(&sb, m, 2);
+            fg_sb_puts(&sb, "e-");
+            fg_sb_int(&sb, ex);
+        }
         t_note(msg);
     }
 }
