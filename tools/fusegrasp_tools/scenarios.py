@@ -62,8 +62,9 @@ def empty_scene() -> Scene:
     return Scene()
 
 
-def random_bowl_placement(rng: np.random.Generator, cfg: Config, margin_m: float = 0.01):
-    """Centres of the two bowls, inside the aperture's footprint and not overlapping."""
+def random_bowl_placement(rng: np.random.Generator, cfg: Config, margin_m: float = 0.04):
+    """Centres of the two bowls inside the aperture's footprint, their rims ``margin_m`` apart along x
+    (so each bowl's profile along the scan direction is its own)."""
     d = derive(cfg)
     lx, ly = d.aperture_size_m
     cx, cy = cfg.scan.centre_xy_m
@@ -72,6 +73,6 @@ def random_bowl_placement(rng: np.random.Generator, cfg: Config, margin_m: float
     for _ in range(1000):
         p1 = rng.uniform([cx - hx, cy - hy], [cx + hx, cy + hy])
         p2 = rng.uniform([cx - hx, cy - hy], [cx + hx, cy + hy])
-        if np.hypot(*(p1 - p2)) > r1 + r2 + margin_m:
+        if abs(p1[0] - p2[0]) > r1 + r2 + margin_m:
             return p1, p2
     raise RuntimeError("no non-overlapping placement found")

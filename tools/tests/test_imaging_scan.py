@@ -1,0 +1,206 @@
+"""Imaging from simulated sessions, through the whole host pipeline (issue "host radar imaging",
+items 2–4 and 6): calibration, bowl diameters, arm noise and latency, bad sessions.
+
+Every scan is simulated, written as an MCAP session and read back, so the wire format, sessions,
+clock model, sync, calibration and RMA are all in the loop. Figures go to out/test-figures/.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fusegrasp.config import derive
+from fusegrasp.figures import save_cdf, save_image_grid
+from fusegrasp.radar.calibrate_scan import calibrate_session
+from fusegrasp.radar.imaging import form_aperture, image_from_aperture, image_session
+from fusegrasp.radar.metrics import image_entropy, mainlobe_width, pslr_db
+from fusegrasp.session import SessionError, SessionWriter, open_session
+from fusegrasp.sync import radar_frames_from_session, pose_track_from_session, synchronise
+from fusegrasp_tools.measure import bowl_diameter_m
+from fusegrasp_tools.scenarios import (GLASS_BOWL, PLASTIC_BOWL, REFLECTOR, Rig, bowls_scene, calibration_scene,
+                                       empty_scene, random_bowl_placement)
+
+FIG = Path(__file__).resolve().parents[2] / "out" / "test-figures"
+ROI = 0.03   # half-size of the window (m) around a point target where image metrics are taken
+
+
+def _crop(img, centre, half=ROI):
+    sx = (img.x_m > centre[0] - half) & (img.x_m < centre[0] + half)
+    sy = (img.y_m > centre[1] - half) & (img.y_m < centre[1] + half)
+    return img.image[np.ix_(sy, sx)], img.x_m[sx], img.y_m[sy]
+
+
+def _reflector_image(session, calibration=None, latency_s=0.0):
+    """Image focused at the reflector's own height (it stands 5 cm above the table plane)."""
+    frames, arm = radar_frames_from_session(session), pose_track_from_session(session)
+    ap = form_aperture(frames, arm, session.config, latency_s=latency_s, calibration=calibration)
+    ap = dataclasses.replace(ap, z0_m=ap.z0_m - REFLECTOR.position_m[2])
+    return image_from_aperture(ap, pad_to=None)
+
+
+def _point_metrics(img, centre):
+    a, x, y = _crop(img, centre)
+    wx, wy = mainlobe_width(a, x, y)
+    return {"width_x_mm": wx * 1e3, "width_y_mm": wy * 1e3, "entropy": image_entropy(a),
+            "pslr_x_db": pslr_db(a)[0]}
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return Rig.make(11)
+
+
+@pytest.fixture(scope="module")
+def reflector_session(rig, tmp_path_factory):
+    """The calibration reflector on a stand over an absorber (no table): full default raster."""
+    return open_session(rig.scan(calibration_scene(table=False), tmp_path_factory.mktemp("cal") / "cal.mcap", 1,
+                                 workers=2))
+
+
+@pytest.fixture(scope="module")
+def calibration(reflector_session):
+    return calibrate_session(reflector_session)
+
+
+# ------------------------------------------------------------------------------------ item 2
+def test_calibration_focuses_the_reflector(reflector_session, calibration, rig):
+    truth = np.asarray(REFLECTOR.position_m)
+    raw = _reflector_image(reflector_session)
+    fixed = _reflector_image(reflector_session, calibration.params, calibration.latency.latency_s)
+    before, after = _point_metrics(raw, truth), _point_metrics(fixed, truth)
+    print(f"\nreflector image before calibration: {before}\nafter calibration:  {after}")
+    assert after["entropy"] < before["entropy"] - 0.2
+    assert after["width_x_mm"] < before["width_x_mm"]
+    # after calibration the mainlobe is the theoretical one, 0.886 λ z / (2 L), at the reflector's depth
+    d = derive(rig.cfg)
+    depth = d.cfg.scan.z0_m - truth[2]
+    for axis, length in (("x", d.aperture_size_m[0]), ("y", d.aperture_size_m[1])):
+        theory_mm = 0.886 * d.wavelength_m * depth / (2 * length) * 1e3
+        assert after[f"width_{axis}_mm"] == pytest.approx(theory_mm, rel=0.15)
+    # (before it, channel phase errors split the y mainlobe into ghosts: its -3 dB core can look narrow)
+    err = np.linalg.norm(np.asarray(calibration.params.target_m) - truth)
+    print(f"triangulated target {np.round(np.asarray(calibration.params.target_m) * 1e3, 3)} mm, error {err * 1e3:.3f} mm "
+          f"(arm noise {rig.errors.position_noise_std_m * 1e3:.1f} mm)")
+    assert err < 1e-3
+    # the recovered channel gains match the injected ones (up to the common reference channel)
+    g_true = np.asarray(rig.errors.gains(8)) * np.exp(2j * np.pi * calibration.params.ref_freq_hz * rig.errors.delays_s(8))
+    g_true = g_true / g_true[0]
+    assert np.max(np.abs(np.angle(calibration.params.gains / g_true))) < np.radians(5)
+    save_image_grid([raw, fixed], ["before calibration", "after calibration"], FIG / "calibration_reflector.png",
+                    extent_m=(-0.04, 0.04, -0.04, 0.04), suptitle="corner reflector, 8 channels with sub-bin delays")
+
+
+def test_latency_is_estimated_and_removed(calibration, rig, reflector_session):
+    true = rig.errors.clocks.radar_arm_latency_s
+    est = calibration.latency.latency_s
+    print(f"\ninjected radar-arm latency {true * 1e3:.3f} ms, estimated {est * 1e3:.3f} ms")
+    assert abs(est - true) < 0.2e-3
+    # removing it puts the chirps where they truly were
+    scan = synchronise(radar_frames_from_session(reflector_session), pose_track_from_session(reflector_session),
+                       rig.cfg, latency_s=est)
+    truth = reflector_session.truth["frames"]
+    t_true = dict(zip(truth["frame_number"], np.asarray(truth["radar_xyz_m"])))
+    err = np.array([np.linalg.norm(scan.chirp_xyz_m[i] - t_true[f]) for i, f in enumerate(scan.frames.frame_number)
+                    if f in t_true])
+    assert np.sqrt(np.mean(err ** 2)) < rig.errors.position_noise_std_m * 2.5
+
+
+# ------------------------------------------------------------------------------------ item 3
+N_PLACEMENTS = 20
+
+
+@pytest.fixture(scope="module")
+def bowl_raster(rig):
+    """A narrower raster (121 x 4 passes) keeps 20 two-bowl scans affordable; x resolution 5.9 mm."""
+    return Rig(rig.cfg.replace(scan={"nx": 121, "passes": 4}), rig.errors)
+
+
+def test_bowl_diameters_over_random_placements(bowl_raster, calibration, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("bowls")
+    d = derive(bowl_raster.cfg)
+    empty = open_session(bowl_raster.scan(empty_scene(), tmp / "empty.mcap", 100, workers=2))
+    rng = np.random.default_rng(2026)
+    errs = {"plastic, calibrated": [], "glass, calibrated": [], "plastic, uncalibrated": [], "glass, uncalibrated": []}
+    for i in range(N_PLACEMENTS):
+        p_xy, g_xy = random_bowl_placement(rng, bowl_raster.cfg)
+        s = open_session(bowl_raster.scan(bowls_scene(p_xy, g_xy), tmp / f"b{i}.mcap", 200 + i, workers=2))
+        cal = image_session(s, calibration=calibration.params, background=empty).cancelled
+        unc = image_session(s, background=empty, latency_s=0.0).cancelled
+        for tag, img in (("calibrated", cal), ("uncalibrated", unc)):
+            for name, xy, spec in (("plastic", p_xy, PLASTIC_BOWL), ("glass", g_xy, GLASS_BOWL)):
+                try:
+                    dia = bowl_diameter_m(img, xy, spec["radius_m"], d)
+                    errs[f"{name}, {tag}"].append(abs(dia - 2 * spec["radius_m"]))
+                except ValueError:
+                    errs[f"{name}, {tag}"].append(np.inf)   # not measurable counts as a failure
+        if i == 0:
+            save_image_grid([unc, cal], ["uncalibrated", "calibrated"], FIG / "bowls_placement0.png",
+                            extent_m=(-0.2, 0.2, -0.2, 0.2), suptitle="PP 12 cm and glass 10 cm bowls, empty table subtracted")
+    med = {k: float(np.median(v)) for k, v in errs.items()}
+    print("\nmedian |diameter error| (cm): " + ", ".join(f"{k} {v * 100:.2f}" for k, v in med.items()))
+    (FIG / "bowl_diameters.json").write_text(json.dumps({k: [float(x) for x in v] for k, v in errs.items()}))
+    save_cdf({k: np.minimum(np.asarray(v), 0.1) * 100 for k, v in errs.items()}, FIG / "bowl_diameter_cdf.png",
+             "|diameter error| (cm)", f"{N_PLACEMENTS} random placements")
+    assert med["plastic, calibrated"] < 0.01 and med["glass, calibrated"] < 0.01
+    assert med["plastic, uncalibrated"] > med["plastic, calibrated"]
+    assert med["glass, uncalibrated"] > med["glass, calibrated"]
+
+
+# ------------------------------------------------------------------------------------ item 4
+NOISE_LEVELS_M = (0.1e-3, 0.5e-3, 1.0e-3)
+N_SEEDS = 10
+
+
+def test_image_quality_degrades_with_arm_noise(rig, calibration, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("noise")
+    truth = np.asarray(REFLECTOR.position_m)
+    rows, examples = {}, []
+    for level in NOISE_LEVELS_M:
+        r = rig.with_noise(level)
+        m = []
+        for seed in range(N_SEEDS):
+            s = open_session(r.scan(calibration_scene(table=False), tmp / f"n{level}_{seed}.mcap", 300 + seed, workers=2))
+            img = _reflector_image(s, calibration.params, calibration.latency.latency_s)
+            a, x, y = _crop(img, truth)
+            m.append((image_entropy(a), float(np.abs(a).max() / np.sqrt(np.mean(np.abs(img.image) ** 2)))))
+            if seed == 0:
+                examples.append(img)
+        rows[level] = np.mean(m, axis=0)
+    print("\narm noise (mm): mean entropy, peak-to-rms")
+    for level, (ent, p2r) in rows.items():
+        print(f"  {level * 1e3:.1f}: {ent:.3f}, {p2r:.1f}")
+    ents = [rows[lv][0] for lv in NOISE_LEVELS_M]
+    p2rs = [rows[lv][1] for lv in NOISE_LEVELS_M]
+    assert ents[0] < ents[1] < ents[2]
+    assert p2rs[0] > p2rs[1] > p2rs[2]
+    save_image_grid(examples, [f"arm noise {lv * 1e3:.1f} mm" for lv in NOISE_LEVELS_M], FIG / "arm_noise.png",
+                    extent_m=(-0.04, 0.04, -0.04, 0.04), suptitle="reflector image vs arm precision")
+
+
+# ------------------------------------------------------------------------------------ item 6
+def test_bad_sessions_are_clear_errors(rig, tmp_path, reflector_session):
+    with SessionWriter(tmp_path / "radar_only.mcap", rig.cfg) as w:
+        for m in reflector_session.radar_messages()[:50]:
+            w.write_radar_frame(m.data, m.host_time_s, m.device_time_s)
+    with pytest.raises(SessionError, match=r"no /arm/pose stream"):
+        image_session(open_session(tmp_path / "radar_only.mcap"))
+    # the arm's clock span does not overlap the radar's
+    poses = reflector_session.poses()
+    with SessionWriter(tmp_path / "disjoint.mcap", rig.cfg) as w:
+        for m in reflector_session.radar_messages()[:200]:
+            w.write_radar_frame(m.data, m.host_time_s, m.device_time_s)
+        for p in poses[:100]:
+            w.write_pose(int(p["seq"]), float(p["arm_time_s"]), float(p["host_time_s"]) + 3600.0, p["xyz_m"])
+    with pytest.raises(SessionError, match=r"do not overlap"):
+        image_session(open_session(tmp_path / "disjoint.mcap"))
+    # frames with garbage only
+    with SessionWriter(tmp_path / "garbage.mcap", rig.cfg) as w:
+        w.write_radar_frame(b"\x00" * 700, 0.0, 0.0)
+        for p in poses[:100]:
+            w.write_pose(int(p["seq"]), float(p["arm_time_s"]), float(p["host_time_s"]), p["xyz_m"])
+    with pytest.raises(SessionError, match=r"none of its 1 radar messages holds a valid frame"):
+        image_session(open_session(tmp_path / "garbage.mcap"))
