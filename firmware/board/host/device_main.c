@@ -35,6 +35,7 @@ typedef struct {
     uint32_t baud;
     int line_rate;
     uint64_t wire_free_ns;          /* when the emulated UART finishes the bytes it holds */
+    uint64_t frame_ns;              /* scheduled start of the frame being sent (the device's time) */
     uint8_t *txq;
     size_t txq_len;
     host_adc_reader rd;
@@ -108,7 +109,9 @@ static void flush_txq(dev_t_ *d)
 static int d_data(void *ctx, const uint8_t *p, size_t n)
 {
     dev_t_ *d = (dev_t_ *)ctx;
-    const uint64_t t = now_ns();
+    /* the wire is modelled on the device's own time line (frames at their scheduled starts), so a host
+     * that is late running this loop does not make frames collide that would not on the radar */
+    const uint64_t t = d->frame_ns ? d->frame_ns : now_ns();
     if (d->line_rate) {
         if (t < d->wire_free_ns)
             return -1;   /* the previous frame is still on the wire */
@@ -302,7 +305,7 @@ int main(int argc, char **argv)
         }
         flush_txq(&d);
         fg_app_idle(&app);
-        /* frames due: one per period; if we fell behind by whole periods, those frames are lost */
+        /* frames due: one per period */
         for (k = 0; d.adc_on && !d.adc_eof && fg_app_running(&app) && now_ns() >= d.next_ns && k < 4; k++) {
             const uint32_t start = (uint32_t)ns_to_ticks(&d, d.next_ns);
             int got = host_adc_next(&d.rd, fg_app_layout(&app), d.loop);
@@ -313,11 +316,14 @@ int main(int argc, char **argv)
                     g_stop = 1;
                 break;
             }
+            d.frame_ns = d.next_ns;
             fg_app_adc_frame(&app, d.rd.buf, FG_IQ_I_FIRST, start);
+            d.frame_ns = 0;
             d.next_ns += d.period_ns;
             if (now_ns() > d.next_ns + 2 * d.period_ns) {
+                /* this host fell behind by whole periods: the recording goes on where it was, the
+                 * device clock skips ahead (the frames' start ticks show the gap) */
                 const uint64_t behind = (now_ns() - d.next_ns) / d.period_ns;
-                fg_app_adc_lost(&app, (uint32_t)behind);
                 d.next_ns += behind * d.period_ns;
             }
         }
