@@ -60,12 +60,23 @@ def form_aperture(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s
 
 
 def image_from_aperture(ap: Aperture, *, pad_to: tuple[int, int] | None = DEFAULT_PAD,
-                        window: str | None = None) -> RadarImage:
+                        window: str | None = None, heights_m=None) -> RadarImage:
+    """RMA image at the table plane; with ``heights_m`` (above the table) the maximum-intensity
+    projection of a z-stack, which keeps objects' rims sharp (a rim h above the table is blurred by
+    about ±h·L/(2 z0) in the table-plane image)."""
     from .sar import image_coordinates, rma
 
-    img = rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m, pad_to=pad_to, window=window)
+    info = {"fill_ratio": ap.fill_ratio, "rms_offset_m": ap.rms_offset_m.tolist()}
+    if heights_m is None:
+        img = rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m, pad_to=pad_to, window=window)
+    else:
+        depths = ap.z0_m - np.asarray(heights_m, float)
+        stack = rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m, pad_to=pad_to, window=window, z_planes=depths)
+        best = np.argmax(np.abs(stack), axis=0)
+        img = np.take_along_axis(stack, best[None], axis=0)[0]
+        info["heights_m"] = list(map(float, heights_m))
     x, y = image_coordinates(ap.x_m, ap.y_m, img.shape)
-    return RadarImage(img, x, y, ap.z0_m, {"fill_ratio": ap.fill_ratio, "rms_offset_m": ap.rms_offset_m.tolist()})
+    return RadarImage(img, x, y, ap.z0_m, info)
 
 
 def image_from_frames(frames: RadarFrames, arm: PoseTrack, cfg: Config, **kw) -> RadarImage:
@@ -86,7 +97,7 @@ class SessionImages:
 
 def image_session(session: Session, *, calibration=None, background: Session | None = None,
                   latency_s: float | None = None, pad_to: tuple[int, int] | None = DEFAULT_PAD,
-                  method: str = "interp") -> SessionImages:
+                  method: str = "interp", heights_m=None) -> SessionImages:
     """Raw, calibrated and background-cancelled images of a scan session.
 
     ``latency_s`` None takes the calibration's estimate (0 without calibration). The background is a
@@ -100,13 +111,13 @@ def image_session(session: Session, *, calibration=None, background: Session | N
     if latency_s is None:
         latency_s = float(getattr(calibration, "diagnostics", {}).get("latency_s", 0.0)) if calibration else 0.0
     raw_ap = form_aperture(frames, arm, cfg, latency_s=latency_s, method=method)
-    out = SessionImages(image_from_aperture(raw_ap, pad_to=pad_to))
+    out = SessionImages(image_from_aperture(raw_ap, pad_to=pad_to, heights_m=heights_m))
     if calibration is None and background is None:
         return out
     cal_ap = form_aperture(frames, arm, cfg, latency_s=latency_s, calibration=calibration, method=method) \
         if calibration is not None else raw_ap
     if calibration is not None:
-        out.calibrated = image_from_aperture(cal_ap, pad_to=pad_to)
+        out.calibrated = image_from_aperture(cal_ap, pad_to=pad_to, heights_m=heights_m)
     if background is not None:
         bcfg = background.config
         bg_ap = form_aperture(radar_frames_from_session(background), pose_track_from_session(background), bcfg,
@@ -116,5 +127,5 @@ def image_session(session: Session, *, calibration=None, background: Session | N
                              f"{session.path} {cal_ap.data.shape}: they must use the same raster")
         cancelled = Aperture(subtract_background(cal_ap.data, bg_ap.data), cal_ap.x_m, cal_ap.y_m, cal_ap.freqs_hz,
                              cal_ap.z0_m, cal_ap.filled & bg_ap.filled, cal_ap.rms_offset_m)
-        out.cancelled = image_from_aperture(cancelled, pad_to=pad_to)
+        out.cancelled = image_from_aperture(cancelled, pad_to=pad_to, heights_m=heights_m)
     return out
