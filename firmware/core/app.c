@@ -253,8 +253,6 @@ fg_status fg_app_adc_frame(fg_app *app, const int16_t *frame, fg_iq_order order,
     return fg_app_adc_frame_end(app, start_ticks32);
 }
 
-void fg_app_adc_lost(fg_app *app, uint32_t frames) { app->stats.frames_dropped_overrun += frames; }
-
 void fg_app_idle(fg_app *app)
 {
     if (app->port->ticks32)

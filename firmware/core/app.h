@@ -76,8 +76,6 @@ fg_status fg_app_adc_chirp(fg_app *app, uint32_t k, const int16_t *samples, fg_i
 fg_status fg_app_adc_frame_end(fg_app *app, uint32_t start_ticks32);
 /** A whole frame at once (chirps_per_frame chirps, contiguous): chirps then frame end. */
 fg_status fg_app_adc_frame(fg_app *app, const int16_t *frame, fg_iq_order order, uint32_t start_ticks32);
-/** The source lost frames (ADC overrun): counted. */
-void fg_app_adc_lost(fg_app *app, uint32_t frames);
 void fg_app_idle(fg_app *app);
 const fg_app_stats *fg_app_get_stats(const fg_app *app);
 

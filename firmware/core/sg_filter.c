@@ -88,15 +88,10 @@ fg_status sg_filter_init_f32(sg_filter_instance_f32 *s, uint32_t window, uint32_
     return FG_OK;
 }
 
-static inline void put(fg_cf32 *y, uint32_t n, float re, float im, const float *gain, const uint16_t *perm)
+static inline void put(fg_cf32 *y, uint32_t n, float re, float im)
 {
-    const uint32_t d = perm ? perm[n] : n;
-    if (gain) {
-        re *= gain[n];
-        im *= gain[n];
-    }
-    y[d].re = re;
-    y[d].im = im;
+    y[n].re = re;
+    y[n].im = im;
 }
 
 static inline void dot(const float *c, const fg_cf32 *x, uint32_t w, float *re, float *im)
@@ -111,29 +106,28 @@ static inline void dot(const float *c, const fg_cf32 *x, uint32_t w, float *re, 
     *im = ai;
 }
 
-void sg_filter_cf32(const sg_filter_instance_f32 *s, const fg_cf32 *x, fg_cf32 *y, uint32_t n,
-                    const float *gain, const uint16_t *perm)
+void sg_filter_cf32(const sg_filter_instance_f32 *s, const fg_cf32 *x, fg_cf32 *y, uint32_t n)
 {
     uint32_t i;
     float re, im;
     if (s->window == 0) {
         for (i = 0; i < n; i++)
-            put(y, i, x[i].re, x[i].im, gain, perm);
+            put(y, i, x[i].re, x[i].im);
         return;
     }
     {
         const uint32_t w = s->window, h = s->half;
         for (i = 0; i < h; i++) {
             dot(s->edges + i * w, x, w, &re, &im);
-            put(y, i, re, im, gain, perm);
+            put(y, i, re, im);
         }
         for (i = h; i + h < n; i++) {
             dot(s->centre, x + i - h, w, &re, &im);
-            put(y, i, re, im, gain, perm);
+            put(y, i, re, im);
         }
         for (i = 0; i < h; i++) {
             dot(s->edges + (h + i) * w, x + n - w, w, &re, &im);
-            put(y, n - h + i, re, im, gain, perm);
+            put(y, n - h + i, re, im);
         }
     }
 }

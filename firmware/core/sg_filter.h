@@ -33,10 +33,8 @@ fg_status sg_coeffs_f64(uint32_t window, uint32_t order, uint32_t pos, double *o
 fg_status sg_filter_init_f32(sg_filter_instance_f32 *s, uint32_t window, uint32_t order, void *mem,
                              size_t mem_bytes);
 
-/** y = S-G(x), n samples (n >= window when on). ``x`` and ``y`` must not overlap. When ``gain`` is not
- *  NULL each output is multiplied by gain[n] (the range window, fused here to save a pass) and output
- *  sample n is written to y[perm[n]] when ``perm`` is not NULL (the FFT's bit-reversed order). */
-void sg_filter_cf32(const sg_filter_instance_f32 *s, const fg_cf32 *x, fg_cf32 *y, uint32_t n,
-                    const float *gain, const uint16_t *perm);
+/** y = S-G(x) in the time domain, n samples (n >= window when on); ``x`` and ``y`` must not overlap.
+ *  (rangeproc applies the same filter in the frequency domain from the instance's tables.) */
+void sg_filter_cf32(const sg_filter_instance_f32 *s, const fg_cf32 *x, fg_cf32 *y, uint32_t n);
 
 #endif /* SG_FILTER_H */

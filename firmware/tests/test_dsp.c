@@ -177,7 +177,7 @@ static void sg_filter_vectors(void)
         set_guard(mem.b + SG_FILTER_MEM_BYTES(cases[i][0]));
         set_guard(&y[256]);
         T_CHECK(sg_filter_init_f32(&s, cases[i][0], cases[i][1], mem.b, SG_FILTER_MEM_BYTES(cases[i][0])) == FG_OK);
-        sg_filter_cf32(&s, g_in, y, 256, NULL, NULL);
+        sg_filter_cf32(&s, g_in, y, 256);
         snr = t_snr_db(y, g_ref, 256);
         T_GE(snr, 120.0);
         T_CHECK(guard_ok(mem.b + SG_FILTER_MEM_BYTES(cases[i][0])));

@@ -75,20 +75,15 @@ static void q_adc_stop(void *ctx) { ((qemu_ctx *)ctx)->on = 0; }
 static const fg_board_port k_port = {"qemu", "00.00.00.00", &g_q, QEMU_TICK_RATE_HZ, q_ticks, q_cli, q_data,
                                      q_baud, q_adc_start, q_adc_stop};
 
-static long read_full(int fd, void *buf, size_t n)
-{
-    return sh_read(fd, buf, n);
-}
-
 static void next_frame(qemu_ctx *q)
 {
     const fg_adc_layout *l = fg_app_layout(&g_app);
     const size_t bytes = ADC_FRAME_BYTES(l->chirps_per_frame, l->num_rx, l->num_samples);
-    long got = read_full(q->fd, g_adc.s, bytes);
+    long got = sh_read(q->fd, g_adc.s, bytes);
     if (got != (long)bytes && q->loop && q->frames > 0) {
         sh_close(q->fd);
         q->fd = sh_open(g_adc_path, 1);
-        got = q->fd >= 0 ? read_full(q->fd, g_adc.s, bytes) : -1;
+        got = q->fd >= 0 ? sh_read(q->fd, g_adc.s, bytes) : -1;
     }
     if (got != (long)bytes) {
         q->eof = 1;
