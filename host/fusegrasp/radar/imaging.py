@@ -41,16 +41,32 @@ class RadarImage:
         return float(self.x_m[1] - self.x_m[0]), float(self.y_m[1] - self.y_m[0])
 
 
+def firmware_applies_gains(session: Session) -> bool:
+    """Whether the radar was sent a non-identity ``compRangeBiasAndRxChanPhase`` (then the streamed
+    bins already carry the channel gains, and the host applies only delays and the range bias)."""
+    text = session.ti_cfg
+    if not text:
+        return False
+    from ..config import parse_cfg
+
+    comp = parse_cfg(text, base=session.config, source=f"{session.path}:/config/cfg").comp
+    return not np.allclose(comp.gains, 1.0, atol=1e-4)
+
+
 def form_aperture(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
-                  calibration=None, method: str = "interp") -> Aperture:
-    """Synchronise, rebuild k samples, calibrate (if given), convert to monostatic and grid."""
+                  calibration=None, method: str = "interp", gains_on_chip: bool = False) -> Aperture:
+    """Synchronise, rebuild k samples, calibrate (if given), convert to monostatic and grid.
+
+    ``gains_on_chip``: the firmware already multiplied the channel gains in (``firmware_applies_gains``);
+    per-channel delays and the range bias are always the host's (firmware/docs/cli.md).
+    """
     from .calibration import apply_calibration
 
     scan = synchronise(frames, arm, cfg, latency_s=latency_s, method=method)
     s, freqs = wavenumber_samples(scan.frames, cfg)
     tx, rx = channel_positions(scan, cfg)
     if calibration is not None:
-        s = apply_calibration(s, calibration, freqs, channel_axis=1)
+        s = apply_calibration(s, calibration, freqs, channel_axis=1, gains=not gains_on_chip)
     mono, centres = to_monostatic(s, tx, rx, freqs)
     ap = grid_aperture(mono, centres, freqs, cfg)
     if ap.fill_ratio < 0.9:
@@ -114,14 +130,15 @@ def image_session(session: Session, *, calibration=None, background: Session | N
     out = SessionImages(image_from_aperture(raw_ap, pad_to=pad_to, heights_m=heights_m))
     if calibration is None and background is None:
         return out
-    cal_ap = form_aperture(frames, arm, cfg, latency_s=latency_s, calibration=calibration, method=method) \
-        if calibration is not None else raw_ap
+    cal_ap = form_aperture(frames, arm, cfg, latency_s=latency_s, calibration=calibration, method=method,
+                           gains_on_chip=firmware_applies_gains(session)) if calibration is not None else raw_ap
     if calibration is not None:
         out.calibrated = image_from_aperture(cal_ap, pad_to=pad_to, heights_m=heights_m)
     if background is not None:
         bcfg = background.config
         bg_ap = form_aperture(radar_frames_from_session(background), pose_track_from_session(background), bcfg,
-                              latency_s=latency_s, calibration=calibration, method=method)
+                              latency_s=latency_s, calibration=calibration, method=method,
+                              gains_on_chip=firmware_applies_gains(background))
         if bg_ap.data.shape != cal_ap.data.shape:
             raise ValueError(f"background scan {background.path} has aperture {bg_ap.data.shape}, the scan "
                              f"{session.path} {cal_ap.data.shape}: they must use the same raster")
