@@ -12,47 +12,41 @@ static void put_line(const char *a, const char *b)
     tp_puts("\n");
 }
 
+static void fail_line(const char *file, int line, const char *what, const double *value, double limit)
+{
+    char tmp[512];
+    fg_strbuf sb;
+    g_t->failures++;
+    fg_sb_init(&sb, tmp, sizeof tmp);
+    fg_sb_puts(&sb, file);
+    fg_sb_putc(&sb, ':');
+    fg_sb_int(&sb, line);
+    fg_sb_puts(&sb, ": FAIL [");
+    fg_sb_puts(&sb, g_t->current ? g_t->current : "?");
+    fg_sb_puts(&sb, "] ");
+    fg_sb_puts(&sb, what);
+    if (value) {
+        fg_sb_puts(&sb, "  (got ");
+        fg_sb_num(&sb, *value, 10);
+        fg_sb_puts(&sb, ", limit ");
+        fg_sb_num(&sb, limit, 10);
+        fg_sb_puts(&sb, ")");
+    }
+    put_line(tmp, "");
+}
+
 void t_check(bool ok, const char *file, int line, const char *what)
 {
     g_t->checks++;
-    if (!ok) {
-        char tmp[512];
-        fg_strbuf sb;
-        g_t->failures++;
-        fg_sb_init(&sb, tmp, sizeof tmp);
-        fg_sb_puts(&sb, file);
-        fg_sb_putc(&sb, ':');
-        fg_sb_int(&sb, line);
-        fg_sb_puts(&sb, ": FAIL [");
-        fg_sb_puts(&sb, g_t->current ? g_t->current : "?");
-        fg_sb_puts(&sb, "] ");
-        fg_sb_puts(&sb, what);
-        put_line(tmp, "");
-    }
+    if (!ok)
+        fail_line(file, line, what, NULL, 0.0);
 }
 
 void t_checkf(bool ok, const char *file, int line, const char *what, double value, double limit)
 {
     g_t->checks++;
-    if (!ok) {
-        char tmp[512];
-        fg_strbuf sb;
-        g_t->failures++;
-        fg_sb_init(&sb, tmp, sizeof tmp);
-        fg_sb_puts(&sb, file);
-        fg_sb_putc(&sb, ':');
-        fg_sb_int(&sb, line);
-        fg_sb_puts(&sb, ": FAIL [");
-        fg_sb_puts(&sb, g_t->current ? g_t->current : "?");
-        fg_sb_puts(&sb, "] ");
-        fg_sb_puts(&sb, what);
-        fg_sb_puts(&sb, "  (got ");
-        fg_sb_num(&sb, value, 10);
-        fg_sb_puts(&sb, ", limit ");
-        fg_sb_num(&sb, limit, 10);
-        fg_sb_puts(&sb, ")");
-        put_line(tmp, "");
-    }
+    if (!ok)
+        fail_line(file, line, what, &value, limit);
 }
 
 void t_eq_int(const char *file, int line, const char *what, long long a, long long b)

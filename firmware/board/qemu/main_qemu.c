@@ -99,21 +99,9 @@ static void next_frame(qemu_ctx *q)
 
 static void parse_cmdline(qemu_ctx *q)
 {
-    char *tok[16], *p = g_cmdline;
-    int n = 0, i;
-    if (sh_get_cmdline(g_cmdline, sizeof g_cmdline) != 0)
-        g_cmdline[0] = '\0';
-    while (*p && n < 16) {
-        while (*p == ' ')
-            p++;
-        if (!*p)
-            break;
-        tok[n++] = p;
-        while (*p && *p != ' ')
-            p++;
-        if (*p)
-            *p++ = '\0';
-    }
+    char *tok[16];
+    const int n = sh_cmdline_args(g_cmdline, sizeof g_cmdline, tok, 16);
+    int i;
     for (i = 1; i < n; i++) {   /* tok[0] is the kernel's path */
         if (strcmp(tok[i], "--adc") == 0 && i + 1 < n) {
             strncpy(g_adc_path, tok[++i], sizeof g_adc_path - 1);

@@ -66,6 +66,26 @@ int sh_get_cmdline(char *buf, size_t cap)
     return (int)sh_call(SYS_GET_CMDLINE, a);
 }
 
+int sh_cmdline_args(char *buf, size_t cap, char **argv, int max)
+{
+    char *p = buf;
+    int n = 0;
+    if (sh_get_cmdline(buf, cap) != 0)
+        buf[0] = '\0';
+    while (*p && n < max) {
+        while (*p == ' ')
+            p++;
+        if (!*p)
+            break;
+        argv[n++] = p;
+        while (*p && *p != ' ')
+            p++;
+        if (*p)
+            *p++ = '\0';
+    }
+    return n;
+}
+
 void sh_exit(int code)
 {
     uint32_t a[2];

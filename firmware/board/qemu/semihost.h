@@ -12,6 +12,8 @@ long sh_read(int fd, void *buf, size_t n);          /* bytes read, <0 on failure
 long sh_flen(int fd);
 int sh_close(int fd);
 int sh_get_cmdline(char *buf, size_t cap);          /* 0 ok */
+/** The command line (kernel path, then qemu -append's words) split on spaces into argv; returns argc. */
+int sh_cmdline_args(char *buf, size_t cap, char **argv, int max);
 void sh_exit(int code) __attribute__((noreturn));
 
 /* called by startup.S */

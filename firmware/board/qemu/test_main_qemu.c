@@ -27,24 +27,12 @@ long tp_read_file(const char *path, void *buf, size_t cap)
 int main(void)
 {
     static char cmd[768];
-    char *tok[8], *p = cmd;
-    int n = 0;
+    char *tok[8];
     fg_test_ctx ctx;
+    int n;
     memset(&ctx, 0, sizeof ctx);
     armv7r_pmu_enable();
-    if (sh_get_cmdline(cmd, sizeof cmd) != 0)
-        cmd[0] = '\0';
-    while (*p && n < 8) {
-        while (*p == ' ')
-            p++;
-        if (!*p)
-            break;
-        tok[n++] = p;
-        while (*p && *p != ' ')
-            p++;
-        if (*p)
-            *p++ = '\0';
-    }
+    n = sh_cmdline_args(cmd, sizeof cmd, tok, 8);
     if (n < 3) {
         sh_write0("usage: -append \"VEC_DIR WIRE_DIR [DATA_DIR]\"\n");
         return 2;
