@@ -1,0 +1,16 @@
+"""The arm over CAN: python-can ``Bus`` + the project DBC (docs/can-arm.md), and a simulated arm.
+
+    from fusegrasp.links.arm import open_arm
+    with open_arm("virtual", channel="fusegrasp-arm", config=cfg) as arm:   # or "socketcan", "can0"
+        arm.move_to((0.0, 0.0, 0.4))           # checked against cfg.workspace before anything is sent
+        poses = arm.read_poses(100)
+
+Interfaces are python-can's (``socketcan``, ``virtual``, ``udp_multicast``, ``pcan``, …): python-can's
+own interface table imports the backend lazily, so a missing driver only fails when it is used.
+"""
+from .codec import DBC_PATH, PoseSample, bus_load, load_dbc
+from .link import ArmLink, WorkspaceError, check_target, open_arm, raster_waypoints
+from .sim import SimArm
+
+__all__ = ["DBC_PATH", "PoseSample", "bus_load", "load_dbc", "ArmLink", "WorkspaceError", "check_target", "open_arm",
+           "raster_waypoints", "SimArm"]

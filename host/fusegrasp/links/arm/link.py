@@ -1,0 +1,240 @@
+"""The host side of the arm: pose stream in, motion commands out, every target checked first."""
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+
+import numpy as np
+
+from ..errors import DeviceNotFound, LinkIOError, LinkTimeout, OpenFailed
+from .codec import CMD_EXEC, CMD_TARGET, ERRORS, STATES, STATUS, PoseAssembler, PoseSample, load_dbc
+
+log = logging.getLogger(__name__)
+
+__all__ = ["ArmLink", "WorkspaceError", "check_target", "open_arm", "raster_waypoints"]
+
+
+class WorkspaceError(ValueError):
+    """A motion target outside the configured workspace or limits; nothing was sent."""
+
+
+def check_target(xyz, workspace, *, speed_m_s: float | None = None, accel_m_s2: float | None = None,
+                 label: str = "target") -> None:
+    """Raise :class:`WorkspaceError` naming the pose and the limit it breaks (``cfg.workspace``)."""
+    xyz = tuple(float(v) for v in xyz)
+    if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
+        raise WorkspaceError(f"{label} {xyz} is not a finite (x, y, z) position in metres")
+    desc = f"{label} (x={xyz[0]:.4f}, y={xyz[1]:.4f}, z={xyz[2]:.4f}) m"
+    for v, (lo, hi), name in zip(xyz, (workspace.x_m, workspace.y_m, workspace.z_m), "xyz"):
+        if v < lo:
+            raise WorkspaceError(f"{desc}: {name} = {v:.4f} m is below workspace.{name}_m minimum {lo} m")
+        if v > hi:
+            raise WorkspaceError(f"{desc}: {name} = {v:.4f} m is above workspace.{name}_m maximum {hi} m")
+    if speed_m_s is not None and not (0 < speed_m_s <= workspace.max_speed_m_s):
+        raise WorkspaceError(f"{desc}: speed {speed_m_s} m/s is outside (0, workspace.max_speed_m_s = "
+                             f"{workspace.max_speed_m_s}] m/s")
+    if accel_m_s2 is not None and not (0 < accel_m_s2 <= workspace.max_accel_m_s2):
+        raise WorkspaceError(f"{desc}: acceleration {accel_m_s2} m/s² is outside (0, workspace.max_accel_m_s2 = "
+                             f"{workspace.max_accel_m_s2}] m/s²")
+
+
+def raster_waypoints(cfg) -> list[tuple[tuple[float, float, float], float]]:
+    """The serpentine scan as (target, speed) moves: to each pass's start, then along it at scan speed.
+
+    Pass lines are those of DESIGN.md §3 (``derive(cfg).aperture_x_m`` / ``pass_y_m``), extended by one
+    frame pitch at each end; the moves between passes go at the workspace's speed limit."""
+    from ...config import derive
+
+    d = derive(cfg)
+    x = d.aperture_x_m
+    x0, x1 = float(x[0] - d.dx_m), float(x[-1] + d.dx_m)
+    z = float(cfg.scan.z0_m)
+    fast = float(cfg.workspace.max_speed_m_s)
+    out = []
+    for i, y in enumerate(d.pass_y_m):
+        a, b = (x0, x1) if i % 2 == 0 else (x1, x0)
+        out.append(((a, float(y), z), fast))
+        out.append(((b, float(y), z), float(d.scan_speed_m_s)))
+    return out
+
+
+def _open_bus(interface: str, channel, bitrate: int | None, **kw):
+    import can
+
+    try:
+        args = dict(interface=interface, channel=channel, **kw)
+        if bitrate and interface not in ("virtual", "udp_multicast"):
+            args["bitrate"] = bitrate
+        if interface == "udp_multicast":
+            args.setdefault("fd", False)
+        return can.Bus(**args)
+    except can.CanInterfaceNotImplementedError as exc:
+        raise DeviceNotFound(f"CAN interface {interface!r} is not available ({exc}); python-can interfaces: "
+                             f"socketcan, virtual, udp_multicast, pcan, kvaser, … (check the driver is installed)") from exc
+    except (can.CanInitializationError, OSError) as exc:
+        hint = (f"check `ip link show {channel}` and bring it up: sudo ip link set {channel} up type can bitrate "
+                f"{bitrate or 1000000}" if interface == "socketcan" else "check the adapter is plugged in and free")
+        raise OpenFailed(f"could not open CAN {interface}:{channel}: {exc}; {hint}") from exc
+
+
+class ArmLink:
+    """Pose stream and motion commands over one python-can bus."""
+
+    def __init__(self, bus, *, workspace, name: str = "arm", rate_hz: float = 1000.0, stall_timeout_s: float = 1.0,
+                 keep: int = 200_000, raw_log: bool = False):
+        import can
+
+        self.bus, self.workspace, self.name = bus, workspace, name
+        self.stall_timeout_s = stall_timeout_s
+        self.assembler = PoseAssembler(rate_hz)
+        self.poses: deque[PoseSample] = deque(maxlen=keep)
+        self.raw: deque | None = deque(maxlen=keep * 3) if raw_log else None
+        self._cv = threading.Condition()
+        self._cmd_seq = 0
+        self.status = {"CMD_SEQ_ACK": -1, "STATE": 0, "ERROR": 0, "MOVES_DONE": 0}
+        self._status_n = 0
+        self.last_rx = 0.0
+        self._notifier = can.Notifier(bus, [self._on_message], timeout=0.05)
+
+    # ------------------------------------------------------------------ receive
+    def _on_message(self, msg) -> None:
+        t = time.monotonic()
+        self.last_rx = t
+        if msg.is_error_frame or msg.is_remote_frame:
+            return
+        if self.raw is not None:
+            self.raw.append((t, msg.timestamp, msg.arbitration_id, bytes(msg.data)))
+        if msg.arbitration_id == STATUS:
+            sig = load_dbc().decode_message(STATUS, bytes(msg.data), decode_choices=False)
+            with self._cv:
+                self.status = {k: int(v) for k, v in sig.items()}
+                self._status_n += 1
+                self._cv.notify_all()
+            return
+        try:
+            s = self.assembler.feed(msg.arbitration_id, msg.data, t)
+        except Exception as exc:          # a frame the DBC cannot decode: count, go on
+            log.debug("undecodable CAN frame %x: %s", msg.arbitration_id, exc)
+            return
+        if s is not None:
+            with self._cv:
+                self.poses.append(s)
+                self._cv.notify_all()
+
+    def read_poses(self, n: int, timeout_s: float | None = None) -> list[PoseSample]:
+        """Wait for ``n`` new samples; ``LinkTimeout`` if the stream stalls."""
+        timeout_s = self.stall_timeout_s if timeout_s is None else timeout_s
+        deadline = time.monotonic() + timeout_s
+        with self._cv:
+            target = self.assembler.samples + n
+            while self.assembler.samples < target:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    got = n - (target - self.assembler.samples)
+                    raise LinkTimeout(f"arm {self.name}: {got} of {n} pose samples in {timeout_s:.1f} s; check the "
+                                      f"CAN cable and termination, the bitrate (1 Mbit/s) and that the arm controller "
+                                      f"streams poses")
+                self._cv.wait(min(left, 0.05))
+            return list(self.poses)[-n:]
+
+    def latest(self, timeout_s: float | None = None) -> PoseSample:
+        return self.read_poses(1, timeout_s)[-1]
+
+    # ------------------------------------------------------------------ commands
+    def _send(self, arb_id: int, data: bytes) -> None:
+        import can
+
+        try:
+            self.bus.send(can.Message(arbitration_id=arb_id, data=data, is_extended_id=False), timeout=0.1)
+        except can.CanError as exc:
+            raise LinkIOError(f"arm {self.name}: CAN send failed ({exc}); check the cable, termination and that "
+                              f"another node acknowledges (bus-off?)") from exc
+
+    def send_move(self, xyz, *, speed_m_s: float, accel_m_s2: float, mode: int = 0) -> int:
+        """Check the target, then send ARM_CMD_TARGET + ARM_CMD_EXEC; the command's sequence number."""
+        check_target(xyz, self.workspace, speed_m_s=speed_m_s, accel_m_s2=accel_m_s2)
+        db = load_dbc()
+        self._cmd_seq = (self._cmd_seq + 1) & 0xFF
+        s = self._cmd_seq
+        self._send(CMD_TARGET, db.get_message_by_frame_id(CMD_TARGET).encode(
+            {"CMD_SEQ": s, "X": xyz[0], "Y": xyz[1], "MODE": mode}))
+        self._send(CMD_EXEC, db.get_message_by_frame_id(CMD_EXEC).encode(
+            {"CMD_SEQ": s, "Z": xyz[2], "SPEED": speed_m_s, "ACCEL": accel_m_s2}))
+        return s
+
+    def wait_done(self, cmd_seq: int, timeout_s: float) -> dict:
+        """Wait until the arm acknowledged ``cmd_seq`` and is idle again; raise if it refused it."""
+        deadline = time.monotonic() + timeout_s
+        with self._cv:
+            while True:
+                st = self.status
+                if st["CMD_SEQ_ACK"] == cmd_seq:
+                    if STATES.get(st["STATE"]) in ("rejected", "fault"):
+                        raise LinkIOError(f"arm {self.name} {STATES[st['STATE']]} command {cmd_seq}: "
+                                          f"{ERRORS.get(st['ERROR'], st['ERROR'])}")
+                    if STATES.get(st["STATE"]) == "idle":
+                        return dict(st)
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise LinkTimeout(f"arm {self.name}: command {cmd_seq} not finished within {timeout_s:.1f} s "
+                                      f"(last status {STATES.get(st['STATE'])}, ack {st['CMD_SEQ_ACK']}); is the arm "
+                                      f"enabled and out of protective stop?")
+                self._cv.wait(min(left, 0.05))
+
+    def move_to(self, xyz, *, speed_m_s: float | None = None, accel_m_s2: float | None = None,
+                timeout_s: float | None = None) -> dict:
+        speed = speed_m_s or self.workspace.max_speed_m_s
+        accel = accel_m_s2 or self.workspace.max_accel_m_s2
+        cur = self.latest().xyz_m
+        dist = float(np.linalg.norm(np.subtract(xyz, cur)))
+        t_est = dist / speed + speed / accel
+        s = self.send_move(xyz, speed_m_s=speed, accel_m_s2=accel)
+        return self.wait_done(s, timeout_s or 2.0 + 2.0 * t_est)
+
+    def run_raster(self, cfg, *, waypoints=None, accel_m_s2: float | None = None) -> int:
+        """Execute the serpentine raster; every waypoint is checked before the first is sent."""
+        wps = waypoints if waypoints is not None else raster_waypoints(cfg)
+        accel = accel_m_s2 or self.workspace.max_accel_m_s2
+        for i, (xyz, v) in enumerate(wps):
+            check_target(xyz, self.workspace, speed_m_s=v, accel_m_s2=accel, label=f"raster waypoint {i}")
+        for xyz, v in wps:
+            self.move_to(xyz, speed_m_s=v, accel_m_s2=accel)
+        return len(wps)
+
+    def stop(self) -> None:
+        cur = self.latest().xyz_m
+        self.send_move(cur, speed_m_s=self.workspace.max_speed_m_s, accel_m_s2=self.workspace.max_accel_m_s2, mode=2)
+
+    # ------------------------------------------------------------------
+    @property
+    def stats(self) -> dict:
+        a = self.assembler
+        return {"samples": a.samples, "missing": a.missing, "incomplete": a.incomplete, "gaps": list(a.gaps)}
+
+    def close(self) -> None:
+        self._notifier.stop()
+        self.bus.shutdown()
+
+    def __enter__(self) -> "ArmLink":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def open_arm(interface: str = "virtual", channel="fusegrasp-arm", *, config=None, bitrate: int = 1_000_000,
+             stall_timeout_s: float = 1.0, raw_log: bool = False, **kw) -> ArmLink:
+    """Open the arm on a python-can interface (``socketcan``/``can0``, ``virtual``, ``udp_multicast``, …).
+
+    ``interface`` may be ``"INTERFACE:CHANNEL"`` in one string (what ``FUSEGRASP_ARM`` holds)."""
+    from ...config import default_config
+
+    if ":" in interface and channel == "fusegrasp-arm":
+        interface, channel = interface.split(":", 1)
+    cfg = config or default_config()
+    bus = _open_bus(interface, channel, bitrate, **kw)
+    return ArmLink(bus, workspace=cfg.workspace, name=f"{interface}:{channel}", stall_timeout_s=stall_timeout_s,
+                   raw_log=raw_log)

@@ -1,0 +1,97 @@
+"""The firmware's host device program (``firmware/build/host/fgdevice``) as a child process.
+
+It is the radar of the emulator: the same CLI (firmware/core/cli.c) and processing chain as the board,
+fed recorded or simulated ADC frames at the configured frame period, CLI and data port as TCP servers
+on loopback (firmware/README.md, "host" board).
+"""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import threading
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[3]
+FGDEVICE = ROOT / "firmware" / "build" / "host" / "fgdevice"
+
+__all__ = ["FGDEVICE", "FgDevice", "build_fgdevice"]
+
+
+def build_fgdevice() -> Path:
+    """``make -C firmware host`` if the program is missing; its path."""
+    if not FGDEVICE.exists():
+        r = subprocess.run(["make", "-C", str(ROOT / "firmware"), "-s", "host"], capture_output=True, text=True)
+        if r.returncode != 0 or not FGDEVICE.exists():
+            raise RuntimeError(f"could not build {FGDEVICE}: {r.stdout[-2000:]}{r.stderr[-2000:]}")
+    return FGDEVICE
+
+
+class FgDevice:
+    """``fgdevice --adc PATH`` on 127.0.0.1 with free ports; ``cli_addr`` / ``data_addr`` once started."""
+
+    def __init__(self, adc_path: str | Path, *, adc_format: str = "iq", tick_rate_hz: int = 200_000_000,
+                 line_rate: bool = True, loop: bool = False, exit_on_eof: bool = False, cli_port: int = 0,
+                 data_port: int = 0):
+        self.adc_path = Path(adc_path)
+        self.args = ["--adc", str(adc_path), "--adc-format", adc_format, "--tick-rate", str(int(tick_rate_hz)),
+                     "--cli-port", str(cli_port), "--data-port", str(data_port)]
+        if not line_rate:
+            self.args.append("--no-line-rate")
+        if loop:
+            self.args.append("--loop")
+        if exit_on_eof:
+            self.args.append("--exit-on-eof")
+        self.proc: subprocess.Popen | None = None
+        self.cli_addr: tuple[str, int] | None = None
+        self.data_addr: tuple[str, int] | None = None
+        self.stderr_lines: list[str] = []
+
+    def start(self, timeout_s: float = 10.0) -> "FgDevice":
+        exe = build_fgdevice()
+        self.proc = subprocess.Popen([str(exe), *self.args], stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True)
+        line = [None]
+
+        def first_line():
+            line[0] = self.proc.stdout.readline()
+
+        t = threading.Thread(target=first_line, daemon=True)
+        t.start()
+        t.join(timeout_s)
+        m = re.search(r"cli=([\d.]+):(\d+) data=([\d.]+):(\d+)", line[0] or "")
+        if not m:
+            self.stop()
+            err = self.proc.stderr.read() if self.proc.stderr else ""
+            raise RuntimeError(f"fgdevice did not start: {line[0]!r} {err!r}")
+        self.cli_addr = (m.group(1), int(m.group(2)))
+        self.data_addr = (m.group(3), int(m.group(4)))
+        threading.Thread(target=self._drain_stderr, daemon=True).start()
+        return self
+
+    def _drain_stderr(self) -> None:
+        for ln in self.proc.stderr:
+            self.stderr_lines.append(ln.rstrip())
+
+    @property
+    def running(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(5)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+
+    def __enter__(self) -> "FgDevice":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+def env_flag(name: str) -> bool:
+    return os.environ.get(name, "").lower() in ("1", "true", "yes")

@@ -1,0 +1,237 @@
+"""The recorded-frame emulator: a live radar, arm and camera on loopback, from a simulation or a recording.
+
+* radar: the firmware's own host device program (fgdevice: its CLI, its chain) fed ADC frames — from
+  the simulator's ADC path or a recording's ``/radar/adc`` — behind taps that pace the data port at the
+  UART's baud rate and inject faults (:mod:`.tap`); or (``replay``) the recorded wire bytes of a
+  session, byte for byte, behind the same CLI;
+* arm: :class:`fusegrasp.links.arm.SimArm` on a python-can bus (``virtual`` in-process,
+  ``udp_multicast`` across processes). In a simulated scan it plays the simulator's trajectory, locked to
+  the radar's frame clock, so each ADC frame is seen at the pose it was computed for;
+* camera: :class:`fusegrasp.links.camera.SimCamera` frames (depth of the scene's table plane) or a replay.
+
+Timing: fgdevice runs in real time (one frame per frame period); replay can run as fast as the line.
+"""
+from __future__ import annotations
+
+import logging
+import tempfile
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .device import FgDevice
+from .tap import CliTap, DataTap, Faults, frame_ticks
+
+log = logging.getLogger(__name__)
+
+__all__ = ["Emulator", "ScanPlan", "simulate_for_emulation"]
+
+
+@dataclass
+class ScanPlan:
+    """What the emulated radar and arm play: ADC frames and the arm path they were computed for."""
+    cfg: object
+    adc: np.ndarray | None                  # (n, n_chirps, n_rx, N, 2) int16, frame order
+    position_fn: object | None = None       # t (true time, s) -> (…, 3) arm position
+    radar_start_s: float = 0.0              # true time of ADC frame 0
+    arm_window_s: tuple[float, float] | None = None
+    wire: list[bytes] | None = None         # replay: recorded frames
+    wire_times_s: np.ndarray | None = None  # replay: their recorded host times
+    result: object | None = None            # the simulator's ScanResult, when simulated
+    meta: dict = field(default_factory=dict)
+
+
+def simulate_for_emulation(cfg, scene, *, seed: int = 0, noise: bool = True, workers: int = 2,
+                           errors=None) -> ScanPlan:
+    """Simulate a scan on the ADC path with an ideal device clock (the emulator's clock is the host's)."""
+    from fusegrasp_tools.sim import HardwareErrors, SimClocks, simulate_scan
+
+    clocks = SimClocks(radar_drift_ppm=0.0, tick_jitter_s=0.0, radar_arm_latency_s=0.0, arm_latency_s=0.0,
+                       host_jitter_s=0.0)
+    errors = errors if errors is not None else HardwareErrors(clocks=clocks)
+    res = simulate_scan(cfg, scene, path="adc", errors=errors, rng=np.random.default_rng(seed), noise=noise,
+                        workers=workers)
+    c = errors.clocks
+    traj = res.trajectory
+    return ScanPlan(cfg, res.adc, traj.position, c.radar_start_s,
+                    (c.arm_start_s, traj.duration_s + c.arm_stop_after_s), result=res,
+                    meta={"source": "simulation", "seed": seed, "frames": int(res.adc.shape[0])})
+
+
+def plan_from_session(path, *, mode: str = "adc") -> ScanPlan:
+    """A recording as a plan: its ADC frames (``mode='adc'``) or its wire bytes (``'replay'``), and its poses."""
+    from fusegrasp.session import open_session
+
+    s = open_session(path)
+    poses = s.poses() if "/arm/pose" in s.topics else None
+    fn = None
+    if poses is not None and len(poses) > 1:
+        t = poses["host_time_s"] - poses["host_time_s"][0]
+        xyz = poses["xyz_m"]
+
+        def fn(tt, t=t, xyz=xyz):
+            tt = np.asarray(tt, float)
+            return np.stack([np.interp(tt, t, xyz[:, i]) for i in range(3)], axis=-1)
+    if mode == "replay":
+        msgs = s.radar_messages()
+        return ScanPlan(s.config, None, fn, wire=[m.data for m in msgs],
+                        wire_times_s=np.array([m.host_time_s for m in msgs]), meta={"source": str(path)})
+    adc = list(s.adc_frames())
+    if not adc:
+        raise ValueError(f"{path} holds no /radar/adc frames to feed the device program; use mode='replay'")
+    arr = np.stack([np.stack([a.adc.real, a.adc.imag], -1) for a in adc]).astype("<i2")
+    t0 = adc[0].host_time_s - (poses["host_time_s"][0] if poses is not None else adc[0].host_time_s)
+    return ScanPlan(s.config, arr, fn, radar_start_s=t0, meta={"source": str(path)})
+
+
+class Emulator:
+    """Live emulated devices. Use as a context manager; ``radar_urls`` for :func:`open_radar`."""
+
+    def __init__(self, plan: ScanPlan, *, faults: Faults | None = None, replay: bool = False,
+                 arm_interface: str | None = "virtual", arm_channel: str = "fusegrasp-emu",
+                 arm_noise_m: float = 0.0, tick_rate_hz: int = 200_000_000, loop: bool = False,
+                 workdir: str | Path | None = None, realtime: bool = True, lock_frames: int = 20):
+        self.plan = plan
+        self.faults = faults or Faults()
+        self.replay = replay
+        self.realtime = realtime
+        self.arm_interface, self.arm_channel, self.arm_noise_m = arm_interface, arm_channel, arm_noise_m
+        self.tick_rate_hz = tick_rate_hz
+        self.loop = loop
+        self.lock_frames = lock_frames
+        self._tmp = tempfile.TemporaryDirectory(prefix="fgemu-") if workdir is None else None
+        self.workdir = Path(workdir or self._tmp.name)
+        self.device: FgDevice | None = None
+        self.cli_tap: CliTap | None = None
+        self.data_tap: DataTap | None = None
+        self.arm = None
+        self._lock_samples: list[float] = []
+        self.t_zero_mono: float | None = None   # monotonic time of the plan's true time 0
+        self.device_restarts = 0
+        self._replay_thread: threading.Thread | None = None
+
+    # ------------------------------------------------------------------
+    @property
+    def radar_urls(self) -> tuple[str, str]:
+        return self.cli_tap.url, self.data_tap.url
+
+    @property
+    def radar_url(self) -> str:
+        return ",".join(self.radar_urls)
+
+    @property
+    def arm_url(self) -> str:
+        return f"{self.arm_interface}:{self.arm_channel}"
+
+    def _adc_file(self) -> Path:
+        p = self.workdir / "adc_iq.bin"
+        if self.plan.adc is not None and not p.exists():
+            np.ascontiguousarray(self.plan.adc, dtype="<i2").tofile(p)
+        elif self.plan.adc is None:
+            p.write_bytes(b"")
+        return p
+
+    def _start_device(self) -> FgDevice:
+        return FgDevice(self._adc_file(), tick_rate_hz=self.tick_rate_hz, loop=self.loop).start()
+
+    def start(self) -> "Emulator":
+        self.device = self._start_device()
+        self.cli_tap = CliTap(self.device.cli_addr, on_line=self._on_cli_line)
+        baud = int(self.plan.cfg.link.data_baud)
+        self.data_tap = DataTap(None if self.replay else self.device.data_addr, baud=baud, faults=self.faults,
+                                on_frame=self._on_frame)
+        if self.arm_interface:
+            import can
+
+            from fusegrasp.links.arm import SimArm
+
+            d = self.plan.position_fn
+            start = tuple(d(np.array([0.0]))[0]) if d is not None else (0.0, 0.0, float(self.plan.cfg.scan.z0_m))
+            self.arm = SimArm(can.Bus(interface=self.arm_interface, channel=self.arm_channel,
+                                      **({"receive_own_messages": False} if self.arm_interface == "virtual" else {})),
+                              self.plan.cfg.workspace, start_xyz=start, position_noise_m=self.arm_noise_m).start()
+        return self
+
+    # ------------------------------------------------------------------ clock lock
+    def _on_frame(self, k: int, t_arrival: float, wire: bytes) -> None:
+        """Lock the arm's script to the radar: frame k's ADC was computed for true time start + k·period."""
+        if self.replay or self.plan.position_fn is None or self.arm is None:
+            return
+        tt = frame_ticks(wire)
+        if tt is None:
+            return
+        ticks, rate = tt
+        if k == 0:
+            self._lock_samples, self._k0_ticks = [], ticks
+        period = self.plan.cfg.chirp.frame_period_ms * 1e-3
+        # frame k starts (device clock) at ticks; its ADC stands for true time radar_start + k·period.
+        # arrival − device time is the delivery delay: its minimum over the first frames ≈ the device clock's
+        # zero on this host's monotonic clock (both are CLOCK_MONOTONIC here).
+        self._lock_samples.append(t_arrival - (ticks - self._k0_ticks) / rate)
+        if len(self._lock_samples) == self.lock_frames:
+            frame0_mono = min(self._lock_samples)
+            self.t_zero_mono = frame0_mono - self.plan.radar_start_s
+            self.arm.follow(self.plan.position_fn, self.t_zero_mono, self.plan.arm_window_s)
+            log.info("arm locked to radar frame 0 at %.6f (spread %.2f ms)", frame0_mono,
+                     1e3 * (max(self._lock_samples) - frame0_mono))
+        del period
+
+    def _on_cli_line(self, line: str) -> None:
+        if self.replay and line.split()[:1] == ["sensorStart"]:
+            if self._replay_thread is None or not self._replay_thread.is_alive():
+                self._replay_thread = threading.Thread(target=self._replay, daemon=True, name="replay")
+                self._replay_thread.start()
+
+    def _replay(self) -> None:
+        wire, ts = self.plan.wire, self.plan.wire_times_s
+        time.sleep(0.05)                 # after the CLI's Done
+        t0 = time.monotonic()
+        for i, w in enumerate(wire):
+            if self.realtime and ts is not None:
+                due = t0 + (ts[i] - ts[0])
+                dt = due - time.monotonic()
+                if dt > 0:
+                    time.sleep(dt)
+            else:
+                # as fast as the line: never more than ~8 frames ahead of the UART
+                while self.data_tap._uart_end - time.monotonic() > 8 * len(w) * 10 / self.data_tap.baud:
+                    time.sleep(0.002)
+            self.data_tap.offer(w, time.monotonic())
+
+    # ------------------------------------------------------------------ faults
+    def restart_radar(self) -> None:
+        """The board resets mid-stream: a new device program (fresh CLI, sensor stopped); the ports stay."""
+        old = self.device
+        old.stop()
+        self.device = self._start_device()
+        self.device_restarts += 1
+        self.cli_tap.retarget(self.device.cli_addr)
+        if not self.replay:
+            self.data_tap.retarget(self.device.data_addr)
+
+    def unplug(self, seconds: float) -> None:
+        """Both radar ports vanish for ``seconds`` (USB cable pulled)."""
+        self.cli_tap.disappear(seconds)
+        self.data_tap.disappear(seconds)
+
+    # ------------------------------------------------------------------
+    def close(self) -> None:
+        for x in (self.arm, self.cli_tap, self.data_tap):
+            if x is not None:
+                try:
+                    x.close()
+                except Exception:
+                    pass
+        if self.device is not None:
+            self.device.stop()
+        if self._tmp is not None:
+            self._tmp.cleanup()
+
+    def __enter__(self) -> "Emulator":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,369 @@
+"""Loopback TCP taps between the host and the emulated radar: UART pacing, fault injection, replay.
+
+The host opens ``socket://127.0.0.1:PORT`` of a tap exactly as it would a board's serial port; the
+tap forwards to the device program (fgdevice) and back. The data tap works frame by frame:
+
+* **pacing**: a frame's last byte reaches the host one UART airtime (bytes × 10 / baud) after the
+  UART could start it (the previous frame's end or the frame's own arrival), as on the board's
+  921600-baud line; fgdevice itself hands over whole frames at once;
+* **faults** (:class:`Faults`): constant latency, per-frame jitter, dropped / corrupted / inserted /
+  duplicated bytes, a stall, a clock jump, a port that disappears for a while;
+* **replay**: instead of fgdevice's frames, recorded wire bytes byte for byte, at their recorded
+  spacing or as fast as the line allows, started by the ``sensorStart`` the host sends.
+
+Loopback only: taps bind 127.0.0.1.
+"""
+from __future__ import annotations
+
+import logging
+import socket
+import struct
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fusegrasp.wire import MAGIC, WireError, decode_frame
+
+log = logging.getLogger(__name__)
+
+__all__ = ["Faults", "CliTap", "DataTap", "split_stream", "patch_ticks"]
+
+
+@dataclass
+class Faults:
+    """What the data tap does to the stream. Frame indices count the frames the device sent (0-based)."""
+    latency_s: float = 0.0                                   # constant extra transport delay
+    jitter_s: float = 0.0                                    # uniform [0, jitter_s] per frame (UART/USB)
+    drop_bytes: dict = field(default_factory=dict)           # frame -> bytes cut out of its middle
+    corrupt_header: dict = field(default_factory=dict)       # frame -> bytes flipped in the 40-byte header
+    corrupt_payload: dict = field(default_factory=dict)      # frame -> bytes flipped in the profiles TLV
+    garbage: dict = field(default_factory=dict)              # frame -> random bytes inserted before it
+    duplicate: set = field(default_factory=set)              # frames sent twice
+    drop_frames: set = field(default_factory=set)            # frames never sent (UART overrun upstream)
+    stall: dict = field(default_factory=dict)                # frame -> seconds nothing is delivered
+    clock_jump: dict = field(default_factory=dict)           # frame -> ticks added to it and every later one
+    disappear: dict = field(default_factory=dict)            # frame -> seconds the port is gone
+    seed: int = 0
+
+    def describe(self) -> str:
+        parts = [f"{k}={v}" for k, v in self.__dict__.items() if v and k != "seed"]
+        return ", ".join(parts) or "none"
+
+
+def split_stream(buf: bytearray) -> list[bytes]:
+    """Cut complete frames (magic + totalPacketLen) off the front of ``buf``; garbage is discarded."""
+    out = []
+    while True:
+        i = buf.find(MAGIC)
+        if i < 0:
+            del buf[:max(len(buf) - len(MAGIC) + 1, 0)]
+            return out
+        if i:
+            del buf[:i]
+        if len(buf) < 16:
+            return out
+        total = int.from_bytes(buf[12:16], "little")
+        if total < 40 or total > 65536:
+            del buf[:1]
+            continue
+        if len(buf) < total:
+            return out
+        out.append(bytes(buf[:total]))
+        del buf[:total]
+
+
+def patch_ticks(wire: bytes, delta_ticks: int) -> bytes:
+    """The frame with ``delta_ticks`` added to its frame-start ticks (header low word and timing TLV)."""
+    b = bytearray(wire)
+    t64 = None
+    off, ntlv = 40, int.from_bytes(b[32:36], "little")
+    for _ in range(ntlv):
+        typ, ln = struct.unpack_from("<2I", b, off)
+        if typ == 2002:
+            t64 = struct.unpack_from("<Q", b, off + 8)[0] + delta_ticks
+            struct.pack_into("<Q", b, off + 8, t64 & (2 ** 64 - 1))
+        off += 8 + ln
+    if t64 is not None:
+        struct.pack_into("<I", b, 24, t64 & 0xFFFFFFFF)
+    return bytes(b)
+
+
+def _listen() -> socket.socket:
+    s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    s.bind(("127.0.0.1", 0))
+    s.listen(2)
+    return s
+
+
+class _Tap:
+    """One listening port, one host client at a time (a new one replaces the old)."""
+
+    def __init__(self, name: str):
+        self.name = name
+        self._ls = _listen()
+        self.port = self._ls.getsockname()[1]
+        self.url = f"socket://127.0.0.1:{self.port}"
+        self.client: socket.socket | None = None
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._gone_until = 0.0
+        self.connects = 0
+        threading.Thread(target=self._accept_loop, daemon=True, name=f"{name}-accept").start()
+
+    def _accept_loop(self) -> None:
+        self._ls.settimeout(0.1)
+        while not self._stop.is_set():
+            try:
+                c, _ = self._ls.accept()
+            except (socket.timeout, OSError):
+                continue
+            if time.monotonic() < self._gone_until:
+                c.close()           # the port is gone: refuse
+                continue
+            c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            with self._lock:
+                if self.client is not None:
+                    self.client.close()
+                self.client = c
+                self.connects += 1
+            self._on_client(c)
+
+    def _on_client(self, c: socket.socket) -> None:
+        pass
+
+    def send(self, data: bytes) -> bool:
+        with self._lock:
+            c = self.client
+        if c is None:
+            return False
+        try:
+            c.sendall(data)
+            return True
+        except OSError:
+            self.drop_client()
+            return False
+
+    def drop_client(self) -> None:
+        with self._lock:
+            if self.client is not None:
+                try:
+                    self.client.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+                self.client.close()
+                self.client = None
+
+    def disappear(self, seconds: float) -> None:
+        """The port vanishes (USB unplugged): the host's connection drops, reconnects are refused."""
+        self._gone_until = time.monotonic() + seconds
+        self.drop_client()
+
+    def close(self) -> None:
+        self._stop.set()
+        self.drop_client()
+        self._ls.close()
+
+
+class CliTap(_Tap):
+    """Forwards the CLI both ways; ``on_line(line)`` sees every line the host sends."""
+
+    def __init__(self, upstream: tuple[str, int], on_line=None):
+        self.on_line = on_line
+        self.lines: list[str] = []
+        self._up: socket.socket | None = None
+        super().__init__("cli")
+        self.retarget(upstream)
+
+    def retarget(self, upstream: tuple[str, int]) -> None:
+        """Connect to a (new) device: a board reset keeps the USB port, so the host's connection stays."""
+        old, self._up = self._up, socket.create_connection(upstream, timeout=5)
+        if old is not None:
+            old.close()
+        self._up.settimeout(None)
+        threading.Thread(target=self._down_loop, args=(self._up,), daemon=True, name="cli-down").start()
+
+    def _down_loop(self, up: socket.socket) -> None:
+        while not self._stop.is_set():
+            try:
+                d = up.recv(4096)
+            except OSError:
+                return
+            if not d:
+                return
+            self.send(d)
+
+    def _on_client(self, c: socket.socket) -> None:
+        threading.Thread(target=self._up_loop, args=(c,), daemon=True, name="cli-up").start()
+
+    def _up_loop(self, c: socket.socket) -> None:
+        pending = bytearray()
+        while not self._stop.is_set():
+            try:
+                d = c.recv(4096)
+            except OSError:
+                return
+            if not d:
+                return
+            pending += d
+            while True:
+                idx = min([i for i in (pending.find(b"\n"), pending.find(b"\r")) if i >= 0], default=-1)
+                if idx < 0:
+                    break
+                line = pending[:idx].decode(errors="replace").strip()
+                del pending[:idx + 1]
+                if line:
+                    self.lines.append(line)
+                    if self.on_line:
+                        self.on_line(line)
+            try:
+                self._up.sendall(d)
+            except OSError:
+                return
+
+    def close(self) -> None:
+        super().close()
+        if self._up is not None:
+            self._up.close()
+
+
+class DataTap(_Tap):
+    """The data port: frames from the device (or a replay), paced at the baud rate, faults applied."""
+
+    def __init__(self, upstream: tuple[str, int] | None, *, baud: int = 921600, faults: Faults | None = None,
+                 on_frame=None):
+        self.baud = int(baud)
+        self.faults = faults or Faults()
+        self.on_frame = on_frame               # (index, arrival_monotonic, wire) for every device frame
+        self.rng = np.random.default_rng(self.faults.seed)
+        self.n_in = 0                          # frames from the device
+        self.n_out = 0                         # frames handed to the host
+        self.log: list[tuple[int, str]] = []   # (frame, what was done)
+        self._q: deque = deque()
+        self._cv = threading.Condition()
+        self._uart_end = 0.0
+        self._deliver_last = 0.0
+        self._hold_until = 0.0
+        self._jump = 0
+        self._up: socket.socket | None = None
+        super().__init__("data")
+        threading.Thread(target=self._send_loop, daemon=True, name="data-send").start()
+        if upstream is not None:
+            self.retarget(upstream)
+
+    def retarget(self, upstream: tuple[str, int]) -> None:
+        old, self._up = self._up, socket.create_connection(upstream, timeout=5)
+        if old is not None:
+            old.close()
+        self._up.settimeout(None)
+        threading.Thread(target=self._up_loop, args=(self._up,), daemon=True, name="data-up").start()
+
+    def _up_loop(self, up: socket.socket) -> None:
+        buf = bytearray()
+        while not self._stop.is_set():
+            try:
+                d = up.recv(65536)
+            except OSError:
+                return
+            if not d:
+                return
+            t = time.monotonic()
+            buf += d
+            for wire in split_stream(buf):
+                self.offer(wire, t)
+
+    # ------------------------------------------------------------------ faults, pacing
+    def offer(self, wire: bytes, t_arrival: float) -> None:
+        """One frame from the device at ``t_arrival`` (monotonic): apply faults, schedule it."""
+        k, f = self.n_in, self.faults
+        self.n_in += 1
+        if self.on_frame:
+            self.on_frame(k, t_arrival, wire)
+        if k in f.clock_jump:
+            self._jump += int(f.clock_jump[k])
+            self.log.append((k, f"clock jump {f.clock_jump[k]:+d} ticks from here on"))
+        if self._jump:
+            wire = patch_ticks(wire, self._jump)
+        if k in f.drop_frames:
+            self.log.append((k, "frame dropped before the UART"))
+            return
+        out = bytearray(wire)
+        if k in f.drop_bytes:
+            n = int(f.drop_bytes[k])
+            mid = len(out) // 2
+            del out[mid:mid + n]
+            self.log.append((k, f"{n} bytes cut out"))
+        if k in f.corrupt_header:
+            for i in self.rng.choice(np.arange(8, 16), int(f.corrupt_header[k]), replace=False):
+                out[i] ^= 0xFF
+            self.log.append((k, f"{f.corrupt_header[k]} header bytes flipped"))
+        if k in f.corrupt_payload:
+            for i in self.rng.choice(np.arange(56, 56 + 64), int(f.corrupt_payload[k]), replace=False):
+                out[i] ^= 0x5A
+            self.log.append((k, f"{f.corrupt_payload[k]} profile bytes flipped"))
+        if k in f.garbage:
+            out[:0] = self.rng.integers(0, 256, int(f.garbage[k]), dtype=np.uint8).tobytes()
+            self.log.append((k, f"{f.garbage[k]} random bytes inserted before it"))
+        chunks = [bytes(out)] * (2 if k in f.duplicate else 1)
+        if k in f.duplicate:
+            self.log.append((k, "sent twice"))
+        if k in f.stall:
+            self._hold_until = t_arrival + float(f.stall[k])
+            self.log.append((k, f"stall {f.stall[k]} s"))
+        for c in chunks:
+            air = len(c) * 10.0 / self.baud
+            self._uart_end = max(t_arrival, self._uart_end) + air
+            t = self._uart_end + f.latency_s + (self.rng.uniform(0, f.jitter_s) if f.jitter_s else 0.0)
+            t = max(t, self._deliver_last, self._hold_until)
+            self._deliver_last = t
+            with self._cv:
+                self._q.append((t, k, c))
+                self._cv.notify()
+        if k in f.disappear:
+            with self._cv:
+                self._q.append((self._deliver_last, k, ("disappear", float(f.disappear[k]))))
+                self._cv.notify()
+            self.log.append((k, f"port gone for {f.disappear[k]} s"))
+
+    def _send_loop(self) -> None:
+        while not self._stop.is_set():
+            with self._cv:
+                while not self._q and not self._stop.is_set():
+                    self._cv.wait(0.1)
+                if self._stop.is_set():
+                    return
+                t, k, item = self._q[0]
+            dt = t - time.monotonic()
+            if dt > 0:
+                time.sleep(min(dt, 0.05))
+                if dt > 0.05:
+                    continue
+            with self._cv:
+                self._q.popleft()
+            if isinstance(item, tuple):
+                self.disappear(item[1])
+                continue
+            if self.send(item):
+                self.n_out += 1
+
+    def idle(self) -> bool:
+        return not self._q
+
+    def close(self) -> None:
+        super().close()
+        if self._up is not None:
+            self._up.close()
+
+
+def frame_ticks(wire: bytes) -> tuple[int, int] | None:
+    """(frame-start ticks, tick rate) of a wire frame, or None."""
+    try:
+        f = decode_frame(wire)
+    except WireError:
+        return None
+    if f.frame_start_ticks is None:
+        return None
+    return int(f.frame_start_ticks), int(f.tick_rate_hz)
