@@ -15,12 +15,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from fusegrasp.config import derive
 from fusegrasp.figures import save_cdf, save_image_grid
 from fusegrasp.radar.calibrate_scan import calibrate_session
 from fusegrasp.radar.imaging import image_session
 from fusegrasp.session import open_session
-from fusegrasp_tools.measure import bowl_diameter_m
+from fusegrasp_tools.measure import ring_diameter_m
 from fusegrasp_tools.scenarios import (GLASS_BOWL, PLASTIC_BOWL, Rig, bowls_scene, calibration_scene, empty_scene,
                                        random_bowl_placement)
 
@@ -37,7 +36,6 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     base = Rig.make(args.seed)
     rig = Rig(base.cfg.replace(scan={"nx": args.nx, "passes": args.passes}), base.errors)
-    d = derive(rig.cfg)
     cal = calibrate_session(open_session(base.scan(calibration_scene(table=False), out / "cal.mcap", 1, workers=2)))
     print(cal.summary())
     empty = open_session(rig.scan(empty_scene(), out / "empty.mcap", 100, workers=2))
@@ -51,7 +49,8 @@ def main(argv=None) -> int:
         for tag, img in imgs.items():
             for name, xy, spec in (("plastic", p_xy, PLASTIC_BOWL), ("glass", g_xy, GLASS_BOWL)):
                 try:
-                    errs[f"{name}, {tag}"].append(bowl_diameter_m(img, xy, spec["radius_m"], d) - 2 * spec["radius_m"])
+                    dia = ring_diameter_m(img, xy, search_radius_m=spec["radius_m"] + 0.025)
+                    errs[f"{name}, {tag}"].append(dia - 2 * spec["radius_m"])
                 except ValueError:
                     errs[f"{name}, {tag}"].append(float("nan"))   # not measurable
         if i == 0:

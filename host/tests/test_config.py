@@ -121,7 +121,7 @@ def test_cfg_errors(line, match):
 def test_limits_header_has_every_key():
     lim = load_limits()
     h = c_header(lim)
-    assert "#define IWR6843_RF_SLOPE_MAX_MHZ_PER_US (250.0f)" in h
+    assert "#define IWR6843_RF_SLOPE_MAX_MHZ_PER_US (250.0)" in h
     assert "IWR6843_LINK_DATA_BAUD_RATES_COUNT 6" in h
     n_keys = sum(len(v) for v in lim.values())
     assert h.count("#define IWR6843_") >= n_keys

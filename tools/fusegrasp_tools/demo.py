@@ -25,7 +25,7 @@ from fusegrasp.radar.metrics import image_entropy
 from fusegrasp.session import open_session
 
 from .scenarios import GLASS_BOWL, PLASTIC_BOWL, Rig, bowls_scene, calibration_scene, empty_scene
-from .measure import bowl_diameter_m
+from .measure import ring_diameter_m
 
 log = logging.getLogger("fusegrasp.demo")
 
@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         row = {"entropy": image_entropy(img.image)}
         for label, xy, spec in (("plastic", plastic_xy, PLASTIC_BOWL), ("glass", glass_xy, GLASS_BOWL)):
             try:
-                dia = bowl_diameter_m(img, xy, spec["radius_m"], d)
+                dia = ring_diameter_m(img, xy, search_radius_m=spec["radius_m"] + 0.025)
                 row[f"{label}_diameter_cm"] = dia * 100
                 row[f"{label}_error_cm"] = (dia - 2 * spec["radius_m"]) * 100
             except ValueError as exc:

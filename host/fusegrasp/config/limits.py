@@ -38,7 +38,7 @@ def c_header(limits: dict | None = None) -> str:
                 out.append(f"#define {name}_COUNT {len(value)}")
                 out.append(f"#define {name} {{ {', '.join(str(v) + 'u' for v in value)} }}")
             elif isinstance(value, float):
-                out.append(f"#define {name} ({value!r}f)")
+                out.append(f"#define {name} ({value!r})")   # double: exact as written in the table
             else:
                 out.append(f"#define {name} ({value})")
     out += ["", "#endif /* IWR6843_LIMITS_H */", ""]

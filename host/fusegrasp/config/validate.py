@@ -1,7 +1,7 @@
 """Check a configuration against the IWR6843 limits table and the project's own constraints.
 
 Each failure is a :class:`ConfigError` naming the key, the value and the limit (with its figures).
-The firmware runs the same checks from the generated header (firmware/core/config_check.c).
+The firmware runs the same checks from the generated header (firmware/core/radar_cfg.c).
 """
 from __future__ import annotations
 
