@@ -12,6 +12,11 @@ topic              message encoding        payload
 /arm/pose          ``fusegrasp.pose.v1``   one end-effector pose sample
 /calibration       ``json``                calibration parameters (``CalibrationParams.to_dict``)
 /truth             ``json``                simulator ground truth (scene, injected errors)
+/camera/depth      ``fusegrasp.image.v1``  one depth image (Z16, units in /camera/intrinsics)
+/camera/color      ``fusegrasp.image.v1``  one colour image (RGB8, BGR8 or YUYV)
+/camera/intrinsics ``json``                camera intrinsics, depth scale, depth-to-colour extrinsics
+/arm/can           ``fusegrasp.can.v1``    one raw CAN frame of the arm bus (recorder, optional)
+/record/stats      ``json``                recorder accounting: frames, drops, gaps, decoder counts
 =================  ======================  ===============================================================
 
 Every message's MCAP ``log_time`` is the host receive time and ``publish_time`` the sender's own clock
@@ -45,11 +50,23 @@ TOPIC_ADC = "/radar/adc"
 TOPIC_POSE = "/arm/pose"
 TOPIC_CALIBRATION = "/calibration"
 TOPIC_TRUTH = "/truth"
+TOPIC_DEPTH = "/camera/depth"
+TOPIC_COLOR = "/camera/color"
+TOPIC_INTRINSICS = "/camera/intrinsics"
+TOPIC_ARM_CAN = "/arm/can"
+TOPIC_RECORD_STATS = "/record/stats"
 
 ENCODINGS = {
     TOPIC_CONFIG: "toml", TOPIC_TI_CFG: "ti-cfg", TOPIC_FRAMES: "fusegrasp.wire", TOPIC_ADC: "fusegrasp.adc.v1",
     TOPIC_POSE: "fusegrasp.pose.v1", TOPIC_CALIBRATION: "json", TOPIC_TRUTH: "json",
+    TOPIC_DEPTH: "fusegrasp.image.v1", TOPIC_COLOR: "fusegrasp.image.v1", TOPIC_INTRINSICS: "json",
+    TOPIC_ARM_CAN: "fusegrasp.can.v1", TOPIC_RECORD_STATS: "json",
 }
+#: image: format fourcc (b"Z16 ", b"RGB8", b"BGR8", b"YUYV"), width, height, frame number; then the pixels
+IMAGE_HEADER = struct.Struct("<4sHHI")
+IMAGE_FORMATS = {b"Z16 ": ("<u2", 1), b"RGB8": ("u1", 3), b"BGR8": ("u1", 3), b"YUYV": ("u1", 2)}
+#: raw CAN frame: arbitration id, flags (bit 0 extended id), dlc; then the data bytes
+CAN_HEADER = struct.Struct("<IBB")
 
 #: seq, arm time (s), x y z (m), quaternion w x y z
 POSE = struct.Struct("<Id3d4d")
@@ -130,6 +147,22 @@ class SessionWriter:
         """Vectorised form: a structured array of :data:`POSE_DTYPE`."""
         for p in poses:
             self.write_pose(int(p["seq"]), float(p["arm_time_s"]), float(p["host_time_s"]), p["xyz_m"], p["quat_wxyz"])
+
+    def write_image(self, topic: str, image: np.ndarray, fmt: bytes, frame_number: int, host_time_s: float,
+                    device_time_s: float) -> None:
+        """One camera image (``fmt`` a key of :data:`IMAGE_FORMATS`; ``image`` (H, W[, C]))."""
+        dtype, ch = IMAGE_FORMATS[fmt]
+        a = np.ascontiguousarray(image, dtype=dtype)
+        h, w = a.shape[:2]
+        if a.size != h * w * ch:
+            raise ValueError(f"{fmt!r} image must be ({h}, {w}, {ch}), got {a.shape}")
+        self._write(topic, IMAGE_HEADER.pack(fmt, w, h, frame_number & 0xFFFFFFFF) + a.tobytes(), _ns(host_time_s),
+                    _ns(device_time_s))
+
+    def write_can(self, arbitration_id: int, data: bytes, host_time_s: float, bus_time_s: float,
+                  extended: bool = False) -> None:
+        self._write(TOPIC_ARM_CAN, CAN_HEADER.pack(arbitration_id, int(extended), len(data)) + bytes(data),
+                    _ns(host_time_s), _ns(bus_time_s))
 
     def write_json(self, topic: str, obj: dict, log_time_s: float = 0.0) -> None:
         self._write(topic, json.dumps(obj, default=_json_default).encode(), _ns(log_time_s), _ns(log_time_s))
@@ -263,6 +296,14 @@ class Session:
             seq, at, x, y, z, qw, qx, qy, qz = POSE.unpack(d)
             out[i] = (seq, at, lt / 1e9, (x, y, z), (qw, qx, qy, qz))
         return out
+
+    def images(self, topic: str = TOPIC_DEPTH) -> Iterator[tuple[int, float, float, bytes, np.ndarray]]:
+        """(frame number, host time s, device time s, format, image (H, W[, C])) of a camera topic."""
+        for lt, pt, d in self.require(topic, "for camera frames"):
+            fmt, w, h, fn = IMAGE_HEADER.unpack_from(d, 0)
+            dtype, ch = IMAGE_FORMATS[fmt]
+            a = np.frombuffer(d, dtype, offset=IMAGE_HEADER.size).reshape((h, w, ch) if ch > 1 else (h, w))
+            yield fn, lt / 1e9, pt / 1e9, fmt, a
 
     def json(self, topic: str) -> dict | None:
         msgs = self._msgs.get(topic)
