@@ -100,8 +100,9 @@ class PoseAssembler:
         if self._last_seq is not None:
             gap = (seq - self._last_seq) % 256
             by_time = int(round((t - self._last_t) * self.rate_hz)) if self._last_t is not None else gap
-            if by_time > 255:       # more than a whole SEQ cycle lost: trust the arm's clock
-                gap = by_time
+            if by_time > 255 and (by_time - gap) % 256 in (0, 1, 255):
+                gap = by_time       # whole SEQ cycles lost: the arm's clock says how many
+            # (otherwise the arm paused its stream: SEQ, which counts samples sent, tells the loss)
             if gap == 0:
                 return None         # a duplicate
             if gap > 1:

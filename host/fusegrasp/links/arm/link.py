@@ -91,6 +91,7 @@ class ArmLink:
         self.stall_timeout_s = stall_timeout_s
         self.assembler = PoseAssembler(rate_hz)
         self.poses: deque[PoseSample] = deque(maxlen=keep)
+        self._new: deque[PoseSample] = deque()
         self.raw: deque | None = deque(maxlen=keep * 3) if raw_log else None
         self._cv = threading.Condition()
         self._cmd_seq = 0
@@ -122,6 +123,7 @@ class ArmLink:
         if s is not None:
             with self._cv:
                 self.poses.append(s)
+                self._new.append(s)
                 self._cv.notify_all()
 
     def read_poses(self, n: int, timeout_s: float | None = None) -> list[PoseSample]:
@@ -139,6 +141,19 @@ class ArmLink:
                                       f"streams poses")
                 self._cv.wait(min(left, 0.05))
             return list(self.poses)[-n:]
+
+    def drain(self) -> list[PoseSample]:
+        """The samples received since the last call (for a recorder)."""
+        out = []
+        while self._new:
+            out.append(self._new.popleft())
+        return out
+
+    def drain_raw(self) -> list:
+        out = []
+        while self.raw:
+            out.append(self.raw.popleft())
+        return out
 
     def latest(self, timeout_s: float | None = None) -> PoseSample:
         return self.read_poses(1, timeout_s)[-1]
