@@ -147,6 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .flash.cli import add_subcommands as add_flash_subcommands  # metaimage, flash (issue 5)
     add_flash_subcommands(sub)
+    from fusegrasp_tools.emulate.cli import add_subcommands as add_link_subcommands  # emulate, record (issue 4)
+    add_link_subcommands(sub)
     return ap
 
 
