@@ -76,7 +76,7 @@ class RadarStats:
     dropped_bytes: int = 0       # decoder: bytes outside valid frames
     corrupt_frames: int = 0      # decoder: candidate frames rejected
     gaps: list = field(default_factory=list)   # (after frame number, missing count), last 50
-    reconnects: int = 0
+    restarts: int = 0            # the frame counter went back (board reset / sensorStart)
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -203,6 +203,8 @@ class RadarLink:
             s = line.strip()
             if not s or s.startswith("%"):
                 continue
+            if s.split()[0] == "sensorStart":
+                self.reset_stream()      # frames of the previous run are not this one's
             replies.append(self.command(s, timeout_s))
             if s.split()[0] == "configDataPort":
                 self.set_data_baud(int(float(s.split()[1])))
@@ -251,9 +253,10 @@ class RadarLink:
                 if gap == 0:
                     s.duplicate_frames += 1
                     continue
-                if gap > (1 << 31):      # an old frame again (a duplicated stretch): drop, count
-                    s.duplicate_frames += 1
-                    continue
+                if gap > (1 << 31):      # the counter went back: the board restarted its stream
+                    s.restarts += 1
+                    self._dev.clear(), self._rx.clear(), self._nb.clear()   # a new device time line
+                    gap = 1
                 if gap > 1:
                     s.missing_frames += gap - 1
                     s.gaps = (s.gaps + [(self._last_fn, gap - 1)])[-50:]
