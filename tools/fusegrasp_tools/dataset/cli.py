@@ -1,0 +1,52 @@
+"""``fusegrasp dataset generate|check`` (registered by :func:`add_subcommands`)."""
+from __future__ import annotations
+
+import json
+
+__all__ = ["add_subcommands"]
+
+
+def _generate(args) -> int:
+    from .generate import generate, parse_shard
+
+    meta = generate(args.set, args.out, shard=parse_shard(args.shard), count=args.count, radar=args.radar,
+                    workers=args.workers, progress=not args.no_progress)
+    fg = meta["fusegrasp"]
+    print(f"{args.out}: {fg['scenes']} scenes, {fg['views']} views, groups {fg['groups']}, "
+          f"backgrounds {fg['backgrounds']} (shards present: {len(fg['shards_present'])})")
+    return 0
+
+
+def _check(args) -> int:
+    from .io import DatasetError, read_view, scan_dataset
+
+    views, intr, problems = scan_dataset(args.root, args.split)
+    for v in views[: args.limit] if args.limit else views:
+        try:
+            read_view(v, intr)
+        except DatasetError as exc:
+            problems.append(str(exc))
+    for p in problems:
+        print(f"broken: {p}")
+    print(json.dumps({"views": len(views), "problems": len(problems)}))
+    return 1 if problems else 0
+
+
+def add_subcommands(sub) -> None:
+    """Add ``dataset`` to the ``fusegrasp`` subparsers."""
+    d = sub.add_parser("dataset", help="generate and check TransCG-layout datasets (issue 6)")
+    ds = d.add_subparsers(dest="dataset_command", required=True)
+    g = ds.add_parser("generate", help="generate a set (stage1: RGB-D; stage2: 600 RGB-D-radar pairs; test)")
+    g.add_argument("--set", required=True, choices=("stage1", "stage2", "test"))
+    g.add_argument("--out", required=True, help="output folder")
+    g.add_argument("--shard", help="i/n: this machine's share of the scenes (default 0/1)")
+    g.add_argument("--count", type=int, help="views (stage1) or pairs (stage2, test); default the set's size")
+    g.add_argument("--radar", choices=("fast", "full"), default="fast", help="radar path (full: ~1 min a pair)")
+    g.add_argument("--workers", type=int, default=2, help="processes for the radar simulator")
+    g.add_argument("--no-progress", action="store_true")
+    g.set_defaults(func=_generate)
+    c = ds.add_parser("check", help="read every view of a dataset (ours or real TransCG); list broken folders")
+    c.add_argument("root")
+    c.add_argument("--split", default="train", choices=("train", "test"))
+    c.add_argument("--limit", type=int, default=0)
+    c.set_defaults(func=_check)

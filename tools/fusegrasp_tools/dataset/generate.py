@@ -1,0 +1,274 @@
+"""Dataset sets: stage-1 RGB-D, stage-2 RGB-D-radar (paper Table V), held-out test; sharding,
+deterministic seeds, progress bars, manifest.
+
+* ``stage1``: training objects and backgrounds, 4 views per scene (one per lighting scene, jittered
+  wrist poses), 320 × 240 (the network's input size; intrinsics scaled), RGB-D only.
+* ``stage2``: 600 pairs = 600 scenes with one view each at 640 × 480 and a radar image: 459 normal
+  (153 each strong sun / weak sun / indoor), 141 dim (no light), over the four training backgrounds
+  (round robin), as the paper's Table V.
+* ``test``: held-out objects and backgrounds, the same lighting mix, with radar.
+
+Scene ``k`` of a set is drawn from ``SeedSequence([set_seed, k])`` whatever the shard, so shards
+``i/n`` (scenes with ``k % n == i``) of one set written by different machines fit together; each
+shard writes ``manifest-shard{i}of{n}.json`` and merges all shard manifests found into the top-level
+``metadata.json``.
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..radar_image.view import RADAR_VIEW_SIZE, radar_png, to_camera_view
+from ..rgbd.camera import D435_COLOR_640, capture_pose, project
+from ..rgbd.depth_sensor import artifact_statistics, raw_depth
+from ..rgbd.render import expose, render_view
+from ..scenes import LIGHTING, TRAIN_BACKGROUNDS, TEST_BACKGROUNDS, random_scene, background_texture
+from .io import write_scene_metadata, write_top_metadata, write_view
+
+__all__ = ["SetSpec", "SETS", "scene_plan", "generate", "grasp_rectangles", "parse_shard"]
+
+SET_SEEDS = {"stage1": 1001, "stage2": 2002, "test": 3003}
+
+
+@dataclass(frozen=True)
+class SetSpec:
+    name: str
+    split: str
+    count: int                 # views (stage1) or pairs (stage2/test)
+    size: tuple
+    views_per_scene: int
+    radar: bool
+
+
+SETS = {
+    "stage1": SetSpec("stage1", "train", 12000, (320, 240), 4, False),
+    "stage2": SetSpec("stage2", "train", 600, (640, 480), 1, True),
+    "test": SetSpec("test", "test", 100, (640, 480), 1, True),
+}
+
+
+def parse_shard(text: str | None) -> tuple[int, int]:
+    """``'i/n'`` → (i, n) with 0 ≤ i < n."""
+    if not text:
+        return 0, 1
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        raise ValueError(f"--shard must look like i/n, not {text!r}") from None
+    if not (n >= 1 and 0 <= i < n):
+        raise ValueError(f"--shard {text}: need 0 <= i < n")
+    return i, n
+
+
+def _lighting_plan(n_pairs: int) -> list[str]:
+    """Lighting per pair with the paper's normal/dim ratio (459/141 of 600)."""
+    n_dim = int(round(n_pairs * 141 / 600))
+    normal = ["strong_sun", "weak_sun", "indoor"]
+    return [normal[i % 3] for i in range(n_pairs - n_dim)] + ["dark"] * n_dim
+
+
+def scene_plan(spec: SetSpec, count: int | None = None):
+    """(scene id, lighting list per view, background) for every scene of the set."""
+    count = spec.count if count is None else int(count)
+    if spec.views_per_scene > 1:
+        n_sc = -(-count // spec.views_per_scene)
+        return [(k + 1, list(LIGHTING)[: spec.views_per_scene], None) for k in range(n_sc)]
+    lights = _lighting_plan(count)
+    bgs = TRAIN_BACKGROUNDS if spec.split == "train" else TEST_BACKGROUNDS
+    return [(k + 1, [lights[k]], bgs[k % len(bgs)]) for k in range(count)]
+
+
+def grasp_rectangles(placed, intr, pose, n_angles: int = 4, jaw_m: float = 0.02, clearance_m: float = 0.01):
+    """Antipodal grasps from the geometry, as Cornell-style rectangles in the image.
+
+    Revolved objects: closing across the widest diameter at ``n_angles`` angles; boxes: across each
+    pair of parallel faces. The rectangle is centred on the object's top centre; ``width`` is the
+    opening (object width + clearance), ``height`` the jaw size.
+
+    Returns
+    -------
+    list of dicts with ``centre_px``, ``angle_rad`` (image), ``width_px``, ``height_px``,
+    ``opening_m``, ``corners_px`` (4 × 2).
+    """
+    s = placed.spec
+    top = np.array([placed.centre_xy_m[0], placed.centre_xy_m[1], s.top_m])
+    if s.size_m is not None:
+        cands = [(placed.yaw_rad, s.size_m[0]), (placed.yaw_rad + np.pi / 2, s.size_m[1])]
+    else:
+        cands = [(np.pi * k / n_angles, 2 * s.footprint_radius_m) for k in range(n_angles)]
+    out = []
+    for ang, w in cands:
+        opening = w + clearance_m
+        u = np.array([np.cos(ang), np.sin(ang), 0.0])
+        v = np.array([-np.sin(ang), np.cos(ang), 0.0])
+        corners_w = np.array([top + a * u * opening / 2 + b * v * jaw_m / 2 for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+        cpx, _ = project(corners_w, intr, pose)
+        c, _ = project(top, intr, pose)
+        e = cpx[1] - cpx[0]
+        out.append({"centre_px": c.tolist(), "angle_rad": float(np.arctan2(e[1], e[0])),
+                    "width_px": float(np.hypot(*e)), "height_px": float(np.hypot(*(cpx[2] - cpx[1]))),
+                    "opening_m": float(opening), "corners_px": cpx.tolist()})
+    return out
+
+
+class _Radar:
+    """Radar image source of one generation run: the fast path (PSF bank cached under the output) or
+    the full path (empty-table background scanned once per run)."""
+
+    def __init__(self, mode, out: Path, workers: int, heights_step_m: float = 0.005):
+        from fusegrasp.config import default_config
+
+        self.mode, self.cfg, self.workers = mode, default_config(), workers
+        cache = out / "_cache"
+        cache.mkdir(parents=True, exist_ok=True)
+        from ..radar_image.fast import PSFBank, make_psf_bank
+
+        bf = cache / "psf_bank.npz"
+        if bf.is_file():
+            self.bank = PSFBank.load(bf)
+        else:
+            self.bank = make_psf_bank(self.cfg, np.arange(0, 0.1601, heights_step_m), np.random.default_rng(7),
+                                      workers=workers)
+            tmp = cache / "psf_bank.tmp.npz"
+            self.bank.save(tmp)
+            tmp.replace(bf)
+        # full scale of the radar PNG: a 0.01 m² reflector on the table at the aperture centre is −6 dB
+        self.full_scale = float(np.abs(self.bank.psf[0]).max() * np.sqrt(1e-2 / (4 * np.pi)) * 2)
+        self.bg = None
+        if mode == "full":
+            from ..radar_image.full import image_scan
+            from ..sim import Scene
+
+            self.bg = cache / "background.mcap"
+            if not self.bg.is_file():
+                _, p = image_scan(self.cfg, Scene(), np.random.default_rng(8), workdir=cache, name="background",
+                                  workers=workers)
+
+    def image(self, scene, rng):
+        if self.mode == "fast":
+            from ..radar_image.fast import fast_radar_image, reflectivity_points
+
+            pos, amp = reflectivity_points(scene.to_radar_scene(table=False), self.cfg)
+            return fast_radar_image(pos, amp, self.bank, rng), self.bank.x_m, self.bank.y_m
+        from ..radar_image.full import full_radar_image
+
+        img = full_radar_image(scene, self.cfg, rng, background_path=self.bg, workers=self.workers)
+        return img.image, img.x_m, img.y_m
+
+
+def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
+    ss = np.random.SeedSequence([set_seed, sid])
+    rng = np.random.default_rng(ss)
+    base = random_scene(rng, split=spec.split, background=bg, lighting=lights[0])
+    tex = background_texture(base.background, np.random.default_rng(base.texture_seed), size_m=base.table_size_m[0])
+    intr = D435_COLOR_640.scaled(*spec.size)
+    sdir = out / f"scene{sid}"
+    stats = {}
+    for v, light in enumerate(lights):
+        scene = replace(base, lighting=light)
+        pose = capture_pose(0.6, rng=rng, xy_jitter_m=0.02 if spec.views_per_scene > 1 else 0.0,
+                            tilt_jitter_rad=0.03 if spec.views_per_scene > 1 else 0.0)
+        view = render_view(scene, intr, pose, texture=tex)
+        L = LIGHTING[light]
+        rgb, exp_info = expose(view.radiance, L, rng, fx_px=intr.fx)
+        raw = raw_depth(view, L, rng, rgb=rgb)
+        st = artifact_statistics(raw, view.depth_gt_m, view.transparent)
+        stats[light] = st
+        objs = []
+        for k, po in enumerate(scene.objects):
+            objs.append({"index": k, "name": po.spec.name, "shape": po.spec.shape, "material": po.spec.material,
+                         "class": po.spec.label, "transparent": po.spec.transparent, "height_m": po.spec.top_m,
+                         "mask_id": k + 1, "pixels": int((view.instance == k).sum()),
+                         "centre_xy_m": list(po.centre_xy_m), "yaw_rad": po.yaw_rad,
+                         "grasps": grasp_rectangles(po, intr, pose)})
+        labels = {"scene": scene.to_dict(), "lighting": light, "group": L.group, "camera_pose": pose.to_dict(),
+                  "intrinsics": intr.matrix.tolist(), "exposure": exp_info, "objects": objs, "artifacts": st}
+        kw = {}
+        if radar is not None:
+            img, xm, ym = radar.image(scene, rng) if v == 0 else (img, xm, ym)
+            rintr = D435_COLOR_640.scaled(*RADAR_VIEW_SIZE)
+            rv, valid = to_camera_view(img, xm, ym, rintr, pose)
+            kw = dict(radar=rv, radar_png=radar_png(rv, radar.full_scale), radar_valid=valid)
+            labels["radar"] = {"path": radar.mode, "full_scale": radar.full_scale, "intrinsics": rintr.matrix.tolist(),
+                               "valid_share": float(valid.mean())}
+        write_view(sdir / str(v), rgb=rgb, depth_m=raw, depth_gt_m=view.depth_gt_m, transparent_mask=view.transparent,
+                   instance=view.instance, labels=labels, **kw)
+    write_scene_metadata(sdir, split=spec.split, views=range(len(lights)),
+                         extra={"set": spec.name, "scene": base.to_dict(), "group": LIGHTING[lights[0]].group})
+    return sid, len(lights), stats, [o.spec.name for o in base.objects], base.background
+
+
+def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int | None = None,
+             radar: str = "fast", workers: int = 1, progress: bool = True) -> dict:
+    """Generate (this shard of) a set under ``out``; returns the merged manifest."""
+    from tqdm import tqdm
+
+    if set_name not in SETS:
+        raise ValueError(f"unknown set {set_name!r}; known: {sorted(SETS)}")
+    if radar not in ("fast", "full"):
+        raise ValueError("radar must be 'fast' or 'full'")
+    spec = SETS[set_name]
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = scene_plan(spec, count)
+    i, n = shard
+    mine = [p for p in plan if (p[0] - 1) % n == i]
+    rad = _Radar(radar, out, workers) if spec.radar else None
+    t0 = time.time()
+    results = []
+    for sid, lights, bg in tqdm(mine, desc=f"{set_name} shard {i}/{n}", unit="scene", disable=not progress):
+        results.append(_one_scene(spec, sid, lights, bg, out, rad, SET_SEEDS[set_name]))
+    dt = time.time() - t0
+    per_light: dict = {}
+    for _, _, st, _, _ in results:
+        for light, s in st.items():
+            a = per_light.setdefault(light, {"views": 0, "transparent_px": 0, "returned_px": 0, "wrong_px": 0})
+            a["views"] += 1
+            for k in ("transparent_px", "returned_px", "wrong_px"):
+                a[k] += s[k]
+    shard_manifest = {"set": set_name, "shard": [i, n], "scenes": {str(r[0]): r[1] for r in results},
+                      "objects": {str(r[0]): r[3] for r in results}, "backgrounds": {str(r[0]): r[4] for r in results},
+                      "artifacts": per_light, "seconds": dt, "radar": radar if spec.radar else None}
+    (out / f"manifest-shard{i}of{n}.json").write_text(json.dumps(shard_manifest, indent=1))
+    return merge_manifests(out, spec)
+
+
+def merge_manifests(out: Path, spec: SetSpec) -> dict:
+    """Merge every ``manifest-shard*.json`` under ``out`` into ``metadata.json`` (TransCG keys plus
+    counts and statistics under ``"fusegrasp"``)."""
+    scenes, objects, bgs, arts, secs, shards = {}, {}, {}, {}, 0.0, []
+    for f in sorted(out.glob("manifest-shard*.json")):
+        m = json.loads(f.read_text())
+        scenes.update({int(k): v for k, v in m["scenes"].items()})
+        objects.update(m["objects"])
+        bgs.update(m["backgrounds"])
+        secs += m["seconds"]
+        shards.append(m["shard"])
+        for light, a in m["artifacts"].items():
+            b = arts.setdefault(light, {"views": 0, "transparent_px": 0, "returned_px": 0, "wrong_px": 0})
+            for k in b:
+                b[k] += a[k]
+    for a in arts.values():
+        a["missing_share"] = 1 - a["returned_px"] / a["transparent_px"] if a["transparent_px"] else None
+        a["wrong_share"] = a["wrong_px"] / a["returned_px"] if a["returned_px"] else None
+    lights = {}
+    for a_light, a in arts.items():
+        lights[a_light] = a["views"]
+    groups = {"normal": sum(v for k, v in lights.items() if LIGHTING[k].group == "normal"),
+              "dim": sum(v for k, v in lights.items() if LIGHTING[k].group == "dim")}
+    obj_counts: dict = {}
+    for names in objects.values():
+        for nm in names:
+            obj_counts[nm] = obj_counts.get(nm, 0) + 1
+    bg_counts: dict = {}
+    for b in bgs.values():
+        bg_counts[b] = bg_counts.get(b, 0) + 1
+    extra = {"set": spec.name, "views": int(sum(scenes.values())), "scenes": len(scenes), "lighting_views": lights,
+             "groups": groups, "backgrounds": bg_counts, "objects": obj_counts, "artifacts": arts,
+             "generation_seconds_summed": secs, "shards_present": shards, "radar": spec.radar}
+    return write_top_metadata(out, scenes_by_split={spec.split: list(scenes)}, views_per_scene=scenes,
+                              intrinsics=D435_COLOR_640.scaled(*spec.size), extra=extra)
