@@ -149,6 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     add_flash_subcommands(sub)
     from fusegrasp_tools.emulate.cli import add_subcommands as add_link_subcommands  # emulate, record (issue 4)
     add_link_subcommands(sub)
+    from fusegrasp_tools.dataset.cli import add_subcommands as add_dataset_subcommands  # dataset (issue 6)
+    add_dataset_subcommands(sub)
     return ap
 
 
