@@ -1,0 +1,88 @@
+"""Dataset writer/loader: TransCG fixture (crop + intrinsics), round trip, broken folders, shards."""
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from fusegrasp_tools.dataset import DatasetError, crop_to_aspect, generate, parse_shard, read_view, scan_dataset
+from fusegrasp_tools.dataset.generate import SETS, scene_plan
+
+FIX = Path(__file__).parent / "fixtures" / "transcg_tiny"
+
+
+def test_real_transcg_fixture_crops_to_4_3_and_scales_intrinsics():
+    views, intr, problems = scan_dataset(FIX, "train")
+    assert problems == [] and len(views) == 2
+    assert (intr.width, intr.height) == (1280, 720)
+    s = read_view(views[0], intr, size=(320, 240))
+    assert s["rgb"].shape == (240, 320, 3) and s["depth"].shape == (240, 320)
+    k = s["intrinsics"]
+    # 1280x720 -> centre crop 960x720 (x0 = 160) -> 320x240 (scale 1/3)
+    assert k.fx == pytest.approx(910 / 3) and k.cx == pytest.approx((640 - 160 + 0.5) / 3 - 0.5)
+    # the disc (centre pixel 640, 360 in the full frame) lands on the image centre, gt 0.5 m, raw missing
+    assert s["mask"][120, 160] and s["depth_gt"][120, 160] == pytest.approx(0.5) and s["depth"][120, 160] == 0
+    assert s["depth_gt"][5, 5] == pytest.approx(0.6)
+
+
+def test_crop_to_aspect():
+    assert crop_to_aspect(1280, 720) == (160, 0, 960, 720)
+    assert crop_to_aspect(640, 480) == (0, 0, 640, 480)
+
+
+def _copy_fixture(tmp_path):
+    dst = tmp_path / "tcg"
+    shutil.copytree(FIX, dst)
+    return dst
+
+
+def test_broken_folders_are_reported_with_their_path(tmp_path):
+    root = _copy_fixture(tmp_path)
+    (root / "scene1" / "0" / "depth1-gt.png").unlink()
+    views, intr, problems = scan_dataset(root, "train")
+    assert len(views) == 1 and any("scene1/0" in p and "depth1-gt.png" in p for p in problems)
+    with pytest.raises(DatasetError, match=r"scene1/0/depth1-gt.png: missing"):
+        read_view(root / "scene1" / "0", intr)
+    # wrong type: 8-bit depth
+    d1 = root / "scene1" / "1" / "depth1.png"
+    Image.fromarray(np.zeros((720, 1280), np.uint8)).save(d1)
+    with pytest.raises(DatasetError, match=r"scene1/1/depth1.png: .*16-bit"):
+        read_view(root / "scene1" / "1", intr)
+    # wrong size
+    Image.fromarray(np.zeros((100, 100), np.uint16)).save(d1)
+    with pytest.raises(DatasetError, match=r"scene1/1/depth1.png: size 100x100 differs"):
+        read_view(root / "scene1" / "1", intr)
+    # garbage PNG
+    d1.write_bytes(b"not a png")
+    with pytest.raises(DatasetError, match="not a readable PNG"):
+        read_view(root / "scene1" / "1", intr)
+
+
+def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
+    plan = scene_plan(SETS["stage2"])
+    lights = [p[1][0] for p in plan]
+    assert len(plan) == 600 and lights.count("dark") == 141 and len(lights) - lights.count("dark") == 459
+    assert {p[2] for p in plan} == {"none", "simple", "complex", "more"}
+    assert parse_shard("1/3") == (1, 3)
+    with pytest.raises(ValueError):
+        parse_shard("3/3")
+    # two shards of a tiny stage-2 set == the whole set, deterministic
+    a, b = tmp_path / "a", tmp_path / "b"
+    generate("stage1", a, count=8, progress=False)
+    generate("stage1", b, count=8, shard=(0, 2), progress=False)
+    meta = generate("stage1", b, count=8, shard=(1, 2), progress=False)
+    assert meta["total_scenes"] == 2 and meta["train_samples"] == 8 and meta["fusegrasp"]["views"] == 8
+    for v in range(4):
+        ra, rb = (np.array(Image.open(r / "scene2" / str(v) / "rgb1.png")) for r in (a, b))
+        assert np.array_equal(ra, rb)
+    views, intr, problems = scan_dataset(b, "train")
+    assert problems == [] and len(views) == 8 and (intr.width, intr.height) == (320, 240)
+    s = read_view(views[0], intr, size=(320, 240))
+    lab = s["labels"]
+    assert lab["objects"] and all(o["class"] in ("glass", "plastic", "metal", "opaque") for o in lab["objects"])
+    assert all(len(o["grasps"]) >= 2 for o in lab["objects"])
+    # the depth PNGs are millimetres
+    gt = np.array(Image.open(Path(views[0]) / "depth1-gt.png"))
+    assert gt.dtype == np.uint16 and 400 < np.median(gt) < 700
