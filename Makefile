@@ -2,7 +2,7 @@
 PY := .venv/bin/python
 export MPLBACKEND := Agg
 
-.PHONY: setup test test-python test-firmware demo bench clean
+.PHONY: setup test test-python test-firmware demo bench clean hil hil-full
 
 setup:
 	@scripts/setup.sh
@@ -11,6 +11,19 @@ setup:
 test: setup
 	@if [ -f firmware/Makefile ]; then $(MAKE) --no-print-directory -C firmware test; fi
 	$(PY) -m pytest -q
+
+## make hil: the HIL suite against real hardware where found (FUSEGRASP_RADAR, USB discovery), else QEMU + the emulator;
+## the summary says which. make hil-full: the same with the full 161 x 88 scan through the emulator (~1-2 min more).
+hil: setup firmware-host
+	$(PY) -m pytest -q -rA hil_tests
+
+hil-full: setup firmware-host
+	FUSEGRASP_HIL_FULL=1 $(PY) -m pytest -q -rA -s hil_tests/test_fullscan_hil.py
+	$(PY) -m fusegrasp_tools.emulate.clockres --out docs/figures/clock_residual.png
+	$(PY) -m fusegrasp_tools.emulate.faulttable
+
+firmware-host:
+	@$(MAKE) --no-print-directory -C firmware -s host qemu
 
 ## make demo: simulate a scan of a plastic and a glass bowl; write raw, calibrated and background-cancelled images
 demo: setup
