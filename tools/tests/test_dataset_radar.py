@@ -1,0 +1,49 @@
+"""Fast radar path against the full simulation (small scan), and the camera-view resampling."""
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from fusegrasp.config import default_config
+from fusegrasp_tools.radar_image import fast_radar_image, image_scan, make_psf_bank, to_camera_view
+from fusegrasp_tools.rgbd import D435_COLOR_640, capture_pose, project
+from fusegrasp_tools.sim import PointTarget, Scene
+
+
+@pytest.fixture(scope="module")
+def small():
+    cfg = default_config()
+    cfg = replace(cfg, scan=replace(cfg.scan, nx=61, passes=4))
+    bank = make_psf_bank(cfg, [0.0, 0.05], np.random.default_rng(0), half=48, workers=1)
+    return cfg, bank
+
+
+@pytest.mark.parametrize("h", [0.0, 0.05])
+def test_fast_path_matches_full_simulation_for_a_point(small, h):
+    cfg, bank = small
+    dx = bank.x_m[1] - bank.x_m[0]
+    p = np.array([bank.ref_xy_m[0] + 16 * dx, bank.ref_xy_m[1] - 8 * dx, h])   # off centre, on a grid node
+    full, _ = image_scan(cfg, Scene(points=(PointTarget(tuple(p), 0.01),), table=None), np.random.default_rng(1),
+                         noise=False, workers=1)
+    fast = fast_radar_image(p[None], np.array([0.01 + 0j]), bank, None, noise=False)
+    a, b = np.abs(full.image), np.abs(fast)
+    roi = a > 0.1 * a.max()
+    err = np.linalg.norm((b - a)[roi]) / np.linalg.norm(a[roi])
+    assert err < 0.25, err
+    assert abs(20 * np.log10(b.max() / a.max())) < 1.5
+    assert np.unravel_index(a.argmax(), a.shape) == pytest.approx(np.unravel_index(b.argmax(), b.shape), abs=2)
+
+
+def test_camera_view_puts_a_table_point_on_its_pixel_and_marks_validity(small):
+    _, bank = small
+    iy, ix = 200, 300
+    yy, xx = np.mgrid[0:len(bank.y_m), 0:len(bank.x_m)]
+    img = np.exp(-((yy - iy) ** 2 + (xx - ix) ** 2) / (2 * 6.0 ** 2)).astype(complex)     # a 7 mm blob
+    intr = D435_COLOR_640.scaled(160, 120)
+    pose = capture_pose(rng=np.random.default_rng(3), xy_jitter_m=0.02, tilt_jitter_rad=0.03)
+    view, valid = to_camera_view(img, bank.x_m, bank.y_m, intr, pose)
+    assert view.shape == (120, 160) and valid.shape == (120, 160)
+    (u, v), _ = project(np.array([bank.x_m[ix], bank.y_m[iy], 0.0]), intr, pose)
+    r, c = np.unravel_index(np.abs(view).argmax(), view.shape)
+    assert abs(r - v) <= 1 and abs(c - u) <= 1
+    assert valid.mean() > 0.8 and not valid.all()    # the view's edge lies outside the 62 cm radar field
