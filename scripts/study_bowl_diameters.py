@@ -1,8 +1,8 @@
 """Study: the two demo bowls over random placements, diameter error with and without calibration.
 
-Prints the median |diameter error| per bowl and case and writes a CDF plot. It simulates one two-bowl
-scan per placement (the raster is a parameter: the default 161 x 88 takes about a minute per scan on
-2 cores), so it is a study to run by hand, not a test:
+`make test` runs 20 placements on a 7-pass raster (tools/tests/test_imaging_scan.py); this script runs
+any number on any raster (the default 161 x 88 takes roughly 20-60 s per scan on 2 cores) and prints
+the medians and writes a CDF plot:
 
     .venv/bin/python scripts/study_bowl_diameters.py --placements 20 --passes 11 --out out/study
 """
@@ -15,13 +15,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from fusegrasp.figures import save_cdf, save_image_grid
+from fusegrasp.figures import save_cdf
 from fusegrasp.radar.calibrate_scan import calibrate_session
-from fusegrasp.radar.imaging import image_session
 from fusegrasp.session import open_session
-from fusegrasp_tools.measure import ring_diameter_m
-from fusegrasp_tools.scenarios import (GLASS_BOWL, PLASTIC_BOWL, Rig, bowls_scene, calibration_scene, empty_scene,
-                                       random_bowl_placement)
+from fusegrasp_tools.scenarios import Rig, calibration_scene, empty_scene
+from fusegrasp_tools.studies import bowl_diameter_errors, median_abs
 
 
 def main(argv=None) -> int:
@@ -39,31 +37,16 @@ def main(argv=None) -> int:
     cal = calibrate_session(open_session(base.scan(calibration_scene(table=False), out / "cal.mcap", 1, workers=2)))
     print(cal.summary())
     empty = open_session(rig.scan(empty_scene(), out / "empty.mcap", 100, workers=2))
-    rng = np.random.default_rng(2026)
-    errs = {f"{b}, {c}": [] for c in ("calibrated", "uncalibrated") for b in ("plastic", "glass")}
-    for i in tqdm(range(args.placements), desc="placements"):
-        p_xy, g_xy = random_bowl_placement(rng, rig.cfg)
-        s = open_session(rig.scan(bowls_scene(p_xy, g_xy), out / "bowls.mcap", 200 + i, workers=2))
-        imgs = {"calibrated": image_session(s, calibration=cal.params, background=empty).cancelled,
-                "uncalibrated": image_session(s, background=empty, latency_s=0.0).cancelled}
-        for tag, img in imgs.items():
-            for name, xy, spec in (("plastic", p_xy, PLASTIC_BOWL), ("glass", g_xy, GLASS_BOWL)):
-                try:
-                    dia = ring_diameter_m(img, xy, search_radius_m=spec["radius_m"] + 0.025)
-                    errs[f"{name}, {tag}"].append(dia - 2 * spec["radius_m"])
-                except ValueError:
-                    errs[f"{name}, {tag}"].append(float("nan"))   # not measurable
-        if i == 0:
-            save_image_grid([imgs["uncalibrated"], imgs["calibrated"]], ["uncalibrated", "calibrated"],
-                            out / "bowls_placement0.png", extent_m=(-0.2, 0.2, -0.2, 0.2))
+    errs = bowl_diameter_errors(rig, cal.params, empty, args.placements, np.random.default_rng(2026), out,
+                                example_png=out / "bowls_placement0.png",
+                                progress=lambda r: tqdm(r, desc="placements"))
     for k, v in errs.items():
         v = np.asarray(v)
         ok = np.isfinite(v)
-        med = np.median(np.abs(v[ok])) * 100 if ok.any() else float("nan")
-        print(f"{k:24s} median |error| {med:.2f} cm, mean signed {np.mean(v[ok]) * 100 if ok.any() else float('nan'):+.2f} cm, "
-              f"not measurable {int((~ok).sum())}/{len(v)}")
+        print(f"{k:24s} median |error| {median_abs(v) * 100:.2f} cm, mean signed "
+              f"{np.mean(v[ok]) * 100 if ok.any() else float('nan'):+.2f} cm, not measurable {int((~ok).sum())}/{len(v)}")
     (out / "bowl_diameters.json").write_text(json.dumps(errs))
-    save_cdf({k: np.abs(np.nan_to_num(np.asarray(v), nan=0.1)) * 100 for k, v in errs.items()},
+    save_cdf({k: np.nan_to_num(np.abs(np.asarray(v)), nan=0.1) * 100 for k, v in errs.items()},
              out / "bowl_diameter_cdf.png", "|diameter error| (cm)", f"{args.placements} random placements")
     print(f"wrote {out / 'bowl_diameter_cdf.png'}")
     return 0

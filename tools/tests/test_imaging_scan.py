@@ -1,5 +1,5 @@
 """Imaging from simulated sessions, through the whole host pipeline (issue "host radar imaging",
-items 2, 4 and 6): calibration, latency, arm noise, bad sessions.
+items 2–4 and 6): calibration, latency, bowl diameters, arm noise, bad sessions.
 
 Every scan is simulated, written as an MCAP session and read back, so the wire format, sessions,
 clock model, sync, calibration and RMA are all in the loop. Figures go to out/test-figures/.
@@ -13,13 +13,14 @@ import numpy as np
 import pytest
 
 from fusegrasp.config import derive
-from fusegrasp.figures import save_image_grid
+from fusegrasp.figures import save_cdf, save_image_grid
 from fusegrasp.radar.calibrate_scan import calibrate_session
 from fusegrasp.radar.imaging import form_aperture, image_from_aperture, image_session
 from fusegrasp.radar.metrics import image_entropy, mainlobe_width, pslr_db
 from fusegrasp.session import SessionError, SessionWriter, open_session
 from fusegrasp.sync import radar_frames_from_session, pose_track_from_session, synchronise
-from fusegrasp_tools.scenarios import REFLECTOR, Rig, calibration_scene
+from fusegrasp_tools.scenarios import REFLECTOR, Rig, calibration_scene, empty_scene
+from fusegrasp_tools.studies import bowl_diameter_errors, median_abs
 
 FIG = Path(__file__).resolve().parents[2] / "out" / "test-figures"
 ROI = 0.03   # half-size of the window (m) around a point target where image metrics are taken
@@ -106,8 +107,31 @@ def test_latency_is_estimated_and_removed(calibration, rig, reflector_session):
     assert np.sqrt(np.mean(err ** 2)) < rig.errors.position_noise_std_m * 2.5
 
 
-# item 3 (bowl diameters over 20 random placements) is a study, not a test: it needs 20 two-bowl scans
-# (minutes each at the full raster) and does not yet meet its 1 cm target; scripts/study_bowl_diameters.py
+# ------------------------------------------------------------------------------------ item 3
+N_PLACEMENTS = 20
+
+
+@pytest.fixture(scope="module")
+def bowl_rig(rig):
+    """The default 161-frame passes (x resolution 4.4 mm) but 7 passes instead of 11 (6.8 cm in y):
+    20 two-bowl scans stay affordable in `make test`; the diameter is measured along x."""
+    return Rig(rig.cfg.replace(scan={"passes": 7}), rig.errors)
+
+
+def test_bowl_diameters_over_random_placements(bowl_rig, calibration, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("bowls")
+    empty = open_session(bowl_rig.scan(empty_scene(), tmp / "empty.mcap", 100, workers=2))
+    errs = bowl_diameter_errors(bowl_rig, calibration.params, empty, N_PLACEMENTS, np.random.default_rng(2026), tmp,
+                                example_png=FIG / "bowls_placement0.png")
+    med = {k: median_abs(v) for k, v in errs.items()}
+    print("\nmedian |diameter error| over %d placements (cm): " % N_PLACEMENTS
+          + ", ".join(f"{k} {v * 100:.2f}" for k, v in med.items()))
+    save_cdf({k: np.nan_to_num(np.abs(np.asarray(v)), nan=0.1) * 100 for k, v in errs.items()},
+             FIG / "bowl_diameter_cdf.png", "|diameter error| (cm)",
+             f"bowl diameters along x, {N_PLACEMENTS} random placements")
+    assert med["plastic, calibrated"] < 0.01 and med["glass, calibrated"] < 0.01
+    assert med["plastic, uncalibrated"] > med["plastic, calibrated"]
+    assert med["glass, uncalibrated"] > med["glass, calibrated"]
 
 
 # ------------------------------------------------------------------------------------ item 4
