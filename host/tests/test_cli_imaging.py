@@ -1,0 +1,47 @@
+"""The command line a user runs: simulate → calibrate → image, and its error messages."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+FG = [sys.executable, "-m", "fusegrasp.cli"]
+
+
+def _run(*args, ok=True):
+    p = subprocess.run(FG + list(args), capture_output=True, text=True, timeout=300)
+    if ok:
+        assert p.returncode == 0, p.stderr
+    return p
+
+
+def test_simulate_calibrate_image(tmp_path):
+    cal = tmp_path / "cal.mcap"
+    scan = tmp_path / "scan.mcap"
+    common = ["--nx", "61", "--passes", "4", "--errors", "random", "--seed", "3", "--workers", "2"]
+    _run("simulate", "--scene", "point", "--no-table", "--out", str(cal), *common)
+    _run("simulate", "--scene", "point", "--no-table", "--out", str(scan), *common)
+    p = _run("calibrate", str(cal), "--out", str(tmp_path / "cal.json"))
+    assert "compRangeBiasAndRxChanPhase" in p.stdout and "radar-arm latency" in p.stdout
+    params = json.loads((tmp_path / "cal.json").read_text())
+    assert len(params["delays_s"]) == 8
+    out = tmp_path / "img"
+    p = _run("image", str(scan), "--calibration", str(tmp_path / "cal.json"), "--out", str(out))
+    for name in ("raw", "calibrated"):
+        assert (out / f"scan_{name}.png").stat().st_size > 10_000
+        img = np.load(out / f"scan_{name}.npy")
+        assert img.shape == (512, 512) and np.iscomplexobj(img) and np.isfinite(img).all()
+    grid = np.load(out / "scan_calibrated_grid.npz")
+    assert grid["x_m"].shape == (512,) and float(grid["z0_m"]) == pytest.approx(0.4, abs=1e-3)
+
+
+def test_errors_name_the_problem(tmp_path):
+    p = _run("image", str(tmp_path / "missing.mcap"), ok=False)
+    assert p.returncode == 2 and "does not exist" in p.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[gate]\nnum_bins = 40\n")
+    p = _run("config", "--config", str(bad), "--summary", ok=False)
+    assert p.returncode == 2 and "gate.num_bins" in p.stderr and "at most 20 bins" in p.stderr
+    p = _run("config", "--summary")
+    assert "link load 66.0%" in p.stdout and "max 20 bins" in p.stdout
