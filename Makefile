@@ -2,7 +2,7 @@
 PY := .venv/bin/python
 export MPLBACKEND := Agg
 
-.PHONY: setup test test-python test-firmware demo bench clean hil hil-full
+.PHONY: setup test demo bench clean hil hil-full firmware-host
 
 setup:
 	@scripts/setup.sh
@@ -33,7 +33,8 @@ demo: setup
 bench: setup
 	$(PY) scripts/bench_sar.py
 	$(PY) scripts/bench_sim.py
-	@if [ -f scripts/bench_firmware.py ]; then $(PY) scripts/bench_firmware.py; fi
+	$(PY) scripts/bench_firmware.py
+	$(PY) scripts/bench_dataset.py
 
 clean:
 	rm -rf out .pytest_cache
