@@ -92,19 +92,38 @@ def test_calibration_focuses_the_reflector(reflector_session, calibration, rig):
                     extent_m=(-0.04, 0.04, -0.04, 0.04), suptitle="corner reflector, 8 channels with sub-bin delays")
 
 
-def test_latency_is_estimated_and_removed(calibration, rig, reflector_session):
+def test_latency_is_estimated_and_removed(calibration, rig, reflector_session, tmp_path_factory):
     true = rig.errors.clocks.radar_arm_latency_s
     est = calibration.latency.latency_s
     print(f"\ninjected radar-arm latency {true * 1e3:.3f} ms, estimated {est * 1e3:.3f} ms")
     assert abs(est - true) < 0.2e-3
-    # removing it puts the chirps where they truly were
-    scan = synchronise(radar_frames_from_session(reflector_session), pose_track_from_session(reflector_session),
-                       rig.cfg, latency_s=est)
+    # removing it puts the chirps where they truly were; interpolating the 1 kHz poses at each chirp beats
+    # taking the nearest arm sample (the paper's choice) — worst errors printed both ways
+    frames, arm = radar_frames_from_session(reflector_session), pose_track_from_session(reflector_session)
     truth = reflector_session.truth["frames"]
     t_true = dict(zip(truth["frame_number"], np.asarray(truth["radar_xyz_m"])))
-    err = np.array([np.linalg.norm(scan.chirp_xyz_m[i] - t_true[f]) for i, f in enumerate(scan.frames.frame_number)
-                    if f in t_true])
-    assert np.sqrt(np.mean(err ** 2)) < rig.errors.position_noise_std_m * 2.5
+    worst = {}
+    for method in ("interp", "nearest"):
+        scan = synchronise(frames, arm, rig.cfg, latency_s=est, method=method)
+        err = np.array([np.linalg.norm(scan.chirp_xyz_m[i] - t_true[f], axis=-1)
+                        for i, f in enumerate(scan.frames.frame_number) if f in t_true])
+        worst[method] = float(err.max())
+        if method == "interp":
+            # what is left is the arm's own 0.1 mm noise (true position vs reported), which no sync removes
+            assert np.sqrt(np.mean(err ** 2)) < rig.errors.position_noise_std_m * 2.5
+    noiseless = Rig(rig.cfg, dataclasses.replace(rig.errors, position_noise_std_m=0.0))
+    s0 = open_session(noiseless.scan(calibration_scene(table=False), tmp_path_factory.mktemp("sync") / "s.mcap", 5,
+                                     frame_indices=np.arange(100, 2300, 20)))
+    f0, a0 = radar_frames_from_session(s0), pose_track_from_session(s0)
+    t0 = dict(zip(s0.truth["frames"]["frame_number"], np.asarray(s0.truth["frames"]["radar_xyz_m"])))
+    for method in ("interp", "nearest"):
+        scan = synchronise(f0, a0, rig.cfg, latency_s=true, method=method)
+        err = np.array([np.linalg.norm(scan.chirp_xyz_m[i] - t0[f], axis=-1)
+                        for i, f in enumerate(scan.frames.frame_number) if f in t0])
+        worst[f"{method}, no arm noise"] = float(err.max())
+    print("worst chirp position error (um): " + ", ".join(f"{k} {v * 1e6:.1f}" for k, v in worst.items()))
+    assert worst["interp, no arm noise"] < 10e-6
+    assert worst["nearest, no arm noise"] > 3 * worst["interp, no arm noise"]
 
 
 # ------------------------------------------------------------------------------------ item 3
