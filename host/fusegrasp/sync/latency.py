@@ -2,11 +2,18 @@
 
 A residual offset δ (radar stamps late by δ) puts every frame at the arm's position δ later: forward
 passes shift by +v·δ along x and backward passes by −v·δ, so the two sets of passes focus a point
-target at positions 2·v·δ apart and the image of the whole scan smears. We look up the poses at
-``t − δ`` and choose δ (together with the target position) that maximises the coherent energy of the
-target's echo, Σ_channels |Σ_frames,k s · e^{−j k (|p − tx| + |p − rx|)}|² — which is the point where
-the forward and backward passes line up. Per-channel sums are added incoherently so that channel
-gain/delay errors (not yet calibrated) do not bias δ.
+target at positions 2·v·δ apart and the image of the whole scan smears. With the poses looked up at
+``t − δ``, the target's coherent energy Σ_channels |Σ_frames,k s · e^{−j k (|p − tx| + |p − rx|)}|² is
+largest when the passes line up. The estimate:
+
+1. the target position: triangulated from ranges (robust to uncalibrated channel phases), then refined
+   by maximising that energy at δ = 0;
+2. a grid over δ (0.5 ms) for the energy maximum, and the target again;
+3. the forward and the backward passes focused separately: their along-track focus shifts differ by
+   2·v·ε for a residual ε, which is added to δ (twice). This step is far more sensitive than the
+   energy's flat maximum and insensitive to what both directions share (channel gain/delay errors).
+
+Per-channel sums are added incoherently so that uncalibrated channel errors do not bias δ.
 """
 from __future__ import annotations
 
@@ -45,7 +52,7 @@ def estimate_latency(frames: RadarFrames, arm: PoseTrack, cfg: Config, target_m=
     ----------
     frames, arm : decoded radar frames and the arm's pose track (host time).
     cfg : the session's configuration.
-    target_m : (3,) rough target position, or None to take the strongest point of the δ = 0 image.
+    target_m : (3,) rough target position, or None to triangulate it from channel 0's ranges.
     search_s : range of δ searched on a grid of ``step_s`` before the joint refinement.
     beam_radius_m : only frames whose phase centre lies within this horizontal distance of the target are used.
     """
@@ -70,7 +77,6 @@ def estimate_latency(frames: RadarFrames, arm: PoseTrack, cfg: Config, target_m=
                          f"{np.round(target, 3).tolist()}: cannot estimate the latency")
     s_n, t_n = s[near].astype(np.complex128), t_chirp[near]
 
-    xyz_dir, _ = arm.at(t_n[:, 0], "interp")
     # pass direction of each frame from the arm's along-track velocity; turns (slow x) are left out
     dt = 2e-3
     vx = (arm.at(t_n[:, 0] + dt)[0][:, 0] - arm.at(t_n[:, 0] - dt)[0][:, 0]) / (2 * dt)
