@@ -1,0 +1,121 @@
+"""Pure preprocessing of one RGB-D-radar sample into the depth network's inputs.
+
+Training (``fusegrasp_models.data``) and the host (``fusegrasp.infer.runtime``) both call
+:func:`prepare_inputs`, so the two share one implementation (EXAMPLES.md §4). Every input is float32,
+channel-first:
+
+========== ================ ============================================================
+name       shape            content
+========== ================ ============================================================
+rgb        (3, 240, 320)    sRGB / 255, in [0, 1]
+depth      (1, 240, 320)    raw sensor depth in metres, 0 = no return (non-finite → 0)
+radar      (1, 120, 160)    radar magnitude, 20 log10(|r| / full scale) mapped −60…0 dB → 0…1
+radar_mask (1, 120, 160)    radar validity, 1 = inside the radar's field, else 0 (radar = 0 there)
+========== ================ ============================================================
+
+The radar's fixed full scale is the dataset's (a 0.01 m² reflector on the table at the aperture
+centre is −6 dB; ``labels1.json`` ``radar.full_scale``), the same mapping as the ``radar1.png`` the
+dataset writer stores, so both the complex ``radar1.npy`` and the PNG give the same input.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["IMAGE_SIZE", "RADAR_SIZE", "RADAR_DB_RANGE", "radar_db_from_complex", "radar_db_from_png",
+           "prepare_inputs", "stack_inputs"]
+
+#: (width, height) of the camera inputs and of the predicted depth
+IMAGE_SIZE = (320, 240)
+#: (width, height) of the radar inputs
+RADAR_SIZE = (160, 120)
+#: dB span of the radar input below its full scale
+RADAR_DB_RANGE = 60.0
+
+
+def radar_db_from_complex(radar: np.ndarray, full_scale: float, valid: np.ndarray | None = None) -> np.ndarray:
+    """Normalised radar magnitude: −60…0 dB below ``full_scale`` → 0…1 (clipped), 0 where invalid.
+
+    Parameters
+    ----------
+    radar : (H, W) complex
+        Radar image in the camera's view (``radar1.npy``).
+    full_scale : float
+        Linear magnitude that maps to 0 dB (> 0).
+    valid : (H, W) bool, optional
+        Validity mask; invalid pixels become 0.
+
+    Returns
+    -------
+    (H, W) float32 in [0, 1].
+    """
+    if not full_scale > 0:
+        raise ValueError(f"full_scale must be > 0, got {full_scale}")
+    mag = np.abs(np.asarray(radar))
+    db = 20.0 * np.log10(np.maximum(mag, 1e-30) / float(full_scale))
+    out = np.clip(1.0 + db / RADAR_DB_RANGE, 0.0, 1.0).astype(np.float32)
+    if valid is not None:
+        out = np.where(np.asarray(valid, bool), out, np.float32(0))
+    return out
+
+
+def radar_db_from_png(png: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    """The same normalised magnitude from the 16-bit ``radar1.png`` data (0…65535 ↔ −60…0 dB)."""
+    a = np.asarray(png)
+    if a.dtype != np.uint16:
+        raise ValueError(f"radar PNG data must be uint16, got {a.dtype}")
+    out = (a.astype(np.float32) / 65535.0).astype(np.float32)
+    if valid is not None:
+        out = np.where(np.asarray(valid, bool), out, np.float32(0))
+    return out
+
+
+def _check_shape(a, shape, name):
+    if a.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
+
+
+def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None) -> dict:
+    """One sample's network inputs (see the module docstring for shapes and units).
+
+    Parameters
+    ----------
+    rgb : (240, 320, 3) uint8
+    depth_m : (240, 320) float, metres (0 or non-finite = no depth)
+    radar01 : (120, 160) float in [0, 1], optional
+        Output of :func:`radar_db_from_complex` / :func:`radar_db_from_png`; None = no radar (zeros,
+        mask 0), as for the stage-1 RGB-D set.
+    radar_valid : (120, 160) bool, optional
+        Radar validity; default: valid wherever ``radar01`` is given.
+
+    Returns
+    -------
+    dict of float32 arrays ``rgb`` (3, 240, 320), ``depth`` (1, 240, 320), ``radar`` (1, 120, 160),
+    ``radar_mask`` (1, 120, 160).
+    """
+    W, H = IMAGE_SIZE
+    rw, rh = RADAR_SIZE
+    rgb = np.asarray(rgb)
+    _check_shape(rgb, (H, W, 3), "rgb")
+    if rgb.dtype != np.uint8:
+        raise ValueError(f"rgb must be uint8, got {rgb.dtype}")
+    d = np.asarray(depth_m, np.float32)
+    _check_shape(d, (H, W), "depth")
+    d = np.where(np.isfinite(d) & (d > 0), d, np.float32(0)).astype(np.float32)
+    if radar01 is None:
+        r = np.zeros((rh, rw), np.float32)
+        m = np.zeros((rh, rw), np.float32)
+    else:
+        r = np.asarray(radar01, np.float32)
+        _check_shape(r, (rh, rw), "radar")
+        m = np.ones((rh, rw), np.float32) if radar_valid is None else np.asarray(radar_valid, bool).astype(np.float32)
+        _check_shape(m, (rh, rw), "radar_mask")
+        r = np.clip(np.where(m > 0, r, 0), 0, 1).astype(np.float32)
+    return {"rgb": np.ascontiguousarray(rgb.transpose(2, 0, 1), np.float32) / np.float32(255),
+            "depth": d[None], "radar": r[None], "radar_mask": m[None]}
+
+
+def stack_inputs(samples: list[dict]) -> dict:
+    """Stack :func:`prepare_inputs` outputs into a batch (B, C, H, W) per input name."""
+    if not samples:
+        raise ValueError("no samples to stack")
+    return {k: np.stack([s[k] for s in samples]).astype(np.float32) for k in samples[0]}

@@ -1,0 +1,143 @@
+"""Load a depth model exported as ONNX, after checking its manifest; run it with onnxruntime.
+
+The manifest (``<model>.json`` next to ``<model>.onnx``, written by ``fusegrasp_models.export``) has
+``format`` (:data:`MANIFEST_FORMAT`), ``onnx`` (file name), ``sha256``, ``bytes``, ``inputs`` and
+``outputs`` (name, shape with ``"N"`` for the batch, dtype, units, normalisation; the inputs are
+those of :data:`EXPECTED_INPUTS` the graph uses: a camera-only model has no radar inputs), ``depth_range_m``
+and training details. :func:`load_depth_model` refuses a missing, corrupt or mismatching file with a
+:class:`ModelError` that names the file and what is wrong.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .preprocess import IMAGE_SIZE, RADAR_SIZE
+
+__all__ = ["MANIFEST_FORMAT", "ModelError", "DepthModel", "load_depth_model", "read_manifest", "sha256_file",
+           "EXPECTED_INPUTS"]
+
+MANIFEST_FORMAT = "fusegrasp-depth-model/1"
+_W, _H = IMAGE_SIZE
+_RW, _RH = RADAR_SIZE
+#: input name → shape the host feeds (batch first)
+EXPECTED_INPUTS = {"rgb": ["N", 3, _H, _W], "depth": ["N", 1, _H, _W], "radar": ["N", 1, _RH, _RW],
+                   "radar_mask": ["N", 1, _RH, _RW]}
+EXPECTED_OUTPUT = ("depth_out", ["N", 1, _H, _W])
+
+
+class ModelError(ValueError):
+    """A model file or manifest that cannot be used; the message starts with its path."""
+
+
+def sha256_file(path) -> str:
+    """Hex SHA-256 of a file."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def read_manifest(path) -> dict:
+    """Read and check a manifest's own fields (not the ONNX file)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ModelError(f"{p}: manifest missing")
+    try:
+        m = json.loads(p.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{p}: manifest is not JSON ({exc})") from None
+    if not isinstance(m, dict) or m.get("format") != MANIFEST_FORMAT:
+        raise ModelError(f"{p}: not a {MANIFEST_FORMAT} manifest (format = {m.get('format') if isinstance(m, dict) else None!r})")
+    for key in ("onnx", "sha256", "inputs", "outputs"):
+        if key not in m:
+            raise ModelError(f"{p}: manifest lacks {key!r}")
+    got = {i["name"]: i["shape"] for i in m["inputs"]}
+    if not got or any(EXPECTED_INPUTS.get(k) != v for k, v in got.items()):
+        raise ModelError(f"{p}: inputs {got} are not a subset of what the host feeds {EXPECTED_INPUTS}")
+    outs = [(o["name"], o["shape"]) for o in m["outputs"]]
+    if outs != [EXPECTED_OUTPUT]:
+        raise ModelError(f"{p}: outputs {outs} differ from {[EXPECTED_OUTPUT]}")
+    return m
+
+
+def _session_shape(shape):
+    return ["N" if not isinstance(s, int) else s for s in shape]
+
+
+class DepthModel:
+    """An onnxruntime session of a checked depth model.
+
+    Attributes
+    ----------
+    manifest : dict
+    path : Path of the ONNX file
+    """
+
+    def __init__(self, session, manifest: dict, path: Path):
+        self.session, self.manifest, self.path = session, manifest, path
+        #: the inputs the graph takes (a camera-only model has no radar inputs; the host may pass them)
+        self.input_names = [i.name for i in session.get_inputs()]
+
+    def predict(self, rgb, depth, radar, radar_mask) -> np.ndarray:
+        """Depth in metres, (N, 240, 320), from batched inputs of :func:`fusegrasp.infer.stack_inputs`."""
+        given = {"rgb": rgb, "depth": depth, "radar": radar, "radar_mask": radar_mask}
+        feeds = {k: np.ascontiguousarray(given[k], np.float32) for k in self.input_names}
+        for k, v in feeds.items():
+            want = EXPECTED_INPUTS[k]
+            if v.ndim != 4 or list(v.shape[1:]) != want[1:]:
+                raise ValueError(f"{k}: expected shape (N, {', '.join(map(str, want[1:]))}), got {v.shape}")
+        (out,) = self.session.run(["depth_out"], feeds)
+        return out[:, 0]
+
+    def predict_inputs(self, batch: dict) -> np.ndarray:
+        """:meth:`predict` on a dict of stacked inputs."""
+        return self.predict(batch["rgb"], batch["depth"], batch["radar"], batch["radar_mask"])
+
+
+def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1) -> DepthModel:
+    """Check the manifest (format, sha256, I/O names and shapes) and open the model with onnxruntime.
+
+    Parameters
+    ----------
+    onnx_path : path of the ``.onnx`` file
+    manifest_path : path of its manifest (default: the same path with ``.json``)
+    threads : onnxruntime intra-op threads
+
+    Raises
+    ------
+    ModelError
+        Missing or corrupt file, checksum mismatch, a manifest that disagrees with the graph.
+    """
+    import onnxruntime as ort
+
+    p = Path(onnx_path)
+    mp = Path(manifest_path) if manifest_path else p.with_suffix(".json")
+    if not p.is_file():
+        raise ModelError(f"{p}: model file missing")
+    m = read_manifest(mp)
+    if Path(m["onnx"]).name != p.name:
+        raise ModelError(f"{mp}: describes {m['onnx']!r}, not {p.name!r}")
+    digest = sha256_file(p)
+    if digest != m["sha256"]:
+        raise ModelError(f"{p}: sha256 {digest[:16]}… does not match the manifest's {str(m['sha256'])[:16]}… "
+                         "(corrupt or a different model)")
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = threads
+    opts.inter_op_num_threads = 1
+    try:
+        sess = ort.InferenceSession(str(p), opts, providers=["CPUExecutionProvider"])
+    except Exception as exc:   # noqa: BLE001 - onnxruntime raises several types for a bad graph
+        raise ModelError(f"{p}: onnxruntime cannot load it ({exc})") from None
+    got_in = {i.name: _session_shape(i.shape) for i in sess.get_inputs()}
+    want_in = {i["name"]: i["shape"] for i in m["inputs"]}
+    if got_in != want_in:
+        raise ModelError(f"{p}: graph inputs {got_in} differ from the manifest's {want_in}")
+    got_out = [(o.name, _session_shape(o.shape)) for o in sess.get_outputs()]
+    if got_out != [EXPECTED_OUTPUT]:
+        raise ModelError(f"{p}: graph outputs {got_out} differ from {[EXPECTED_OUTPUT]}")
+    return DepthModel(sess, m, p)

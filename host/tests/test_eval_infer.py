@@ -1,0 +1,102 @@
+"""fusegrasp.eval.depth_metrics (DESIGN.md §6, TransCG semantics), the shared preprocessing and the
+host's manifest-checked ONNX loader (no torch)."""
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fusegrasp.eval import depth_metrics, depth_metrics_per_image
+from fusegrasp.infer import (ModelError, load_depth_model, prepare_inputs, radar_db_from_complex, radar_db_from_png,
+                             read_manifest)
+
+MODELS = Path(__file__).resolve().parents[2] / "models" / "onnx"
+
+
+def test_metrics_hand_values():
+    gt = np.full((4, 4), 0.5)
+    pred = gt.copy()
+    pred[0, 0] = 0.55                      # ratio 1.1: not < 1.10, < 1.25
+    pred[0, 1] = 0.51                      # ratio 1.02
+    mask = np.zeros((4, 4), bool)
+    mask[0, :2] = True
+    mask[3, 3] = True
+    pred[3, 3] = 0.5
+    pred[1, 1] = 9.0                       # outside the mask: ignored
+    m = depth_metrics(pred, gt, mask)
+    assert m["mae"] == pytest.approx((0.05 + 0.01) / 3)
+    assert m["rmse"] == pytest.approx(np.sqrt((0.05 ** 2 + 0.01 ** 2) / 3))
+    assert m["rel"] == pytest.approx((0.1 + 0.02) / 3)
+    assert m["d105"] == pytest.approx(200 / 3) and m["d110"] == pytest.approx(200 / 3) and m["d125"] == 100
+    assert set(m) == {"rmse", "mae", "rel", "d105", "d110", "d125"}
+
+
+def test_metrics_per_image_then_mean_and_invalid_gt():
+    gt = np.full((2, 3, 3), 0.5)
+    pred = gt.copy()
+    pred[0] += 0.1                         # image 0: error 0.1 on 9 px
+    pred[1, 0, 0] += 0.2                   # image 1: error 0.2 on its single evaluated px
+    mask = np.ones((2, 3, 3), bool)
+    gt[1] = 0.0                            # no ground truth ...
+    gt[1, 0, 0] = 0.5                      # ... except one pixel
+    m = depth_metrics(pred, gt, mask)
+    assert m["mae"] == pytest.approx((0.1 + 0.2) / 2)        # per image, then averaged (not pooled)
+    per = depth_metrics_per_image(pred, gt, mask)
+    assert list(per["pixels"]) == [9, 1]
+    assert np.isnan(depth_metrics(pred, gt, np.zeros_like(mask))["rmse"])
+    bad = pred.copy()
+    bad[0, 0, 0] = np.nan                  # a non-finite prediction counts as 0 m, never within δ
+    assert depth_metrics(bad, gt, mask)["d125"] < 100
+    with pytest.raises(ValueError, match="same shape"):
+        depth_metrics(pred[0], gt, mask)
+
+
+def test_preprocess_radar_png_and_complex_agree():
+    rng = np.random.default_rng(0)
+    r = (rng.normal(size=(120, 160)) + 1j * rng.normal(size=(120, 160))) * 1e-3
+    fs = 0.01
+    db = 20 * np.log10(np.abs(r) / fs)
+    png = np.round(np.clip(1 + db / 60, 0, 1) * 65535).astype(np.uint16)      # the dataset writer's mapping
+    a, b = radar_db_from_complex(r, fs), radar_db_from_png(png)
+    assert np.abs(a - b).max() < 2e-5
+    x = prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.full((240, 320), np.nan), a, np.ones((120, 160), bool))
+    assert x["rgb"].shape == (3, 240, 320) and x["depth"].shape == (1, 240, 320)
+    assert not x["depth"].any()                 # non-finite depth → 0 (no return)
+    assert x["radar"].shape == x["radar_mask"].shape == (1, 120, 160)
+    with pytest.raises(ValueError, match="rgb"):
+        prepare_inputs(np.zeros((240, 320, 3)), np.zeros((240, 320)))
+
+
+@pytest.mark.skipif(not (MODELS / "fusegrasp.onnx").is_file(), reason="no committed model")
+def test_committed_model_loads_and_bad_files_are_refused(tmp_path):
+    dm = load_depth_model(MODELS / "fusegrasp.onnx")
+    assert dm.input_names == ["rgb", "depth", "radar", "radar_mask"]
+    z = prepare_inputs(np.full((240, 320, 3), 100, np.uint8), np.full((240, 320), 0.6, np.float32),
+                       np.zeros((120, 160), np.float32))
+    out = dm.predict_inputs({k: v[None] for k, v in z.items()})
+    assert out.shape == (1, 240, 320) and np.isfinite(out).all()
+    shutil.copy(MODELS / "fusegrasp.onnx", tmp_path / "fusegrasp.onnx")
+    shutil.copy(MODELS / "fusegrasp.json", tmp_path / "fusegrasp.json")
+    raw = bytearray((tmp_path / "fusegrasp.onnx").read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    (tmp_path / "fusegrasp.onnx").write_bytes(bytes(raw))
+    with pytest.raises(ModelError, match="sha256"):
+        load_depth_model(tmp_path / "fusegrasp.onnx")
+    (tmp_path / "fusegrasp.onnx").write_bytes(b"not a model")
+    man = json.loads((tmp_path / "fusegrasp.json").read_text())
+    man["sha256"] = __import__("hashlib").sha256(b"not a model").hexdigest()
+    (tmp_path / "fusegrasp.json").write_text(json.dumps(man))
+    with pytest.raises(ModelError, match="onnxruntime cannot load"):
+        load_depth_model(tmp_path / "fusegrasp.onnx")
+    man["inputs"][0]["shape"] = ["N", 3, 480, 640]
+    (tmp_path / "fusegrasp.json").write_text(json.dumps(man))
+    with pytest.raises(ModelError, match="subset"):
+        read_manifest(tmp_path / "fusegrasp.json")
+    (tmp_path / "fusegrasp.json").write_text("{")
+    with pytest.raises(ModelError, match="not JSON"):
+        load_depth_model(tmp_path / "fusegrasp.onnx")
+    with pytest.raises(ModelError, match="missing"):
+        load_depth_model(tmp_path / "nothing.onnx")

@@ -1,0 +1,190 @@
+"""Training and test data: the issue-6 datasets read through the host's readers and preprocessing.
+
+:func:`load_set` reads a TransCG-layout folder with ``fusegrasp_tools.dataset.scan_dataset`` /
+``read_view`` (ours or a real TransCG download) at 320 × 240, turns every view into network inputs
+with ``fusegrasp.infer.prepare_inputs`` (radar with ``radar_db_from_complex`` and the view's stored
+full scale) and keeps them compactly in memory (:class:`DepthSet`: RGB uint8, depths uint16 mm).
+:func:`synthetic_set` makes a small set of the same shapes for tests (planes with cylinders whose
+radar echo depends on their height), so tests run without a generated dataset.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from fusegrasp.infer.preprocess import IMAGE_SIZE, RADAR_SIZE, prepare_inputs, radar_db_from_complex
+
+__all__ = ["DepthSet", "load_set", "synthetic_set", "batch_tensors"]
+
+
+@dataclass
+class DepthSet:
+    """N samples in memory.
+
+    Attributes
+    ----------
+    rgb : (N, 3, 240, 320) uint8
+    depth_mm, gt_mm : (N, 240, 320) uint16, raw and ground-truth depth in mm (0 = none)
+    mask : (N, 240, 320) bool, transparent pixels
+    radar : (N, 120, 160) float16 normalised radar magnitude (0…1); radar_mask (N, 120, 160) bool
+    instance : (N, 240, 320) int8, object index (−1 = table) or None
+    meta : list of per-sample dicts (``path``, ``lighting``, ``group``, ``objects``)
+    """
+    rgb: np.ndarray
+    depth_mm: np.ndarray
+    gt_mm: np.ndarray
+    mask: np.ndarray
+    radar: np.ndarray
+    radar_mask: np.ndarray
+    instance: np.ndarray | None = None
+    meta: list = field(default_factory=list)
+
+    def __len__(self) -> int:
+        return len(self.rgb)
+
+    @property
+    def has_radar(self) -> bool:
+        return bool(self.radar_mask.any())
+
+    def subset(self, idx) -> "DepthSet":
+        idx = np.asarray(idx)
+        return DepthSet(self.rgb[idx], self.depth_mm[idx], self.gt_mm[idx], self.mask[idx], self.radar[idx],
+                        self.radar_mask[idx], None if self.instance is None else self.instance[idx],
+                        [self.meta[i] for i in idx])
+
+    def save(self, path) -> None:
+        np.savez(path, rgb=self.rgb, depth_mm=self.depth_mm, gt_mm=self.gt_mm, mask=self.mask, radar=self.radar,
+                 radar_mask=self.radar_mask, instance=self.instance if self.instance is not None else np.zeros(0),
+                 meta=np.array(json.dumps(self.meta)))
+
+    @classmethod
+    def load(cls, path) -> "DepthSet":
+        z = np.load(path)
+        inst = z["instance"] if z["instance"].size else None
+        return cls(z["rgb"], z["depth_mm"], z["gt_mm"], z["mask"], z["radar"], z["radar_mask"], inst,
+                   json.loads(str(z["meta"])))
+
+
+def _mm(a):
+    return np.clip(np.round(np.asarray(a, np.float64) * 1000), 0, 65535).astype(np.uint16)
+
+
+def load_set(root, split: str | None = None, *, limit: int | None = None, cache: bool = True) -> DepthSet:
+    """Read a dataset folder (issue 6's layout or real TransCG) into a :class:`DepthSet`.
+
+    Parameters
+    ----------
+    root : dataset folder (with ``metadata.json``)
+    split : ``"train"`` / ``"test"``; default: the split the metadata lists scenes for
+    limit : first ``limit`` views only
+    cache : keep an ``_cache/depthset-<split>-<n>.npz`` next to the data (re-read when missing)
+    """
+    from fusegrasp_tools.dataset import scan_dataset, read_view
+
+    root = Path(root)
+    if split is None:
+        meta = json.loads((root / "metadata.json").read_text())
+        split = "test" if meta.get("test") and not meta.get("train") else "train"
+    views, intr, problems = scan_dataset(root, split)
+    if problems:
+        raise ValueError(f"{root}: {len(problems)} broken entries, first: {problems[0]}")
+    if limit:
+        views = views[:limit]
+    cf = root / "_cache" / f"depthset-{split}-{len(views)}.npz"
+    if cache and cf.is_file():
+        return DepthSet.load(cf)
+    W, H = IMAGE_SIZE
+    rw, rh = RADAR_SIZE
+    n = len(views)
+    ds = DepthSet(np.zeros((n, 3, H, W), np.uint8), np.zeros((n, H, W), np.uint16), np.zeros((n, H, W), np.uint16),
+                  np.zeros((n, H, W), bool), np.zeros((n, rh, rw), np.float16), np.zeros((n, rh, rw), bool),
+                  np.full((n, H, W), -1, np.int8), [])
+    for i, v in enumerate(views):
+        s = read_view(v, intr, size=IMAGE_SIZE)
+        lab = s.get("labels", {})
+        r01 = rv = None
+        if "radar" in s:
+            fs = lab.get("radar", {}).get("full_scale")
+            if fs is None:
+                raise ValueError(f"{v}: radar without labels1.json radar.full_scale")
+            rv = s["radar_valid"]
+            r01 = radar_db_from_complex(s["radar"], fs, rv)
+        x = prepare_inputs(s["rgb"], s["depth"], r01, rv)
+        ds.rgb[i] = s["rgb"].transpose(2, 0, 1)
+        ds.depth_mm[i] = _mm(x["depth"][0])
+        ds.gt_mm[i] = _mm(s["depth_gt"])
+        ds.mask[i] = s["mask"]
+        ds.radar[i] = x["radar"][0]
+        ds.radar_mask[i] = x["radar_mask"][0] > 0
+        if "instance" in s:
+            ds.instance[i] = s["instance"]
+        objs = [{"name": o.get("name"), "material": o.get("material"), "class": o.get("class"),
+                 "transparent": o.get("transparent"), "height_m": o.get("height_m"), "mask_id": o.get("mask_id")}
+                for o in lab.get("objects", [])]
+        ds.meta.append({"path": str(v), "lighting": lab.get("lighting"), "group": lab.get("group"), "objects": objs})
+    if cache:
+        cf.parent.mkdir(parents=True, exist_ok=True)
+        ds.save(cf)
+    return ds
+
+
+def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_share: float = 0.3) -> DepthSet:
+    """A small stand-in set with the real shapes: a table plane at 0.6 m with 1–2 upright cylinders
+    (2–15 cm tall), transparent in the mask; the raw depth reads through them (the table's depth) in
+    random blobs; "dim" samples have darker, noisier RGB; the radar shows a blob at each cylinder
+    whose strength grows with its height, so radar carries information the camera lacks."""
+    W, H = IMAGE_SIZE
+    rw, rh = RADAR_SIZE
+    ds = DepthSet(np.zeros((n, 3, H, W), np.uint8), np.zeros((n, H, W), np.uint16), np.zeros((n, H, W), np.uint16),
+                  np.zeros((n, H, W), bool), np.zeros((n, rh, rw), np.float16), np.zeros((n, rh, rw), bool),
+                  np.full((n, H, W), -1, np.int8), [])
+    vv, uu = np.mgrid[0:H, 0:W]
+    rv, ru = np.mgrid[0:rh, 0:rw]
+    for i in range(n):
+        dim = rng.random() < dim_share
+        gt = np.full((H, W), 0.6)
+        img = np.full((H, W, 3), 150.0) + rng.normal(0, 20, (1, 1, 3))
+        rad = np.zeros((rh, rw))
+        objs = []
+        for k in range(int(rng.integers(1, 3))):
+            cu, cv, r = rng.uniform(60, W - 60), rng.uniform(50, H - 50), rng.uniform(15, 35)
+            h = rng.uniform(0.02, 0.15)
+            m = (uu - cu) ** 2 + (vv - cv) ** 2 < r ** 2
+            gt[m] = 0.6 - h
+            ds.mask[i] |= m
+            ds.instance[i][m] = k
+            img[m] = img[m] * 0.8 + 40
+            rad += (0.3 + 3 * h) * np.exp(-((ru - cu / 2) ** 2 + (rv - cv / 2) ** 2) / (2 * (r / 2) ** 2))
+            objs.append({"name": f"cyl{k}", "material": "glass" if rng.random() < 0.5 else "plastic", "class": "glass",
+                         "transparent": True, "height_m": h, "mask_id": k + 1})
+        raw = gt + rng.normal(0, 0.002, gt.shape)
+        through = ds.mask[i] & (rng.random((H, W)) < 0.7)
+        raw[through] = 0.6
+        raw[ds.mask[i] & (rng.random((H, W)) < 0.2)] = 0
+        if dim:
+            img = img * 0.15 + rng.normal(0, 12, img.shape)
+        ds.rgb[i] = np.clip(img, 0, 255).astype(np.uint8).transpose(2, 0, 1)
+        ds.depth_mm[i] = _mm(raw)
+        ds.gt_mm[i] = _mm(gt)
+        if radar:
+            ds.radar[i] = np.clip(0.2 + rad + rng.normal(0, 0.02, rad.shape), 0, 1)
+            ds.radar_mask[i] = True
+        ds.meta.append({"path": f"synthetic/{i}", "lighting": "dark" if dim else "indoor", "group": "dim" if dim else
+                        "normal", "objects": objs})
+    return ds
+
+
+def batch_tensors(ds: DepthSet, idx) -> tuple[dict, torch.Tensor, torch.Tensor]:
+    """Network inputs (dict of float32 tensors), ground truth (B, 1, H, W) m and transparent mask
+    (B, 1, H, W) bool for samples ``idx``."""
+    idx = np.asarray(idx)
+    x = {"rgb": torch.from_numpy(ds.rgb[idx].astype(np.float32) / 255.0),
+         "depth": torch.from_numpy(ds.depth_mm[idx].astype(np.float32)[:, None] / 1000.0),
+         "radar": torch.from_numpy(ds.radar[idx].astype(np.float32)[:, None]),
+         "radar_mask": torch.from_numpy(ds.radar_mask[idx].astype(np.float32)[:, None])}
+    gt = torch.from_numpy(ds.gt_mm[idx].astype(np.float32)[:, None] / 1000.0)
+    return x, gt, torch.from_numpy(ds.mask[idx][:, None])

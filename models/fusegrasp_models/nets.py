@@ -1,0 +1,229 @@
+"""Depth networks (PyTorch): the FuseGrasp CVAE with radar fusion (paper §III-B, Table I) and the
+baselines of issue 7 (direct fusion, a DFNet-style U-Net).
+
+Every network takes the host's inputs (``fusegrasp.infer.preprocess``), all float32:
+``rgb`` (B, 3, 240, 320) in [0, 1], ``depth`` (B, 1, 240, 320) metres (0 = none), ``radar``
+(B, 1, 120, 160) in [0, 1], ``radar_mask`` (B, 1, 120, 160) in {0, 1}; and returns a dict with
+``depth`` (B, 1, 240, 320) in metres and, for the CVAE, ``mu`` / ``logvar`` (B, 128, 15, 20).
+
+Depth normalisation inside the graph: the raw depth enters as ``(d − centre) / scale`` where it is
+> 0, else 0, plus a validity channel; the output is ``lo + (hi − lo) · sigmoid(x)``, so predictions
+stay inside the configured output range (default 0.25…0.70 m, wider than the loss's valid range).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from torch import nn
+import torch.nn.functional as F
+
+__all__ = ["NetConfig", "conv_block", "deconv_block", "CameraCVAE", "RadarEncoder", "FuseGraspNet",
+           "DirectFusionNet", "UNetDFNet", "build_model", "MODEL_KINDS"]
+
+
+@dataclass
+class NetConfig:
+    """Normalisation and channel choices shared by the networks.
+
+    Attributes
+    ----------
+    depth_centre_m, depth_scale_m : input depth normalisation ``(d − centre) / scale``
+    out_lo_m, out_hi_m : output range of the sigmoid head (metres)
+    use_rgb, use_depth : camera inputs the encoder sees (ablations w/o RGB, w/o depth)
+    latent : latent channels (Table I: 128)
+    """
+    depth_centre_m: float = 0.5
+    depth_scale_m: float = 0.1
+    out_lo_m: float = 0.25
+    out_hi_m: float = 0.70
+    use_rgb: bool = True
+    use_depth: bool = True
+    latent: int = 128
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def conv_block(cin: int, cout: int, stride: int) -> nn.Sequential:
+    """3 × 3 convolution (padding 1) – batch norm – ReLU (Table I's [3, stride, 1])."""
+    return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+
+
+def deconv_block(cin: int, cout: int) -> nn.Sequential:
+    """3 × 3 transposed convolution at stride 2 (padding 1, output padding 1: doubles H and W) – BN – ReLU."""
+    return nn.Sequential(nn.ConvTranspose2d(cin, cout, 3, 2, 1, output_padding=1, bias=False), nn.BatchNorm2d(cout),
+                         nn.ReLU(inplace=True))
+
+
+def camera_channels(cfg: NetConfig, rgb, depth) -> torch.Tensor:
+    """Encoder input: RGB (3, if used), normalised depth and its validity (2, if used)."""
+    parts = []
+    if cfg.use_rgb:
+        parts.append(rgb)
+    if cfg.use_depth:
+        valid = (depth > 0).to(depth.dtype)
+        parts += [(depth - cfg.depth_centre_m) / cfg.depth_scale_m * valid, valid]
+    if not parts:
+        raise ValueError("the camera encoder needs RGB or depth")
+    return torch.cat(parts, 1)
+
+
+def n_camera_channels(cfg: NetConfig) -> int:
+    return 3 * cfg.use_rgb + 2 * cfg.use_depth
+
+
+def depth_head(x, cfg: NetConfig):
+    return cfg.out_lo_m + (cfg.out_hi_m - cfg.out_lo_m) * torch.sigmoid(x)
+
+
+class CameraCVAE(nn.Module):
+    """Camera encoder E_c, CVAE latent and decoder D_c after Table I.
+
+    Encoder 8-16-32-64 (strides 1, 2, 2, 2), latent layer 128 at stride 2 (÷16: 240 × 320 → 15 × 20)
+    with 1 × 1 heads for the mean and the log-variance; decoder 64-32-16-4 (transposed, stride 2) and
+    a final 1-channel 3 × 3 convolution at stride 1 (no BN/ReLU: it is the depth head's logit).
+    """
+
+    def __init__(self, cfg: NetConfig | None = None):
+        super().__init__()
+        self.cfg = cfg or NetConfig()
+        c = self.cfg
+        self.encoder = nn.Sequential(conv_block(n_camera_channels(c), 8, 1), conv_block(8, 16, 2),
+                                     conv_block(16, 32, 2), conv_block(32, 64, 2), conv_block(64, c.latent, 2))
+        self.mu_head = nn.Conv2d(c.latent, c.latent, 1)
+        self.logvar_head = nn.Conv2d(c.latent, c.latent, 1)
+        self.decoder = nn.Sequential(deconv_block(c.latent, 64), deconv_block(64, 32), deconv_block(32, 16),
+                                     deconv_block(16, 4), nn.Conv2d(4, 1, 3, 1, 1))
+
+    def encode(self, rgb, depth):
+        """(mu, logvar), each (B, latent, H/16, W/16)."""
+        h = self.encoder(camera_channels(self.cfg, rgb, depth))
+        return self.mu_head(h), self.logvar_head(h)
+
+    def decode(self, z):
+        """Depth in metres (B, 1, H, W) from a latent sample."""
+        return depth_head(self.decoder(z), self.cfg)
+
+    @staticmethod
+    def sample(mu, logvar, generator: torch.Generator | None, training: bool):
+        """Reparameterised sample ``mu + exp(logvar / 2) · ε`` in training, the mean otherwise."""
+        if not training:
+            return mu
+        eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
+        return mu + torch.exp(0.5 * logvar.clamp(-20, 10)) * eps
+
+    def forward(self, rgb, depth, radar=None, radar_mask=None, generator=None, sample: bool | None = None):
+        mu, logvar = self.encode(rgb, depth)
+        z = self.sample(mu, logvar, generator, self.training if sample is None else sample)
+        return {"depth": self.decode(z), "mu": mu, "logvar": logvar}
+
+
+class RadarEncoder(nn.Module):
+    """Radar encoder E_r: fewer blocks than E_c; radar image and validity (2 × 120 × 160) down-sampled
+    ÷8 to the latent's 15 × 20 (16-32-64 at stride 2), then a 1 × 1 projection to ``latent`` channels."""
+
+    def __init__(self, latent: int = 128):
+        super().__init__()
+        self.net = nn.Sequential(conv_block(2, 16, 2), conv_block(16, 32, 2), conv_block(32, 64, 2),
+                                 nn.Conv2d(64, latent, 1))
+
+    def forward(self, radar, radar_mask):
+        return self.net(torch.cat([radar * radar_mask, radar_mask], 1))
+
+
+class FuseGraspNet(nn.Module):
+    """CVAE + radar fusion: ``[mu, logvar, E_r(radar)]`` → 3 × 3 conv – ReLU – 1 × 1 conv → (Δmu, Δlogvar).
+
+    The last fusion convolution starts at zero, so before stage 2 updates anything the model equals
+    the stage-1 CVAE exactly; its gradient is not zero (its inputs are not), so training moves it and,
+    through it, the radar encoder.
+    """
+
+    def __init__(self, cfg: NetConfig | None = None, cvae: CameraCVAE | None = None):
+        super().__init__()
+        self.cvae = cvae or CameraCVAE(cfg)
+        self.cfg = self.cvae.cfg
+        L = self.cfg.latent
+        self.radar_encoder = RadarEncoder(L)
+        self.fusion = nn.Sequential(nn.Conv2d(3 * L, L, 3, 1, 1), nn.ReLU(inplace=True), nn.Conv2d(L, 2 * L, 1))
+        nn.init.zeros_(self.fusion[2].weight)
+        nn.init.zeros_(self.fusion[2].bias)
+
+    def camera_parameters(self):
+        """The stage-1 parameters (frozen in stage 2)."""
+        return self.cvae.parameters()
+
+    def radar_parameters(self):
+        """The stage-2 parameters: radar encoder and fusion layer."""
+        return list(self.radar_encoder.parameters()) + list(self.fusion.parameters())
+
+    def forward(self, rgb, depth, radar, radar_mask, generator=None, sample: bool | None = None):
+        mu0, lv0 = self.cvae.encode(rgb, depth)
+        r = self.radar_encoder(radar, radar_mask)
+        d_mu, d_lv = self.fusion(torch.cat([mu0, lv0, r], 1)).chunk(2, 1)
+        mu, logvar = mu0 + d_mu, lv0 + d_lv
+        z = self.cvae.sample(mu, logvar, generator, self.training if sample is None else sample)
+        return {"depth": self.cvae.decode(z), "mu": mu, "logvar": logvar}
+
+
+class DirectFusionNet(nn.Module):
+    """Direct fusion baseline (DLoc spirit): one encoder–decoder on RGB-D and the radar (nearest-
+    up-sampled to 240 × 320) stacked as input channels; same block sizes as Table I, no latent
+    sampling (a plain autoencoder). In stage 1 the radar channels are zero (no radar in the RGB-D set)."""
+
+    def __init__(self, cfg: NetConfig | None = None):
+        super().__init__()
+        self.cfg = cfg or NetConfig()
+        c = self.cfg
+        self.encoder = nn.Sequential(conv_block(n_camera_channels(c) + 2, 8, 1), conv_block(8, 16, 2),
+                                     conv_block(16, 32, 2), conv_block(32, 64, 2), conv_block(64, c.latent, 2))
+        self.decoder = nn.Sequential(deconv_block(c.latent, 64), deconv_block(64, 32), deconv_block(32, 16),
+                                     deconv_block(16, 4), nn.Conv2d(4, 1, 3, 1, 1))
+
+    def forward(self, rgb, depth, radar, radar_mask, generator=None, sample=None):
+        H, W = rgb.shape[-2:]
+        rad = F.interpolate(torch.cat([radar * radar_mask, radar_mask], 1), size=(H, W), mode="nearest")
+        x = torch.cat([camera_channels(self.cfg, rgb, depth), rad], 1)
+        return {"depth": depth_head(self.decoder(self.encoder(x)), self.cfg)}
+
+
+class UNetDFNet(nn.Module):
+    """Camera-only U-Net in the spirit of TransCG's DFNet: an encoder at 240×320, 120×160, 60×80,
+    30×40 with skip connections into the decoder, predicting depth (camera inputs only)."""
+
+    def __init__(self, cfg: NetConfig | None = None, width: int = 8):
+        super().__init__()
+        self.cfg = cfg or NetConfig()
+        w = width
+        cin = n_camera_channels(self.cfg)
+        self.e0 = nn.Sequential(conv_block(cin, w, 1), conv_block(w, w, 1))
+        self.e1 = nn.Sequential(conv_block(w, 2 * w, 2), conv_block(2 * w, 2 * w, 1))
+        self.e2 = nn.Sequential(conv_block(2 * w, 4 * w, 2), conv_block(4 * w, 4 * w, 1))
+        self.e3 = nn.Sequential(conv_block(4 * w, 8 * w, 2), conv_block(8 * w, 8 * w, 1))
+        self.u2, self.d2 = deconv_block(8 * w, 4 * w), conv_block(8 * w, 4 * w, 1)
+        self.u1, self.d1 = deconv_block(4 * w, 2 * w), conv_block(4 * w, 2 * w, 1)
+        self.u0, self.d0 = deconv_block(2 * w, w), conv_block(2 * w, w, 1)
+        self.head = nn.Conv2d(w, 1, 3, 1, 1)
+
+    def forward(self, rgb, depth, radar=None, radar_mask=None, generator=None, sample=None):
+        x0 = self.e0(camera_channels(self.cfg, rgb, depth))
+        x1 = self.e1(x0)
+        x2 = self.e2(x1)
+        x3 = self.e3(x2)
+        y = self.d2(torch.cat([self.u2(x3), x2], 1))
+        y = self.d1(torch.cat([self.u1(y), x1], 1))
+        y = self.d0(torch.cat([self.u0(y), x0], 1))
+        return {"depth": depth_head(self.head(y), self.cfg)}
+
+
+#: model kind → (class, uses radar)
+MODEL_KINDS = {"cvae": (CameraCVAE, False), "fused": (FuseGraspNet, True), "direct": (DirectFusionNet, True),
+               "unet": (UNetDFNet, False)}
+
+
+def build_model(kind: str, cfg: NetConfig | None = None) -> nn.Module:
+    """A fresh network of ``kind`` (one of :data:`MODEL_KINDS`)."""
+    if kind not in MODEL_KINDS:
+        raise ValueError(f"unknown model kind {kind!r}; known: {sorted(MODEL_KINDS)}")
+    return MODEL_KINDS[kind][0](cfg)

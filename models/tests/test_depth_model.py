@@ -1,0 +1,151 @@
+"""Depth network: shapes, stage-2 start equals stage 1, radar changes the output, losses, budgeted
+training with resume, and the CI smoke test of issue 7 (a few steps per stage on a tiny set, ONNX
+export, onnxruntime parity through the host loader, radar changes the output)."""
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from fusegrasp_models.data import batch_tensors, synthetic_set  # noqa: E402
+from fusegrasp_models.losses import LossConfig, check_depth_range, kl_loss, normal_loss, total_loss, valid_pixels  # noqa: E402
+from fusegrasp_models.nets import CameraCVAE, FuseGraspNet, build_model  # noqa: E402
+from fusegrasp_models.train import RunSpec, load_model, recipe_runs, train_run  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    return synthetic_set(8, np.random.default_rng(0))
+
+
+def _inputs(ds, idx=(0, 1)):
+    x, gt, m = batch_tensors(ds, list(idx))
+    return x, gt, m
+
+
+def test_shapes_table_one(tiny):
+    x, _, _ = _inputs(tiny)
+    m = CameraCVAE().eval()
+    o = m(**x)
+    assert o["depth"].shape == (2, 1, 240, 320)
+    assert o["mu"].shape == o["logvar"].shape == (2, 128, 15, 20)       # ÷16, latent 128
+    chans = [b[0].out_channels for b in m.encoder]
+    assert chans == [8, 16, 32, 64, 128]
+    assert [b[0].stride[0] for b in m.encoder] == [1, 2, 2, 2, 2]
+    assert [m.decoder[i][0].out_channels for i in range(4)] + [m.decoder[4].out_channels] == [64, 32, 16, 4, 1]
+    for kind in ("fused", "direct", "unet"):
+        assert build_model(kind).eval()(**x)["depth"].shape == (2, 1, 240, 320)
+    d = o["depth"]
+    assert float(d.min()) >= 0.25 and float(d.max()) <= 0.70
+
+
+def test_sampling_in_training_mean_at_inference(tiny):
+    x, _, _ = _inputs(tiny)
+    m = CameraCVAE()
+    m.eval()
+    a, b = m(**x)["depth"], m(**x)["depth"]
+    assert torch.equal(a, b)
+    g = torch.Generator().manual_seed(1)
+    s1 = m(**x, generator=g, sample=True)["depth"]
+    s2 = m(**x, generator=g, sample=True)["depth"]
+    assert not torch.equal(s1, s2)
+
+
+def test_stage2_starts_equal_to_stage1_and_radar_matters_after_training(tiny):
+    torch.manual_seed(0)
+    cvae = CameraCVAE().eval()
+    fused = FuseGraspNet(cvae=cvae).eval()
+    x, gt, _ = _inputs(tiny)
+    with torch.no_grad():
+        assert torch.equal(fused(**x)["depth"], cvae(**x)["depth"])
+        x2 = dict(x, radar=torch.rand_like(x["radar"]))
+        assert torch.equal(fused(**x2)["depth"], fused(**x)["depth"])      # zero-initialised fusion
+    opt = torch.optim.Adam(fused.radar_parameters(), lr=1e-3)
+    fused.train()
+    fused.cvae.eval()
+    for _ in range(2):
+        loss, _ = total_loss(fused(**x), gt, LossConfig())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    fused.eval()
+    with torch.no_grad():
+        diff = (fused(**x2)["depth"] - fused(**x)["depth"]).abs().max()
+    assert float(diff) > 1e-7                                          # > float32 rounding at 0.5 m (6e-8)
+
+
+def test_losses():
+    cfg = LossConfig()
+    gt = torch.full((1, 1, 20, 20), 0.5)
+    gt[..., :2, :] = 0.65                                     # outside [0.3, 0.6]: excluded
+    v = valid_pixels(gt, cfg)
+    assert int(v.sum()) == 360
+    out = {"depth": gt + 0.01, "mu": torch.zeros(1, 4, 2, 2), "logvar": torch.zeros(1, 4, 2, 2)}
+    loss, parts = total_loss(out, gt, cfg)
+    assert parts["depth"] == pytest.approx(360 * 1e-4, rel=1e-4)   # summed over valid pixels
+    assert parts["kl"] == pytest.approx(0.0, abs=1e-7)
+    assert parts["normal"] == pytest.approx(0.0, abs=1e-5)          # a shifted plane: same normals
+    tilted = gt + torch.linspace(0, 0.05, 20).view(1, 1, 1, 20)
+    assert float(normal_loss(tilted, gt, v, cfg)) > 1.0
+    assert float(kl_loss(torch.ones(1, 4, 2, 2), torch.zeros(1, 4, 2, 2))) == pytest.approx(8.0)
+    assert check_depth_range(cfg, 0.6)                                # table on the edge: a note
+    with pytest.raises(ValueError, match="excludes object"):
+        check_depth_range(LossConfig(depth_lo_m=0.5), 0.6)
+
+
+def test_budgeted_training_checkpoint_resume(tmp_path, tiny):
+    spec = RunSpec(name="r", kind="cvae", budget_s=None, epochs=100, batch=4, seed=3, ckpt_every_s=0.0)
+    ck = train_run(spec, tiny, tmp_path, max_steps=2, log=lambda s: None)
+    assert ck["step"] == 2 and ck["done"]
+    # an interrupted run: the periodic checkpoint is not "done", and resuming continues its step count
+    c = torch.load(tmp_path / "r.pt", weights_only=False)
+    c["done"] = False
+    torch.save(c, tmp_path / "r.pt")
+    ck2 = train_run(spec, tiny, tmp_path, max_steps=4, log=lambda s: None)
+    assert ck2["step"] == 4
+    straight = train_run(RunSpec(**{**spec.__dict__, "name": "s"}), tiny, tmp_path, max_steps=4, log=lambda s: None)
+    for k, v in straight["model"].items():
+        assert torch.equal(v, ck2["model"][k]), k                       # resume = uninterrupted run
+    with pytest.raises(ValueError, match="different run spec"):
+        train_run(RunSpec(**{**spec.__dict__, "lr": 1e-2}), tiny, tmp_path, max_steps=1)
+    b = train_run(RunSpec(name="b", kind="cvae", budget_s=1.0, epochs=10 ** 6, batch=2), tiny, tmp_path,
+                  log=lambda s: None)
+    assert 1.0 <= b["cpu_s"] < 30 and b["step"] >= 1
+
+
+def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
+    """Issue 7, item 3."""
+    from fusegrasp.infer import load_depth_model
+    from fusegrasp_models.export import export_onnx, parity
+
+    runs = recipe_runs("fused", seed=0, budget1_s=None, budget2_s=None, batch1=4, batch2=4)
+    assert [r.mode for r in runs] == ["all", "radar"]
+    s1 = train_run(runs[0], tiny, tmp_path, max_steps=3, log=lambda s: None)
+    # stage 2 at lr 1e-2 (not 1e-3) so that three steps move the zero-initialised fusion layer well
+    # clear of float32 rounding
+    s2 = train_run(replace(runs[1], lr=1e-2), tiny, tmp_path, max_steps=3, log=lambda s: None)
+    assert s1["step"] == 3 and s2["step"] == 3
+    for k, v in s1["model"].items():                                  # stage 2 left the CVAE untouched
+        assert torch.equal(v, s2["model"]["cvae." + k]), k
+    model, _ = load_model(tmp_path / "fused.pt")
+    man = export_onnx(model, tmp_path / "fused.onnx", name="smoke")
+    assert [i["name"] for i in man["inputs"]] == ["rgb", "depth", "radar", "radar_mask"]
+    err = parity(model, tmp_path / "fused.onnx")
+    print(f"onnxruntime parity: max |torch - ort| = {err:.2e} m")
+    assert err < 1e-4
+    dm = load_depth_model(tmp_path / "fused.onnx")
+    x, _, _ = _inputs(tiny)
+    xn = {k: v.numpy() for k, v in x.items()}
+    a = dm.predict_inputs(xn)
+    b = dm.predict_inputs(dict(xn, radar=np.ascontiguousarray(xn["radar"][::-1])))
+    assert a.shape == (2, 240, 320)
+    change = float(np.abs(a - b).max())
+    print(f"radar reversed: max depth change {change:.2e} m")
+    assert change > max(1e-6, 20 * err)                              # radar changes the depth
+    assert json.loads((tmp_path / "fused.json").read_text())["sha256"] == man["sha256"]
