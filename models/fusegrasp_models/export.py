@@ -98,3 +98,85 @@ def parity(model: torch.nn.Module, onnx_path, *, batch: int = 2, seed: int = 0, 
     dm = load_depth_model(onnx_path)
     got = dm.predict(*[t.numpy() for t in x])
     return float(np.abs(ref - got).max())
+
+
+def model_card(name: str, ck: dict, manifest: dict, *, metrics: dict | None, parity_m: float, bench: dict | None,
+               chain: list[dict]) -> str:
+    """Markdown model card: data, schedule, budget, metrics, size, inference time."""
+    lines = [f"# Model card: {name}", "", f"ONNX `{manifest['onnx']}` ({manifest['bytes'] / 1e6:.2f} MB, "
+             f"{manifest['parameters']:,} parameters, sha256 `{manifest['sha256'][:16]}…`), inputs "
+             + ", ".join(f"`{i['name']}` {i['shape']}" for i in manifest["inputs"]) + ", output `depth_out` "
+             "[N, 1, 240, 320] m. Preprocessing: `fusegrasp.infer.prepare_inputs`.", "",
+             "## Training (each run of the chain, in order)", "",
+             "| run | network | mode | data (views) | schedule | budget | used | steps | epochs | samples |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for c in chain:
+        s = c["spec"]
+        lines.append(f"| {s['name']} | {s['kind']} {s['net'] or ''} | {s['mode']} | {s['data']} ({c['train_samples']}) | "
+                     f"Adam {s['lr']:g}, ×{s['gamma']} every {s['step_epochs']} ep, batch {s['batch']}, ≤ {s['epochs']} ep | "
+                     f"{s['budget_s']} CPU-s | {c['cpu_s']:.0f} CPU-s ({c.get('threads', 1)} thread, "
+                     f"{c.get('world_size', 1)} process) | {c['step']} | {c['epoch']} | {c['samples']} |")
+    lines += ["", f"Loss: Eq. 12–13, α = {chain[-1]['spec']['loss'].get('alpha', 0.1)}, β = "
+              f"{chain[-1]['spec']['loss'].get('beta', 0.01)}, valid depth [0.3, 0.6] m; seed {chain[-1]['spec']['seed']}.", ""]
+    if metrics:
+        lines += ["## Test metrics (held-out test set, transparent pixels; `fusegrasp.eval.depth_metrics`)", "",
+                  "| split | RMSE (m) | MAE (m) | REL | δ1.05 (%) | δ1.10 (%) | δ1.25 (%) |", "|---|---|---|---|---|---|---|"]
+        for split, m in metrics.items():
+            if split == "height_mae":
+                continue
+            lines.append(f"| {split} | {m['rmse']:.4f} | {m['mae']:.4f} | {m['rel']:.4f} | {m['d105']:.2f} | "
+                         f"{m['d110']:.2f} | {m['d125']:.2f} |")
+        lines.append("")
+    lines += [f"ONNX vs torch: max |Δdepth| = {parity_m:.2e} m on random inputs (onnxruntime via the host loader)."]
+    if bench:
+        lines.append(f"Inference (onnxruntime, 1 thread, this 2-core VM): {bench['median_ms']:.1f} ms median per frame, "
+                     f"peak RSS {bench['peak_rss_mb']:.0f} MB of the 400 MB host budget.")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    import argparse
+    import subprocess
+    import sys
+
+    from .train import load_model
+
+    ap = argparse.ArgumentParser(prog="python -m fusegrasp_models.export", description=__doc__.split("\n")[0])
+    ap.add_argument("--ckpt", required=True, help="final checkpoint (.pt)")
+    ap.add_argument("--out", required=True, help="output .onnx")
+    ap.add_argument("--name", required=True)
+    ap.add_argument("--results", help="evaluate.py results.json (metrics for the card)")
+    ap.add_argument("--model", help="model key in results.json (default: --name)")
+    a = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    model, ck = load_model(a.ckpt)
+    chain, c = [ck], ck
+    while c["spec"]["init"]:
+        c = torch.load(Path(a.ckpt).parent / f"{c['spec']['init']}.pt", map_location="cpu", weights_only=False)
+        chain.insert(0, c)
+    summary = [{k: c[k] for k in ("step", "epoch", "cpu_s", "samples")} | {"run": c["spec"]["name"],
+               "budget_s": c["spec"]["budget_s"]} for c in chain]
+    man = export_onnx(model, a.out, name=a.name, card={"runs": summary, "seed": ck["spec"]["seed"]})
+    err = parity(model, a.out)
+    metrics = None
+    if a.results:
+        res = json.loads(Path(a.results).read_text()).get(a.model or a.name, {})
+        metrics = res.get(Path(a.ckpt).parent.name)
+    bench_py = Path(__file__).resolve().parents[2] / "scripts" / "bench_depth_model.py"
+    bench = None
+    if bench_py.is_file():
+        r = subprocess.run([sys.executable, str(bench_py), a.out, "--runs", "20"],
+                           capture_output=True, text=True)
+        import re
+
+        mm = re.search(r"([\d.]+) ms median.*peak RSS (\d+) MB", r.stdout)
+        if mm:
+            bench = {"median_ms": float(mm.group(1)), "peak_rss_mb": float(mm.group(2))}
+    Path(a.out).with_suffix(".md").write_text(model_card(a.name, ck, man, metrics=metrics, parity_m=err, bench=bench,
+                                                         chain=chain))
+    print(f"wrote {a.out} (+ .json manifest, .md card); parity max |Δ| = {err:.2e} m; bench {bench}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -149,3 +149,24 @@ def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
     print(f"radar reversed: max depth change {change:.2e} m")
     assert change > max(1e-6, 20 * err)                              # radar changes the depth
     assert json.loads((tmp_path / "fused.json").read_text())["sha256"] == man["sha256"]
+
+
+def test_evaluation_tables_and_figure(tmp_path, tiny):
+    from fusegrasp_models.evaluate import compare, evaluate_predictions, figure, seed_table
+
+    gt = tiny.gt_mm.astype(np.float32) / 1000
+    good = evaluate_predictions(gt + 0.002, tiny)
+    bad = evaluate_predictions(tiny.depth_mm.astype(np.float32) / 1000, tiny)
+    assert good["all"]["mae"] == pytest.approx(0.002, abs=2e-4) and good["all"]["d105"] == 100
+    assert bad["all"]["mae"] > good["all"]["mae"]
+    assert {"all", "normal", "dim"} <= set(good) and any(k.startswith("material:") for k in good)
+    assert sum(v["objects"] for v in good["height_mae"].values()) >= len(tiny)
+    res = {"a": {f"s{i}": evaluate_predictions(gt + 0.002 * (1 + 0.01 * i), tiny) for i in range(3)},
+           "b": {f"s{i}": bad for i in range(3)}}
+    tab = seed_table(res)
+    assert tab["a"]["mae"][2] == 3 and tab["a"]["mae"][1] > 0
+    c = compare(tab, "a", "b")
+    assert c["mae"]["pass"] and c["rmse"]["gain"] > 0
+    assert not compare(tab, "b", "a")["mae"]["pass"]
+    figure(tiny, {"x": gt}, tmp_path / "f.png")
+    assert (tmp_path / "f.png").stat().st_size > 1000

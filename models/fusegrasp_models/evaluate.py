@@ -1,0 +1,207 @@
+"""Evaluate trained depth models on the held-out test set: tables like the paper's II/III (overall,
+normal/dim lighting, material), error against object height, seed statistics, and figures.
+
+``python -m fusegrasp_models.evaluate --test datasets/test --runs out/models/seed0 out/models/seed1 ...
+--out out/eval`` reads every final model of :data:`fusegrasp_models.train.FINAL` found in each seed
+folder, predicts the test set (eval mode: latent mean) and writes ``results.json``, ``tables.md`` and
+``depth_examples.png``. Metrics are :func:`fusegrasp.eval.depth_metrics` (transparent region, valid
+GT, per image then averaged). "sensor" is the raw depth itself (0 where the sensor gave none).
+Per-material: the transparent pixels of that material's objects only. Error vs height: per
+transparent object, the MAE over its pixels, averaged per height bin.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from fusegrasp.eval import DEPTH_METRIC_KEYS, depth_metrics
+
+from .data import DepthSet, batch_tensors, load_set
+from .train import CAMERA_ONLY, FINAL, load_model
+
+__all__ = ["predict", "evaluate_predictions", "seed_table", "main"]
+
+HEIGHT_BINS_M = ((0.0, 0.05), (0.05, 0.10), (0.10, 0.16))
+
+
+def predict(model: torch.nn.Module, ds: DepthSet, batch: int = 8) -> np.ndarray:
+    """Depth predictions (N, 240, 320) m of ``model`` (eval mode, latent mean)."""
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for i in range(0, len(ds), batch):
+            x, _, _ = batch_tensors(ds, range(i, min(i + batch, len(ds))))
+            out.append(model(**x, sample=False)["depth"][:, 0].numpy())
+    return np.concatenate(out)
+
+
+def _material_masks(ds: DepthSet):
+    mats: dict = {}
+    for i, meta in enumerate(ds.meta):
+        for o in meta["objects"]:
+            if not o.get("transparent"):
+                continue
+            key = o.get("class") or o.get("material")
+            m = mats.setdefault(key, np.zeros(ds.mask.shape, bool))
+            m[i] |= (ds.instance[i] == o["mask_id"] - 1) & ds.mask[i]
+    return mats
+
+
+def evaluate_predictions(pred: np.ndarray, ds: DepthSet) -> dict:
+    """Metrics overall, per lighting group, per material class, and MAE per object-height bin."""
+    gt = ds.gt_mm.astype(np.float32) / 1000
+    res = {"all": depth_metrics(pred, gt, ds.mask)}
+    groups = np.array([m.get("group") for m in ds.meta])
+    for g in ("normal", "dim"):
+        sel = groups == g
+        if sel.any():
+            res[g] = depth_metrics(pred[sel], gt[sel], ds.mask[sel])
+    if ds.instance is not None:
+        for mat, mm in _material_masks(ds).items():
+            res[f"material:{mat}"] = depth_metrics(pred, gt, mm)
+        bins = {f"{lo * 100:.0f}-{hi * 100:.0f} cm": [] for lo, hi in HEIGHT_BINS_M}
+        for i, meta in enumerate(ds.meta):
+            for o in meta["objects"]:
+                if not o.get("transparent") or o.get("height_m") is None:
+                    continue
+                px = (ds.instance[i] == o["mask_id"] - 1) & ds.mask[i] & (gt[i] > 0)
+                if px.sum() < 5:
+                    continue
+                e = float(np.abs(pred[i][px] - gt[i][px]).mean())
+                for (lo, hi), key in zip(HEIGHT_BINS_M, bins):
+                    if lo <= o["height_m"] < hi:
+                        bins[key].append(e)
+        res["height_mae"] = {k: {"mae": float(np.mean(v)) if v else None, "objects": len(v)} for k, v in bins.items()}
+    return res
+
+
+def seed_table(results: dict, split: str = "all") -> dict:
+    """{model: {metric: (mean, std over seeds, n seeds)}} for ``split``."""
+    tab = {}
+    for model, per_seed in results.items():
+        vals = {k: [r[split][k] for r in per_seed.values() if split in r] for k in DEPTH_METRIC_KEYS}
+        tab[model] = {k: (float(np.mean(v)), float(np.std(v, ddof=1)) if len(v) > 1 else 0.0, len(v))
+                      for k, v in vals.items() if v}
+    return tab
+
+
+def _fmt_table(tab: dict, title: str) -> str:
+    lines = [f"### {title}", "", "| model | seeds | RMSE (m) | MAE (m) | REL | δ1.05 (%) | δ1.10 (%) | δ1.25 (%) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for model, t in tab.items():
+        if not t:
+            continue
+        n = next(iter(t.values()))[2]
+        cells = [f"{t[k][0]:.4f} ± {t[k][1]:.4f}" if k in ("rmse", "mae", "rel") else f"{t[k][0]:.2f} ± {t[k][1]:.2f}"
+                 for k in DEPTH_METRIC_KEYS]
+        lines.append(f"| {model} | {n} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def compare(tab: dict, a: str, b: str) -> dict:
+    """Does ``a`` beat ``b`` on every metric by more than twice the seed spread (the larger std)?"""
+    out = {}
+    for k in ("rmse", "mae", "d105", "d110", "d125"):
+        if k not in tab.get(a, {}) or k not in tab.get(b, {}):
+            continue
+        (ma, sa, na), (mb, sb, nb) = tab[a][k], tab[b][k]
+        gain = (mb - ma) if k in ("rmse", "mae") else (ma - mb)
+        out[k] = {"gain": gain, "two_spread": 2 * max(sa, sb), "pass": bool(gain > 2 * max(sa, sb) and min(na, nb) >= 3)}
+    return out
+
+
+def figure(ds: DepthSet, preds: dict, path, idx=None):
+    """RGB, raw, GT, then each model's depth and |error| (transparent region) for a few samples."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups = [m.get("group") for m in ds.meta]
+    if idx is None:
+        idx = [groups.index("normal")] if "normal" in groups else [0]
+        idx += [groups.index("dim")] if "dim" in groups else []
+    names = list(preds)
+    cols = 3 + 2 * len(names)
+    fig, axs = plt.subplots(len(idx), cols, figsize=(2.0 * cols, 1.7 * len(idx)), squeeze=False)
+    for r, i in enumerate(idx):
+        gt = ds.gt_mm[i] / 1000
+        lo, hi = 0.40, 0.62
+        panels = [("RGB", ds.rgb[i].transpose(1, 2, 0), None), ("raw depth", ds.depth_mm[i] / 1000, (lo, hi)),
+                  ("GT", gt, (lo, hi))]
+        for n in names:
+            panels.append((n, preds[n][i], (lo, hi)))
+            panels.append((f"|err| {n}", np.where(ds.mask[i], np.abs(preds[n][i] - gt), 0), (0, 0.05)))
+        for c, (t, im, rng) in enumerate(panels):
+            ax = axs[r, c]
+            ax.imshow(im, cmap=None if rng is None else ("magma" if t.startswith("|err|") else "viridis"),
+                      vmin=None if rng is None else rng[0], vmax=None if rng is None else rng[1])
+            ax.set_title(f"{t} ({groups[i]})" if c == 0 else t, fontsize=6)
+            ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m fusegrasp_models.evaluate", description=__doc__.split("\n")[0])
+    ap.add_argument("--test", required=True, help="test dataset folder")
+    ap.add_argument("--runs", nargs="+", required=True, help="seed folders of checkpoints")
+    ap.add_argument("--out", default="out/eval")
+    ap.add_argument("--models", default=",".join(FINAL), help="comma list of final models")
+    a = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    ds = load_set(a.test, "test")
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = {"sensor": {"-": evaluate_predictions(ds.depth_mm.astype(np.float32) / 1000, ds)}}
+    fig_preds = {}
+    for model in a.models.split(","):
+        for run in a.runs:
+            ck = Path(run) / f"{FINAL[model]}.pt"
+            if not ck.is_file():
+                continue
+            m, c = load_model(ck)
+            if not c.get("done"):
+                print(f"skip {ck}: unfinished run")
+                continue
+            p = predict(m, ds)
+            results.setdefault(model, {})[Path(run).name] = evaluate_predictions(p, ds)
+            if model not in fig_preds:
+                fig_preds[model] = p
+    (out / "results.json").write_text(json.dumps(results, indent=1))
+    md = [f"Test set: {a.test}, {len(ds)} views ({sum(m.get('group') == 'dim' for m in ds.meta)} dim).", ""]
+    splits = ["all", "normal", "dim"] + sorted({k for r in results.values() for s in r.values() for k in s
+                                                 if k.startswith("material:")})
+    for split in splits:
+        md.append(_fmt_table(seed_table(results, split), f"{split} (mean ± std over seeds)"))
+    md.append("### MAE (m) against object height (per transparent object, first seed)\n")
+    md.append("| model | " + " | ".join(k for k, _ in next(iter(results["sensor"].values()))["height_mae"].items()) + " |")
+    md.append("|---|" + "---|" * len(HEIGHT_BINS_M))
+    for model, per_seed in results.items():
+        h = next(iter(per_seed.values()))["height_mae"]
+        md.append(f"| {model} | " + " | ".join(f"{v['mae']:.4f} (n={v['objects']})" if v["mae"] is not None else "–"
+                                               for v in h.values()) + " |")
+    md.append("")
+    md.append("### Fused vs camera-only (gain > 2 × seed std, ≥ 3 seeds)\n")
+    for split in ("all", "dim"):
+        tab = seed_table(results, split)
+        for b in list(CAMERA_ONLY) + ["wo_finetune"]:
+            if "fused" in tab and b in tab:
+                c = compare(tab, "fused", b)
+                md.append(f"- {split}: fused vs {b}: " + ", ".join(
+                    f"{k} {'PASS' if v['pass'] else 'fail'} (gain {v['gain']:.4f} vs 2σ {v['two_spread']:.4f})"
+                    for k, v in c.items()))
+    (out / "tables.md").write_text("\n".join(md) + "\n")
+    if fig_preds:
+        figure(ds, fig_preds, out / "depth_examples.png")
+    print("\n".join(md))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
