@@ -230,8 +230,8 @@ def target(request, tmp_path):
 def pytest_report_header(config):
     names = target_names()
     return [f"HIL radar targets: {', '.join(names)} — {_REPORT.get('radar', '')}",
-            f"HIL arm: simulated (python-can virtual bus); camera: simulated (sim://) unless FUSEGRASP_ARM / "
-            f"FUSEGRASP_CAMERA name real ones"]
+            "HIL arm: simulated (python-can virtual bus); camera: simulated (sim://) unless FUSEGRASP_ARM / "
+            "FUSEGRASP_CAMERA name real ones"]
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config):

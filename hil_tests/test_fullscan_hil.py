@@ -1,7 +1,6 @@
 """What it must show, items 1 and 4, on the emulator (reduced raster in make test; `make hil-full` for 161 x 88)."""
 import os
 
-import pytest
 
 
 def test_scan_recorded_through_emulator_images_like_the_simulation(tmp_path):

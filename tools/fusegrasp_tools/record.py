@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fusegrasp.links.errors import LinkError, LinkTimeout
+from fusegrasp.links.errors import LinkError
 
 log = logging.getLogger(__name__)
 

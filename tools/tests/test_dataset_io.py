@@ -1,5 +1,4 @@
 """Dataset writer/loader: TransCG fixture (crop + intrinsics), round trip, broken folders, shards."""
-import json
 import shutil
 from pathlib import Path
 

@@ -136,7 +136,7 @@ def _strongest_point(frames: RadarFrames, arm: PoseTrack, cfg: Config, inside: n
     Ranges, unlike phases, are untouched by uncalibrated channel phases (which put ghosts into an
     image); a robust loss discards frames whose strongest echo is something else.
     """
-    from ..radar.calibration import measure_ranges, triangulate_point_target
+    from ..radar.ranging import measure_ranges, triangulate_point_target
 
     d = derive(cfg)
     t, _ = frame_times(frames, cfg)
