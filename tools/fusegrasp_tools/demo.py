@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     rig = Rig.make(args.seed)
     d = derive(rig.cfg)
     write_cfg(rig.cfg, out / "radar.cfg")
-    plastic_xy, glass_xy = (-0.07, -0.02), (0.08, 0.03)
+    plastic_xy, glass_xy = (-0.075, -0.01), (0.065, 0.01)
     sessions = {}
     for name, scene, seed in (("calibration", calibration_scene(), 1), ("empty", empty_scene(), 2),
                               ("bowls", bowls_scene(plastic_xy, glass_xy), 3)):
