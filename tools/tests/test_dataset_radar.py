@@ -30,6 +30,8 @@ def test_fast_path_matches_full_simulation_for_a_point(small, h):
     roi = a > 0.1 * a.max()
     err = np.linalg.norm((b - a)[roi]) / np.linalg.norm(a[roi])
     assert err < 0.25, err
+    ec = np.linalg.norm((fast - full.image)[roi]) / np.linalg.norm(full.image[roi])   # phase too (off-centre carrier)
+    assert ec < 0.3, ec
     assert abs(20 * np.log10(b.max() / a.max())) < 1.5
     assert np.unravel_index(a.argmax(), a.shape) == pytest.approx(np.unravel_index(b.argmax(), b.shape), abs=2)
 

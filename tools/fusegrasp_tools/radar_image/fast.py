@@ -161,7 +161,16 @@ def fast_radar_image(pos: np.ndarray, amp: np.ndarray, bank: PSFBank, rng: np.ra
     fy = (py - bank.y_m[0]) / dy
     ix, iy = np.floor(fx).astype(int), np.floor(fy).astype(int)
     wx, wy = fx - ix, fy - iy
+    # focused-image phase of an off-centre scatterer (paraxial, ray through the aperture centre): its
+    # image at T carries exp(−j β [|T−c|² − |T−T_p|² − |T_p−c|²/m]) relative to the centre PSF placed at
+    # T_p, β = k_c / z0 — a carrier that grows with the offset. It factors exactly into an input chirp
+    # (per point), a kernel chirp (per PSF) and an output chirp (once), so the sum stays a convolution.
+    beta = kc / bank.z0_m
+    a = a * np.exp(1j * beta * ((px - cx) ** 2 + (py - cy) ** 2) / mag)
     H = bank.half
+    uu = (np.arange(2 * H) - H) * dx
+    vv = (np.arange(2 * H) - H) * dy
+    kchirp = np.exp(1j * beta * (vv[:, None] ** 2 + uu[None, :] ** 2))
     shape = (ny + 2 * H, nx + 2 * H)
     acc = np.zeros(shape, complex)
     for k in np.unique(hi):
@@ -172,9 +181,10 @@ def fast_radar_image(pos: np.ndarray, amp: np.ndarray, bank: PSFBank, rng: np.ra
             ok = (jx >= 0) & (jx < nx) & (jy >= 0) & (jy < ny)
             np.add.at(m, (jy[ok], jx[ok]), (a[sel] * w[sel])[ok])
         psf = np.zeros(shape, complex)
-        psf[:2 * H, :2 * H] = bank.psf[k]
+        psf[:2 * H, :2 * H] = bank.psf[k] * kchirp
         acc += np.fft.fft2(m, shape) * np.fft.fft2(psf)
     img = np.fft.ifft2(acc)[H:H + ny, H:H + nx]
+    img *= np.exp(-1j * beta * ((bank.y_m[:, None] - cy) ** 2 + (bank.x_m[None, :] - cx) ** 2))
     if noise:
         if rng is None:
             raise ValueError("noise=True needs an rng")
