@@ -16,12 +16,17 @@ Model: image(x) ≈ Σ_p a_p · PSF_{h(p)}(x − x_p) · e^{−j 2 k_c (z_p − 
   facet normal and the direction to the aperture centre (back faces dropped), Γ the facet's spectral
   class at the band centre, cavity facets kept as "open" or "through the wall" as seen from the
   aperture centre;
+* the off-centre phase carrier (small-angle model along the ray through the aperture centre c): the
+  image at T of a point imaged at T_p is PSF_h(T − T_p) · exp(−jβ[|T−c|² − |T−T_p|² − |T_p−c|²/m]),
+  β = k_c/z0, m = z0/(z0 − h) — applied as three multiplications (point amplitude, PSF, output) so a
+  height slice stays one FFT convolution;
 * n — white complex Gaussian noise with the full path's image noise level (a noise-only scan).
 
-Left out (so part of the stated error): per-position visibility and lobe (each facet is weighted as
-seen from the aperture centre), the frequency dependence of Γ across the band, the shift variance of
-the PSF away from the centre, table multipath and the table-shadow residue of background
-cancellation.
+Left out (so part of the stated error, docs/datasets.md has the table from
+``scripts/fast_radar_error.py``): the change of the PSF's shape (not only its phase) away from the
+centre, which leaves scatterers ≥ 12 cm above the table wrong; per-position visibility and lobe (each
+facet is weighted as seen from the aperture centre), the frequency dependence of Γ across the band,
+table multipath and the table-shadow residue of background cancellation.
 """
 from __future__ import annotations
 
