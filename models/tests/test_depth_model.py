@@ -41,7 +41,7 @@ def test_shapes_table_one(tiny):
     assert [m.decoder[i][0].out_channels for i in range(4)] + [m.decoder[4].out_channels] == [64, 32, 16, 4, 1]
     for kind in ("fused", "direct", "unet"):
         assert build_model(kind).eval()(**x)["depth"].shape == (2, 1, 240, 320)
-    d = o["depth"]
+    d = o["depth"].detach()
     assert float(d.min()) >= 0.25 and float(d.max()) <= 0.70
 
 
