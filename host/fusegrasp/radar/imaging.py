@@ -53,26 +53,48 @@ def firmware_applies_gains(session: Session) -> bool:
     return not np.allclose(comp.gains, 1.0, atol=1e-4)
 
 
-def form_aperture(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
-                  calibration=None, method: str = "interp", gains_on_chip: bool = False) -> Aperture:
-    """Synchronise, rebuild k samples, calibrate (if given), convert to monostatic and grid.
+@dataclass
+class SyncedSamples:
+    """Wavenumber samples (n, 8, M) at ``freqs_hz`` with each channel's world TX/RX positions (n, 8, 3)."""
+    samples: np.ndarray
+    freqs_hz: np.ndarray
+    tx_m: np.ndarray
+    rx_m: np.ndarray
+
+
+def synced_samples(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
+                   method: str = "interp") -> SyncedSamples:
+    """Synchronise frames with the arm and rebuild their wavenumber samples (the calibration-free part)."""
+    scan = synchronise(frames, arm, cfg, latency_s=latency_s, method=method)
+    s, freqs = wavenumber_samples(scan.frames, cfg)
+    tx, rx = channel_positions(scan, cfg)
+    return SyncedSamples(s, freqs, tx, rx)
+
+
+def aperture_from_samples(ss: SyncedSamples, cfg: Config, *, calibration=None, gains_on_chip: bool = False) -> Aperture:
+    """Calibrate (if given), convert to monostatic and grid.
 
     ``gains_on_chip``: the firmware already multiplied the channel gains in (``firmware_applies_gains``);
     per-channel delays and the range bias are always the host's (firmware/docs/cli.md).
     """
     from .calibration import apply_calibration
 
-    scan = synchronise(frames, arm, cfg, latency_s=latency_s, method=method)
-    s, freqs = wavenumber_samples(scan.frames, cfg)
-    tx, rx = channel_positions(scan, cfg)
+    s = ss.samples
     if calibration is not None:
-        s = apply_calibration(s, calibration, freqs, channel_axis=1, gains=not gains_on_chip)
-    mono, centres = to_monostatic(s, tx, rx, freqs)
-    ap = grid_aperture(mono, centres, freqs, cfg)
+        s = apply_calibration(s, calibration, ss.freqs_hz, channel_axis=1, gains=not gains_on_chip)
+    mono, centres = to_monostatic(s, ss.tx_m, ss.rx_m, ss.freqs_hz)
+    ap = grid_aperture(mono, centres, ss.freqs_hz, cfg)
     if ap.fill_ratio < 0.9:
         log.warning("only %.0f%% of the aperture grid received samples (dropped frames or a short scan)",
                     100 * ap.fill_ratio)
     return ap
+
+
+def form_aperture(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
+                  calibration=None, method: str = "interp", gains_on_chip: bool = False) -> Aperture:
+    """Synchronise, rebuild k samples, calibrate (if given), convert to monostatic and grid."""
+    return aperture_from_samples(synced_samples(frames, arm, cfg, latency_s=latency_s, method=method), cfg,
+                                 calibration=calibration, gains_on_chip=gains_on_chip)
 
 
 def image_from_aperture(ap: Aperture, *, pad_to: tuple[int, int] | None = DEFAULT_PAD,
@@ -126,12 +148,13 @@ def image_session(session: Session, *, calibration=None, background: Session | N
     frames, arm = radar_frames_from_session(session), pose_track_from_session(session)
     if latency_s is None:
         latency_s = float(getattr(calibration, "diagnostics", {}).get("latency_s", 0.0)) if calibration else 0.0
-    raw_ap = form_aperture(frames, arm, cfg, latency_s=latency_s, method=method)
+    ss = synced_samples(frames, arm, cfg, latency_s=latency_s, method=method)
+    raw_ap = aperture_from_samples(ss, cfg)
     out = SessionImages(image_from_aperture(raw_ap, pad_to=pad_to, heights_m=heights_m))
     if calibration is None and background is None:
         return out
-    cal_ap = form_aperture(frames, arm, cfg, latency_s=latency_s, calibration=calibration, method=method,
-                           gains_on_chip=firmware_applies_gains(session)) if calibration is not None else raw_ap
+    cal_ap = aperture_from_samples(ss, cfg, calibration=calibration, gains_on_chip=firmware_applies_gains(session)) \
+        if calibration is not None else raw_ap
     if calibration is not None:
         out.calibrated = image_from_aperture(cal_ap, pad_to=pad_to, heights_m=heights_m)
     if background is not None:
