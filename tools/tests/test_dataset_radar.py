@@ -10,12 +10,22 @@ from fusegrasp_tools.rgbd import D435_COLOR_640, capture_pose, project
 from fusegrasp_tools.sim import PointTarget, Scene
 
 
+MAG_MAX, CPLX_MAX = 0.25, 0.3
+
+
 @pytest.fixture(scope="module")
 def small():
     cfg = default_config()
     cfg = replace(cfg, scan=replace(cfg.scan, nx=61, passes=4))
     bank = make_psf_bank(cfg, [0.0, 0.05], np.random.default_rng(0), half=48, workers=1)
     return cfg, bank
+
+
+def _errors(full, fast):
+    a, b = np.abs(full), np.abs(fast)
+    roi = a > 0.1 * a.max()
+    return (np.linalg.norm((b - a)[roi]) / np.linalg.norm(a[roi]),
+            np.linalg.norm((fast - full)[roi]) / np.linalg.norm(full[roi]))
 
 
 @pytest.mark.parametrize("h", [0.0, 0.05])
@@ -49,3 +59,17 @@ def test_camera_view_puts_a_table_point_on_its_pixel_and_marks_validity(small):
     r, c = np.unravel_index(np.abs(view).argmax(), view.shape)
     assert abs(r - v) <= 1 and abs(c - u) <= 1
     assert valid.mean() > 0.8 and not valid.all()    # the view's edge lies outside the 62 cm radar field
+
+
+def test_lateral_bank_fits_a_raised_point_far_off_centre(small):
+    """A point 5 cm up, 10, 7 cm off centre (between lateral nodes): the lateral bank fits it, the
+    centre-only bank (one PSF per height) does not."""
+    cfg, bank = small
+    p = np.array([0.10, 0.07, 0.05])
+    full, _ = image_scan(cfg, Scene(points=(PointTarget(tuple(p), 0.01),), table=None), np.random.default_rng(1),
+                         noise=False, workers=1)
+    em, ec = _errors(full.image, fast_radar_image(p[None], np.array([0.01 + 0j]), bank, None, noise=False))
+    centre = make_psf_bank(cfg, [0.0, 0.05], np.random.default_rng(0), half=48, workers=1, node_step_m=None)
+    em0, ec0 = _errors(full.image, fast_radar_image(p[None], np.array([0.01 + 0j]), centre, None, noise=False))
+    assert em < MAG_MAX and ec < CPLX_MAX, (em, ec)
+    assert ec0 > 2 * ec, (ec0, ec)

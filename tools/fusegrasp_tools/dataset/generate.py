@@ -137,7 +137,7 @@ class _Radar:
             self.bank.save(tmp)
             tmp.replace(bf)
         # full scale of the radar PNG: a 0.01 m² reflector on the table at the aperture centre is −6 dB
-        self.full_scale = float(np.abs(self.bank.psf[0]).max() * np.sqrt(1e-2 / (4 * np.pi)) * 2)
+        self.full_scale = float(np.abs(self.bank.centre_psf(0)).max() * np.sqrt(1e-2 / (4 * np.pi)) * 2)
         self.bg = None
         if mode == "full":
             from ..radar_image.full import image_scan
