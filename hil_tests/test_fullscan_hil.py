@@ -14,4 +14,11 @@ def test_scan_recorded_through_emulator_images_like_the_simulation(tmp_path):
     assert rec["radar_frames"] == r["adc_frames"] and rec["radar_missing"] == 0 and rec["radar_dropped_bytes"] == 0
     assert rec["arm_missing"] == 0
     assert r["peak_direct"] == r["peak_recorded"]
-    assert r["image_rel_diff_db"] < -40.0
+    if r["aligned"] is not None:
+        # the remaining difference is the clock fits' constant radar-arm offset, which the pipeline removes
+        al = r["aligned"]
+        print(f"after removing each session's radar-arm offset ({al['latency_direct_s'] * 1e6:.1f} / "
+              f"{al['latency_recorded_s'] * 1e6:.1f} us): image diff {al['image_rel_diff_db']:.1f} dB")
+        assert al["image_rel_diff_db"] < -50.0
+    else:
+        assert r["image_rel_diff_db"] < -40.0

@@ -7,7 +7,9 @@ locked to the radar's frames on a python-can virtual bus; the recorder writes th
 the same links a real rig uses. "Direct" is the same simulation written by the simulator itself
 (``write_session(..., wire_from_adc=True)``: the host's reference chain, quantised with the same wire
 encoder). Reported: frames and losses, and the image difference ‖a − b‖/‖a‖ against the wire format's
-own quantisation error (the direct image from float profiles vs from int16 + block exponent).
+own quantisation error (the direct image from float profiles vs from int16 + block exponent). With the
+point scene also the difference after each session's radar–arm offset is estimated and removed (the
+recording's clocks are fitted to jittery real receive times: tens of µs of offset remain otherwise).
 """
 from __future__ import annotations
 
@@ -66,9 +68,24 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
             open_arm(emu.arm_url, config=cfg) as arm:
         st = record(out / "recorded.mcap", cfg, radar=radar, arm=arm, frames=n, stall_timeout_s=5)
     t_rec = time.monotonic() - t0
-    a = image_session(open_session(direct)).raw.image
-    b = image_session(open_session(out / "recorded.mcap")).raw.image
+    sa, sb = open_session(direct), open_session(out / "recorded.mcap")
+    a = image_session(sa).raw.image
+    b = image_session(sb).raw.image
     rel = float(np.linalg.norm(a - b) / np.linalg.norm(a))
+    aligned = None
+    if scene == "point":
+        # each session's clocks are fitted to its own receive times (real loopback jitter for the recording),
+        # which leaves a constant radar-arm offset of tens of µs between them; remove it as the pipeline
+        # does, with the latency estimate from the point target, and compare again
+        from fusegrasp.sync import estimate_latency, pose_track_from_session, radar_frames_from_session
+
+        target = scenarios.REFLECTOR.position_m
+        la = estimate_latency(radar_frames_from_session(sa), pose_track_from_session(sa), cfg, target).latency_s
+        lb = estimate_latency(radar_frames_from_session(sb), pose_track_from_session(sb), cfg, target).latency_s
+        a2 = image_session(sa, latency_s=la).raw.image
+        b2 = image_session(sb, latency_s=lb).raw.image
+        aligned = {"latency_direct_s": la, "latency_recorded_s": lb,
+                   "image_rel_diff_db": 20 * np.log10(np.linalg.norm(a2 - b2) / np.linalg.norm(a2))}
     q = _requant_from(direct)
     res = {"aperture": [cfg.scan.nx, cfg.scan.passes * 8], "adc_frames": n, "recorded": st.to_dict(),
            "aperture_frames": int(cfg.scan.nx * cfg.scan.passes),
@@ -76,7 +93,7 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
            "wire_quantisation_rel": q, "wire_quantisation_db": 20 * np.log10(q),
            "peak_direct": list(map(int, np.unravel_index(np.abs(a).argmax(), a.shape))),
            "peak_recorded": list(map(int, np.unravel_index(np.abs(b).argmax(), b.shape))),
-           "simulate_s": t_sim, "record_s": t_rec}
+           "aligned": aligned, "simulate_s": t_sim, "record_s": t_rec}
     (out / "fullscan.json").write_text(json.dumps(res, indent=1, default=str))
     return res
 
