@@ -104,9 +104,9 @@ $(QEMU_DIR)/board/%.o: board/qemu/%.c $(CORE_HDR) $(wildcard board/qemu/*.h)
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) -Iboard/qemu -Iboard/armv7r -Itests -c $< -o $@
 
-$(QEMU_DIR)/board/%.o: board/qemu/%.S
+$(QEMU_DIR)/board/%.o: board/qemu/%.S board/armv7r/armv7r_startup.inc
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(ARM_ARCH) -c $< -o $@
+	$(ARM_CC) $(ARM_ARCH) -Iboard/armv7r -c $< -o $@
 
 QEMU_BOARD := $(QEMU_DIR)/board/startup.o $(QEMU_DIR)/board/semihost.o $(QEMU_DIR)/board/pl011.o
 
@@ -124,9 +124,9 @@ $(R4F_DIR)/board/%.o: board/iwr6843/%.c $(CORE_HDR) $(wildcard board/iwr6843/*.h
 	@mkdir -p $(dir $@)
 	$(ARM_CC) $(ARM_CFLAGS) -Iboard/iwr6843 -Iboard/armv7r -c $< -o $@
 
-$(R4F_DIR)/board/%.o: board/iwr6843/%.S
+$(R4F_DIR)/board/%.o: board/iwr6843/%.S board/armv7r/armv7r_startup.inc
 	@mkdir -p $(dir $@)
-	$(ARM_CC) $(ARM_ARCH) -c $< -o $@
+	$(ARM_CC) $(ARM_ARCH) -Iboard/armv7r -c $< -o $@
 
 R4F_BOARD := $(R4F_DIR)/board/r4f_startup.o $(R4F_DIR)/board/r4f_pmu.o $(R4F_DIR)/board/adcbuf_layout.o \
              $(R4F_DIR)/board/nosdk_main.o

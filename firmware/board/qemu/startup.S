@@ -4,6 +4,7 @@
  * then main(); its return value is the semihosting exit code. */
     .syntax unified
     .arm
+#include "armv7r_startup.inc"
     .section .text.startup, "ax"
     .global _start
 _start:
@@ -15,20 +16,8 @@ _start:
     ldr     sp, =__fault_stack_top
     cps     #0x13
     ldr     sp, =__stack_top
-    /* VFP: CPACR cp10 and cp11 full access, FPEXC.EN */
-    mrc     p15, 0, r0, c1, c0, 2
-    orr     r0, r0, #(0xF << 20)
-    mcr     p15, 0, r0, c1, c0, 2
-    isb
-    mov     r0, #0x40000000
-    vmsr    fpexc, r0
-    /* .bss */
-    ldr     r0, =__bss_start__
-    ldr     r1, =__bss_end__
-    mov     r2, #0
-1:  cmp     r0, r1
-    strlo   r2, [r0], #4
-    blo     1b
+    fg_enable_vfp
+    fg_clear_bss
     /* vectors at 0 (versatilepb RAM starts there) */
     ldr     r0, =vectors_start
     ldr     r1, =vectors_end
