@@ -125,3 +125,12 @@ def test_limits_header_has_every_key():
     assert "IWR6843_LINK_DATA_BAUD_RATES_COUNT 6" in h
     n_keys = sum(len(v) for v in lim.values())
     assert h.count("#define IWR6843_") >= n_keys
+
+
+def test_device_gains_are_the_q15_values_the_firmware_multiplies_in():
+    from fusegrasp.config import RangePhaseComp
+
+    g = RangePhaseComp().device_gains((1, 3))
+    assert g.shape == (8,) and np.allclose(g, 32767 / 32768)      # "1 0" saturates in Q15, as the SDK does
+    c = RangePhaseComp.from_channel_gains(0.0, np.full(8, 0.5 - 0.25j))
+    assert np.allclose(c.device_gains(), 0.5 - 0.25j)              # exactly representable values stay

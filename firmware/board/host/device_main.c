@@ -4,9 +4,10 @@
  *            [--loop] [--exit-on-eof] [--tick-rate HZ] [--no-line-rate]
  *
  * The CLI and the data port are TCP servers on ADDR (default 127.0.0.1; port 0 = any free port); the
- * line "fgdevice: listening cli=ADDR:P data=ADDR:Q" on stdout says where. One client per port (a new
- * one replaces the old). After sensorStart, one recorded ADC frame is read per frame period (file or
- * pipe, in the layout of --adc-format) and goes through the same application code as on the radar.
+ * line "fgdevice: listening cli=ADDR:P data=ADDR:Q clock0_ns=T" on stdout says where (T: CLOCK_MONOTONIC at
+ * tick 0). One client per port (a new one replaces the old). After sensorStart, one recorded ADC frame
+ * is read per frame period (file or pipe, in the layout of --adc-format) and goes through the same
+ * application code as on the radar.
  * The data port emulates the UART's line rate (configDataPort's baud, 8N1): a frame offered while the
  * previous one is still "on the wire" is dropped and counted, as the firmware does on the board.
  * The tick counter is CLOCK_MONOTONIC scaled to --tick-rate (default 200 MHz), low 32 bits. */
@@ -264,7 +265,10 @@ int main(int argc, char **argv)
     port.adc_start = d_adc_start;
     port.adc_stop = d_adc_stop;
     fg_app_init(&app, &port);
-    printf("fgdevice: listening cli=%s:%d data=%s:%d\n", host, pc, host, pd);
+    /* clock0_ns: CLOCK_MONOTONIC at tick 0, so a supervisor on this host (the emulator) can place frames
+     * on its own clock exactly instead of estimating it from arrival times */
+    printf("fgdevice: listening cli=%s:%d data=%s:%d clock0_ns=%llu\n", host, pc, host, pd,
+           (unsigned long long)d.t0_ns);
     fflush(stdout);
 
     while (!g_stop) {

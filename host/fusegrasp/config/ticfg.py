@@ -51,6 +51,12 @@ class RangePhaseComp:
         g = np.asarray(self.gains, complex)
         return np.concatenate([g[(tx - 1) * 4:(tx - 1) * 4 + 4] for tx in tx_order])
 
+    def device_gains(self, tx_order=(1, 3)) -> np.ndarray:
+        """The 8 gains as the device multiplies them in: each part in Q15, saturated as the SDK does
+        (so "1 0" is 32767/32768, a −0.27 mdB gain that the streamed bins carry)."""
+        g = self.channel_gains(tx_order)
+        return np.array([complex(_q15(v.real), _q15(v.imag)) for v in g])
+
     def line(self) -> str:
         q = []
         for v in self.gains:

@@ -63,9 +63,10 @@ class SyncedSamples:
 
 
 def synced_samples(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
-                   method: str = "interp") -> SyncedSamples:
-    """Synchronise frames with the arm and rebuild their wavenumber samples (the calibration-free part)."""
-    scan = synchronise(frames, arm, cfg, latency_s=latency_s, method=method)
+                   method: str = "interp", radar_clock=None) -> SyncedSamples:
+    """Synchronise frames with the arm and rebuild their wavenumber samples (the calibration-free part).
+    ``radar_clock``: a known tick → host-time model instead of the fit (:func:`~fusegrasp.sync.frame_times`)."""
+    scan = synchronise(frames, arm, cfg, latency_s=latency_s, method=method, radar_clock=radar_clock)
     s, freqs = wavenumber_samples(scan.frames, cfg)
     tx, rx = channel_positions(scan, cfg)
     return SyncedSamples(s, freqs, tx, rx)
@@ -91,9 +92,11 @@ def aperture_from_samples(ss: SyncedSamples, cfg: Config, *, calibration=None, g
 
 
 def form_aperture(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
-                  calibration=None, method: str = "interp", gains_on_chip: bool = False) -> Aperture:
+                  calibration=None, method: str = "interp", gains_on_chip: bool = False,
+                  radar_clock=None) -> Aperture:
     """Synchronise, rebuild k samples, calibrate (if given), convert to monostatic and grid."""
-    return aperture_from_samples(synced_samples(frames, arm, cfg, latency_s=latency_s, method=method), cfg,
+    return aperture_from_samples(synced_samples(frames, arm, cfg, latency_s=latency_s, method=method,
+                                                radar_clock=radar_clock), cfg,
                                  calibration=calibration, gains_on_chip=gains_on_chip)
 
 

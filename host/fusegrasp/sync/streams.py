@@ -145,11 +145,15 @@ class SyncedScan:
     notes: dict = field(default_factory=dict)
 
 
-def frame_times(frames: RadarFrames, cfg: Config) -> tuple[np.ndarray, ClockModel]:
-    """(n, n_chirps) host times of each chirp's sampling midpoint, and the radar clock model."""
+def frame_times(frames: RadarFrames, cfg: Config, clock: ClockModel | None = None) -> tuple[np.ndarray, ClockModel]:
+    """(n, n_chirps) host times of each chirp's sampling midpoint, and the radar clock model.
+
+    ``clock``: a known tick → host-time model (a device on the host's own clock, as the emulator's is) in
+    place of the fit to receive times."""
     d = derive(cfg)
     dev = frames.ticks.astype(np.float64) / frames.tick_rate_hz
-    clock = fit_clock(dev, frames.host_rx_s, d.airtime_s(frames.nbytes))
+    if clock is None:
+        clock = fit_clock(dev, frames.host_rx_s, d.airtime_s(frames.nbytes))
     mid_s = (cfg.profile.adc_start_time_us + 0.5 * d.num_samples / d.sample_rate_hz * 1e6) * 1e-6
     offs = frames.chirp_offsets_ticks.astype(np.float64) / frames.tick_rate_hz
     if len(offs) != d.num_chirps:
@@ -158,11 +162,11 @@ def frame_times(frames: RadarFrames, cfg: Config) -> tuple[np.ndarray, ClockMode
 
 
 def synchronise(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
-                method: str = "interp") -> SyncedScan:
+                method: str = "interp", radar_clock: ClockModel | None = None) -> SyncedScan:
     """Place every frame's chirps at arm poses; drop frames outside the arm's time span."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-    t, clock = frame_times(frames, cfg)
+    t, clock = frame_times(frames, cfg, radar_clock)
     t = t - latency_s
     inside = (t.min(axis=1) >= arm.t_first) & (t.max(axis=1) <= arm.t_last)
     if not inside.any():

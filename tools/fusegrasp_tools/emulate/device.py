@@ -46,6 +46,7 @@ class FgDevice:
         self.cli_addr: tuple[str, int] | None = None
         self.data_addr: tuple[str, int] | None = None
         self.stderr_lines: list[str] = []
+        self.clock0_s: float | None = None   # CLOCK_MONOTONIC (= time.monotonic here) at tick 0
 
     def start(self, timeout_s: float = 10.0) -> "FgDevice":
         exe = build_fgdevice()
@@ -66,6 +67,8 @@ class FgDevice:
             raise RuntimeError(f"fgdevice did not start: {line[0]!r} {err!r}")
         self.cli_addr = (m.group(1), int(m.group(2)))
         self.data_addr = (m.group(3), int(m.group(4)))
+        c0 = re.search(r"clock0_ns=(\d+)", line[0])
+        self.clock0_s = int(c0.group(1)) * 1e-9 if c0 else None
         threading.Thread(target=self._drain_stderr, daemon=True).start()
         return self
 

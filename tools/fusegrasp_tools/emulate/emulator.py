@@ -110,6 +110,7 @@ class Emulator:
         self.arm = None
         self._lock_samples: list[float] = []
         self.t_zero_mono: float | None = None   # monotonic time of the plan's true time 0
+        self._radar_clock0_s: float | None = None
         self.device_restarts = 0
         self._replay_thread: threading.Thread | None = None
 
@@ -164,20 +165,43 @@ class Emulator:
         if tt is None:
             return
         ticks, rate = tt
+        clock0 = self.device.clock0_s if self.device is not None else None
+        if k == 0 and clock0 is not None:
+            # fgdevice's ticks are CLOCK_MONOTONIC (time.monotonic here) since clock0: frame 0 started at
+            # clock0 + ticks/rate exactly. The wire's 64-bit count was extended from the 32-bit counter at its
+            # first frame, so it may lack whole wraps: take the count that puts the start just before arrival.
+            wrap = 2.0 ** 32 / rate
+            w = max(0, int(np.floor((t_arrival - clock0 - ticks / rate) / wrap)))
+            self._radar_clock0_s = clock0 + w * wrap
+            frame0_mono = self._radar_clock0_s + ticks / rate
+            self.t_zero_mono = frame0_mono - self.plan.radar_start_s
+            self.arm.follow(self.plan.position_fn, self.t_zero_mono, self.plan.arm_window_s)
+            log.info("arm locked to radar frame 0 at %.6f (device clock, %.2f ms before it arrived)", frame0_mono,
+                     1e3 * (t_arrival - frame0_mono))
+            return
+        if clock0 is not None:
+            return
+        # a device that does not report its clock zero: estimate it. arrival − device time is the delivery
+        # delay; its minimum over the first frames ≈ the device clock's zero on this host's monotonic clock
         if k == 0:
             self._lock_samples, self._k0_ticks = [], ticks
-        period = self.plan.cfg.chirp.frame_period_ms * 1e-3
-        # frame k starts (device clock) at ticks; its ADC stands for true time radar_start + k·period.
-        # arrival − device time is the delivery delay: its minimum over the first frames ≈ the device clock's
-        # zero on this host's monotonic clock (both are CLOCK_MONOTONIC here).
         self._lock_samples.append(t_arrival - (ticks - self._k0_ticks) / rate)
         if len(self._lock_samples) == self.lock_frames:
             frame0_mono = min(self._lock_samples)
             self.t_zero_mono = frame0_mono - self.plan.radar_start_s
             self.arm.follow(self.plan.position_fn, self.t_zero_mono, self.plan.arm_window_s)
-            log.info("arm locked to radar frame 0 at %.6f (spread %.2f ms)", frame0_mono,
+            log.info("arm locked to radar frame 0 at %.6f (estimated, spread %.2f ms)", frame0_mono,
                      1e3 * (max(self._lock_samples) - frame0_mono))
-        del period
+
+    def reference_clocks(self) -> dict | None:
+        """The emulated devices' true clocks on this host's monotonic clock (what a recording's clock fits
+        estimate from receive times): radar host time = ``radar_clock0_s + ticks / tick_rate``; arm host time
+        = ``arm_epoch_s + (arm_time − arm_offset_s) / (1 + arm_drift)`` (arm time unwrapped as decoded).
+        None before the radar was locked through its reported clock zero."""
+        if getattr(self, "_radar_clock0_s", None) is None or self.arm is None:
+            return None
+        return {"radar_clock0_s": self._radar_clock0_s, "arm_epoch_s": self.arm.epoch,
+                "arm_offset_s": self.arm.clock_offset_s, "arm_drift": self.arm.drift}
 
     def _on_cli_line(self, line: str) -> None:
         if self.replay and line.split()[:1] == ["sensorStart"]:

@@ -3,13 +3,17 @@
     python -m fusegrasp_tools.emulate.fullscan [--nx 161 --passes 11] [--out out/hil/fullscan]
 
 The radar is fgdevice fed the simulator's ADC frames (real time, 100 fps), the arm the simulated arm
-locked to the radar's frames on a python-can virtual bus; the recorder writes the session through
+locked to the radar's frame clock on a python-can virtual bus; the recorder writes the session through
 the same links a real rig uses. "Direct" is the same simulation written by the simulator itself
 (``write_session(..., wire_from_adc=True)``: the host's reference chain, quantised with the same wire
-encoder). Reported: frames and losses, and the image difference ‖a − b‖/‖a‖ against the wire format's
-own quantisation error (the direct image from float profiles vs from int16 + block exponent). With the
-point scene also the difference after each session's radar–arm offset is estimated and removed (the
-recording's clocks are fitted to jittery real receive times: tens of µs of offset remain otherwise).
+encoder). Reported, as ‖a − b‖/‖a‖ of the complex images:
+
+* the data path: the recording imaged on the emulated devices' true clocks (fgdevice's ticks and the
+  simulated arm's stamps are both on this host's monotonic clock, so one timing path places them), against
+  the two wire formats' own quantisation (radar int16 + block exponent, CAN pose 1 µm / 1 µs);
+* the host's clock fits: the recording imaged as the pipeline does it, each device clock fitted to its
+  jittery receive times, with the fits' offset errors; with the point scene also after each session's
+  radar–arm offset is estimated from the target and removed (what calibration does).
 """
 from __future__ import annotations
 
@@ -23,28 +27,67 @@ import numpy as np
 __all__ = ["run"]
 
 
-def _requant(fr, arm, cfg, ref) -> float:
-    from fusegrasp.radar.imaging import image_from_frames
+def _quantisation(fr, arm, cfg, ref) -> dict:
+    """What the two wire formats' quantisation does to the image, from the direct session's own data.
 
-    # the quantisation error of the int16 profiles: add uniform noise of one LSB (2**e) to each value and
-    # see what it does to the image (the expected effect of one rounding step, ±LSB/2, is half of this)
+    radar: add uniform noise of one LSB (2**e of the int16 + block-exponent coding) to every profile value
+    (the expected effect of one rounding step, ±LSB/2, is half of this); pose: round positions to the CAN
+    format's 1 µm and the arm's stamps to its 1 µs (fusegrasp.links.arm.codec), as the recording does.
+    """
+    from fusegrasp.links.arm.codec import quantisation
+    from fusegrasp.radar.imaging import image_from_frames
+    from fusegrasp.sync import PoseTrack
+
+    def rel(b):
+        return float(np.linalg.norm(b - ref) / np.linalg.norm(ref))
+
     rng = np.random.default_rng(0)
     peak = np.abs(fr.profiles).reshape(len(fr.profiles), -1).max(axis=1)
     lsb = 2.0 ** np.ceil(np.log2(np.maximum(peak, 1e-30) / 32767.0))
-    noisy = fr.profiles + (rng.uniform(-0.5, 0.5, fr.profiles.shape) + 1j * rng.uniform(-0.5, 0.5, fr.profiles.shape)) \
-        * lsb[:, None, None]
-    fr2 = fr.subset(np.arange(len(fr.profiles)))
-    fr2.profiles = noisy.astype(np.complex64)
-    b = image_from_frames(fr2, arm, cfg).image
-    return float(np.linalg.norm(b - ref) / np.linalg.norm(ref))
+    noisy = fr.subset(np.arange(len(fr.profiles)))
+    noisy.profiles = (fr.profiles + (rng.uniform(-0.5, 0.5, fr.profiles.shape)
+                                     + 1j * rng.uniform(-0.5, 0.5, fr.profiles.shape)) * lsb[:, None, None]
+                      ).astype(np.complex64)
+    q = quantisation()
+    dev = (arm.time_s - arm.clock.offset_s) / (1.0 + arm.clock.drift) + arm.clock.device_t0_s
+    dev_q = np.round(dev / q["arm_time_s"]) * q["arm_time_s"]
+    arm_q = PoseTrack(arm.clock.to_host(dev_q), np.round(arm.xyz_m / q["position_m"]) * q["position_m"],
+                      arm.quat_wxyz, arm.clock)
+    radar = rel(image_from_frames(noisy, arm, cfg).image)
+    pose = rel(image_from_frames(fr, arm_q, cfg).image)
+    both = rel(image_from_frames(noisy, arm_q, cfg).image)
+    return {"radar_rel": radar, "pose_rel": pose, "rel": both, "radar_db": _db(radar), "pose_db": _db(pose),
+            "db": _db(both)}
+
+
+def _db(x: float) -> float:
+    return float(20 * np.log10(x))
+
+
+def _reference_tracks(session, ref: dict):
+    """The recorded frames and poses placed on the host clock by the emulated devices' true clocks."""
+    from fusegrasp.links.arm.codec import ARM_TIME_WRAP_S
+    from fusegrasp.sync import ClockModel, PoseTrack, pose_track_from_session, radar_frames_from_session
+
+    fr, fitted = radar_frames_from_session(session), pose_track_from_session(session)
+    radar = ClockModel(ref["radar_clock0_s"], 0.0, 0.0, 0.0, 0.0, len(fr.ticks))
+    p = session.poses()
+    p = p[np.argsort(p["arm_time_s"], kind="stable")]
+    p = p[np.concatenate([[True], np.diff(p["arm_time_s"]) > 0])]
+    mono = ref["arm_epoch_s"] + (p["arm_time_s"] - ref["arm_offset_s"]) / (1.0 + ref["arm_drift"])
+    # the decoder unwraps the arm's 32-bit µs stamp from its first sample: restore the whole wraps it lacks
+    mono += ARM_TIME_WRAP_S * np.round(np.median(p["host_time_s"] - mono) / ARM_TIME_WRAP_S) / (1.0 + ref["arm_drift"])
+    arm = PoseTrack(mono, p["xyz_m"].copy(), p["quat_wxyz"].copy(), fitted.clock)
+    return fr, arm, radar, fitted
 
 
 def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan", seed: int = 1, scene: str = "bowls"):
     from fusegrasp.config import default_config
     from fusegrasp.links.arm import open_arm
     from fusegrasp.links.radar import open_radar
-    from fusegrasp.radar.imaging import image_session
+    from fusegrasp.radar.imaging import image_from_frames, image_session
     from fusegrasp.session import open_session
+    from fusegrasp.sync import frame_times, pose_track_from_session, radar_frames_from_session
     from fusegrasp_tools import scenarios
     from fusegrasp_tools.record import record
     from fusegrasp_tools.sim import write_session
@@ -67,46 +110,53 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
     with Emulator(plan, arm_channel=f"fullscan-{seed}") as emu, open_radar(emu.radar_url, stall_timeout_s=5) as radar, \
             open_arm(emu.arm_url, config=cfg) as arm:
         st = record(out / "recorded.mcap", cfg, radar=radar, arm=arm, frames=n, stall_timeout_s=5)
+        ref_clocks = emu.reference_clocks()
     t_rec = time.monotonic() - t0
+    if ref_clocks is None:
+        raise RuntimeError("the emulator did not lock the arm to the radar's clock (no frame 0 / no clock zero)")
     sa, sb = open_session(direct), open_session(out / "recorded.mcap")
-    a = image_session(sa).raw.image
-    b = image_session(sb).raw.image
-    rel = float(np.linalg.norm(a - b) / np.linalg.norm(a))
+    fa, pa = radar_frames_from_session(sa), pose_track_from_session(sa)
+    a = image_from_frames(fa, pa, cfg).image
+    # 1. the data path: the recording's frames and poses on the devices' true clocks (one timing path), so
+    #    what differs is what the links carried (radar wire bytes, CAN pose frames), not the clock fits
+    fb, pb_ref, radar_ref, pb_fit = _reference_tracks(sb, ref_clocks)
+    b_ref = image_from_frames(fb, pb_ref, cfg, radar_clock=radar_ref).image
+    # 2. the host's clock fits to the recording's receive times (what the pipeline does without a target)
+    b_fit = image_session(sb).raw.image
+    t_fit, fit_clock = frame_times(fb, cfg)
+    t_true, _ = frame_times(fb, cfg, radar_ref)
+    radar_fit_err = float(np.mean(t_fit - t_true))
+    arm_fit_err = float(np.mean(pb_fit.time_s - pb_ref.time_s))
     aligned = None
     if scene == "point":
-        # each session's clocks are fitted to its own receive times (real loopback jitter for the recording),
-        # which leaves a constant radar-arm offset of tens of µs between them; remove it as the pipeline
-        # does, with the latency estimate from the point target, and compare again
-        from fusegrasp.sync import estimate_latency, pose_track_from_session, radar_frames_from_session
+        # the pipeline removes the fits' radar-arm offset with the latency estimate from the point target
+        from fusegrasp.sync import estimate_latency
 
         target = scenarios.REFLECTOR.position_m
-        la = estimate_latency(radar_frames_from_session(sa), pose_track_from_session(sa), cfg, target).latency_s
-        lb = estimate_latency(radar_frames_from_session(sb), pose_track_from_session(sb), cfg, target).latency_s
+        la = estimate_latency(fa, pa, cfg, target).latency_s
+        lb = estimate_latency(fb, pb_fit, cfg, target).latency_s
         a2 = image_session(sa, latency_s=la).raw.image
         b2 = image_session(sb, latency_s=lb).raw.image
         aligned = {"latency_direct_s": la, "latency_recorded_s": lb,
-                   "image_rel_diff_db": 20 * np.log10(np.linalg.norm(a2 - b2) / np.linalg.norm(a2))}
-    q = _requant_from(direct)
+                   "image_rel_diff_db": _db(np.linalg.norm(a2 - b2) / np.linalg.norm(a2))}
+    q = _quantisation(fa, pa, cfg, a)
+    rel_ref = float(np.linalg.norm(a - b_ref) / np.linalg.norm(a))
+    rel_fit = float(np.linalg.norm(a - b_fit) / np.linalg.norm(a))
     res = {"aperture": [cfg.scan.nx, cfg.scan.passes * 8], "adc_frames": n, "recorded": st.to_dict(),
            "aperture_frames": int(cfg.scan.nx * cfg.scan.passes),
-           "image_rel_diff": rel, "image_rel_diff_db": 20 * np.log10(rel),
-           "wire_quantisation_rel": q, "wire_quantisation_db": 20 * np.log10(q),
+           "image_rel_diff": rel_ref, "image_rel_diff_db": _db(rel_ref),
+           "quantisation": q, "wire_quantisation_rel": q["radar_rel"], "wire_quantisation_db": q["radar_db"],
+           "fitted_clocks": {"image_rel_diff": rel_fit, "image_rel_diff_db": _db(rel_fit),
+                             "radar_offset_error_s": radar_fit_err, "arm_offset_error_s": arm_fit_err,
+                             "radar_minus_arm_s": radar_fit_err - arm_fit_err,
+                             "radar_residual_rms_s": fit_clock.residual_rms_s,
+                             "arm_residual_rms_s": pb_fit.clock.residual_rms_s},
+           "reference_clocks": ref_clocks,
            "peak_direct": list(map(int, np.unravel_index(np.abs(a).argmax(), a.shape))),
-           "peak_recorded": list(map(int, np.unravel_index(np.abs(b).argmax(), b.shape))),
+           "peak_recorded": list(map(int, np.unravel_index(np.abs(b_ref).argmax(), b_ref.shape))),
            "aligned": aligned, "simulate_s": t_sim, "record_s": t_rec}
     (out / "fullscan.json").write_text(json.dumps(res, indent=1, default=str))
     return res
-
-
-def _requant_from(path) -> float:
-    from fusegrasp.session import open_session
-    from fusegrasp.sync import pose_track_from_session, radar_frames_from_session
-    from fusegrasp.radar.imaging import image_from_frames
-
-    s = open_session(path)
-    fr, arm = radar_frames_from_session(s), pose_track_from_session(s)
-    ref = image_from_frames(fr, arm, s.config).image
-    return _requant(fr, arm, s.config, ref)
 
 
 def main(argv=None) -> int:
@@ -118,9 +168,13 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     r = run(a.nx, a.passes, a.out, scene=a.scene)
     print(json.dumps({k: v for k, v in r.items() if k != "recorded"}, indent=1, default=str))
-    rec = r["recorded"]
+    rec, q, f = r["recorded"], r["quantisation"], r["fitted_clocks"]
     print(f"recorded {rec['radar_frames']} radar frames ({rec['radar_missing']} missing, {rec['radar_dropped_bytes']} B "
           f"dropped), {rec['arm_samples']} arm samples ({rec['arm_missing']} missing)")
+    print(f"image, recording on the devices' clocks vs simulation: {r['image_rel_diff_db']:.1f} dB; quantisation "
+          f"{q['db']:.1f} dB (radar wire {q['radar_db']:.1f}, CAN pose {q['pose_db']:.1f})")
+    print(f"image with the host's clock fits: {f['image_rel_diff_db']:.1f} dB (radar-arm offset of the fits "
+          f"{f['radar_minus_arm_s'] * 1e6:+.1f} us)")
     return 0
 
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fusegrasp.config import Config, derive
+from fusegrasp.config import Config, RangePhaseComp, derive
 
 from .frontend import FrontEnd, HardwareErrors, ModelOptions
 from .scene import CompiledScene, Scene, default_facet_spacing_m
@@ -166,7 +166,7 @@ def simulate_scan(cfg: Config, scene: Scene | CompiledScene, *, path: str = "gat
 
 
 def write_session(result: ScanResult, path: str | Path, *, metadata: dict | None = None,
-                  wire_from_adc: bool = False, truth: bool = True) -> Path:
+                  wire_from_adc: bool = False, truth: bool = True, comp: RangePhaseComp | None = None) -> Path:
     """Write a simulated scan as a session file (MCAP, docs/session-format.md).
 
     Gated path: each frame's gated samples are turned into the firmware's gated FFT bins
@@ -186,6 +186,9 @@ def write_session(result: ScanResult, path: str | Path, *, metadata: dict | None
     wire_from_adc : bool
     truth : bool
         Write the /truth message.
+    comp : RangePhaseComp, optional
+        The ``compRangeBiasAndRxChanPhase`` a device would have been sent (default identity, what
+        ``to_cfg_lines`` sends); its gains are applied to the ``wire_from_adc`` frames as the device does.
 
     Returns
     -------
@@ -229,6 +232,9 @@ def write_session(result: ScanResult, path: str | Path, *, metadata: dict | None
                 n_tx = len(cfg.chirp.tx_order)
                 F, nch, nrx, M = bins.shape
                 bins = bins.reshape(F, nch // n_tx, n_tx, nrx, M).mean(axis=1).reshape(F, n_tx * nrx, M)
+                # the channel gains as the device applies them (Q15: "1 0" is 32767/32768), so these
+                # frames are what a device configured with the same compRangeBiasAndRxChanPhase streams
+                bins = bins * (comp or RangePhaseComp()).device_gains(cfg.chirp.tx_order)[None, :, None]
                 wire_frames(bins)
         w.write_poses(result.poses)
         if truth:
