@@ -34,8 +34,8 @@ with tempfile.TemporaryDirectory() as tmp:
     scenes = [random_scene(rng, n_objects=3) for _ in range(args.scenes)]
     w = time.time()
     for s in scenes:
-        pos, amp = reflectivity_points(s.to_radar_scene(table=False), cfg)
-        fast_radar_image(pos, amp, rad.bank, rng)
+        pos, amp, lobes = reflectivity_points(s.to_radar_scene(table=True), cfg)
+        fast_radar_image(pos, amp, rad.bank, rng, lobes=lobes)
     dt = time.time() - w
     print(f"radar fast path: {60 * len(scenes) / dt:.1f} pairs/min ({dt / len(scenes):.2f} s a pair, 1 process; "
           f"PSF bank built once per output folder)")

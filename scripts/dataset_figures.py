@@ -24,8 +24,8 @@ rng = np.random.default_rng(6)
 intr = D435_COLOR_640
 scene = random_scene(np.random.default_rng(11), n_objects=3, background="complex")
 rad = _Radar("fast", Path("out/dataset_cache"), 2)
-pos, amp = reflectivity_points(scene.to_radar_scene(table=False), rad.cfg)
-rimg = fast_radar_image(pos, amp, rad.bank, rng)
+pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), rad.cfg)
+rimg = fast_radar_image(pos, amp, rad.bank, rng, lobes=lobes)
 fig, axes = plt.subplots(4, 5, figsize=(15, 9.6))
 for r, L in enumerate(LIGHTING):
     s = replace(scene, lighting=L)

@@ -73,3 +73,27 @@ def test_lateral_bank_fits_a_raised_point_far_off_centre(small):
     em0, ec0 = _errors(full.image, fast_radar_image(p[None], np.array([0.01 + 0j]), centre, None, noise=False))
     assert em < MAG_MAX and ec < CPLX_MAX, (em, ec)
     assert ec0 > 2 * ec, (ec0, ec)
+
+
+def test_fast_path_models_the_table_under_and_beside_an_object(small, tmp_path):
+    """A metal can 5 cm tall standing on the table near the centre, imaged with the table and its
+    empty-table background subtracted (the full path the dataset uses): the fast path with the table
+    terms (wall-table corner, shadow residue) fits it; without them it misses most of the image."""
+    from fusegrasp_tools.radar_image import reflectivity_points
+    from fusegrasp_tools.sim import Cylinder
+
+    cfg, bank = small
+    bg = tmp_path / "background.mcap"
+    image_scan(cfg, Scene(), np.random.default_rng(8), workdir=tmp_path, name="background", noise=False, workers=1)
+    sc = Scene(objects=(Cylinder((0.02, 0.01), 0.03, 0.05, "metal"),))
+    full, _ = image_scan(cfg, sc, np.random.default_rng(1), background_path=bg, noise=False, workers=1,
+                         workdir=tmp_path, name="can")
+    pos, amp, lobes = reflectivity_points(sc, cfg)
+    with_table = fast_radar_image(pos, amp, bank, None, noise=False, lobes=lobes)
+    pos, amp, lobes = reflectivity_points(Scene(objects=sc.objects, table=None), cfg)
+    bare = fast_radar_image(pos, amp, bank, None, noise=False, lobes=lobes)
+    em, ec = _errors(full.image, with_table)
+    em0, _ = _errors(full.image, bare)
+    print(f"\ncan on the table: fast path magnitude error {100 * em:.0f} % (complex {100 * ec:.0f} %), "
+          f"without the table terms {100 * em0:.0f} %")
+    assert em < 0.45 and em0 > em + 0.1, (em, em0)   # measured: 35 % against 54 %

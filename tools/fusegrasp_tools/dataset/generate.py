@@ -152,8 +152,8 @@ class _Radar:
         if self.mode == "fast":
             from ..radar_image.fast import fast_radar_image, reflectivity_points
 
-            pos, amp = reflectivity_points(scene.to_radar_scene(table=False), self.cfg)
-            return fast_radar_image(pos, amp, self.bank, rng), self.bank.x_m, self.bank.y_m
+            pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), self.cfg)
+            return fast_radar_image(pos, amp, self.bank, rng, lobes=lobes), self.bank.x_m, self.bank.y_m
         from ..radar_image.full import full_radar_image
 
         img = full_radar_image(scene, self.cfg, rng, background_path=self.bg, workers=self.workers)
