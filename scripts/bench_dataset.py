@@ -16,6 +16,7 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--scenes", type=int, default=6)
 ap.add_argument("--no-full", action="store_true")
 ap.add_argument("--workers", type=int, default=2)
+ap.add_argument("--bank", help="a PSF bank file to reuse (skips its 4.5 min build), e.g. out/psf_bank_lateral.npz")
 args = ap.parse_args()
 with tempfile.TemporaryDirectory() as tmp:
     out = Path(tmp)
@@ -28,6 +29,11 @@ with tempfile.TemporaryDirectory() as tmp:
         cpu = time.process_time() - t
         print(f"{name} RGB-D ({spec.size[0]}x{spec.size[1]}, written): {nv / cpu:.2f} views/s/core "
               f"({nv} views, {cpu:.1f} CPU-s, {time.time() - w:.1f} s wall)")
+    if args.bank:
+        import shutil
+
+        (out / "_cache").mkdir(parents=True, exist_ok=True)
+        shutil.copy(args.bank, out / "_cache" / "psf_bank.npz")
     rad = _Radar("fast", out, args.workers)
     cfg = default_config()
     rng = np.random.default_rng(0)

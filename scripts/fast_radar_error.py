@@ -111,7 +111,7 @@ def _figure(shown, path):
             ax[r, c].set_title(f"{what}: {name[:38]}", fontsize=7)
             ax[r, c].axis("off")
     fig.suptitle("table-plane radar image, dB re the full path's peak (35 dB range)", fontsize=8)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.98))
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=80)
     print(f"figure: {path}")

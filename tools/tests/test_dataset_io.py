@@ -64,6 +64,9 @@ def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
     lights = [p[1][0] for p in plan]
     assert len(plan) == 600 and lights.count("dark") == 141 and len(lights) - lights.count("dark") == 459
     assert {p[2] for p in plan} == {"none", "simple", "complex", "more"}
+    # the dim pairs are spread through the plan: a run stopped early keeps the ratio, every background has some
+    assert abs(lights[:100].count("dark") - 100 * 141 / 600) <= 1
+    assert {p[2] for p in plan if p[1][0] == "dark"} == {"none", "simple", "complex", "more"}
     assert parse_shard("1/3") == (1, 3)
     with pytest.raises(ValueError):
         parse_shard("3/3")

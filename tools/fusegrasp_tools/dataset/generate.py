@@ -65,10 +65,18 @@ def parse_shard(text: str | None) -> tuple[int, int]:
 
 
 def _lighting_plan(n_pairs: int) -> list[str]:
-    """Lighting per pair with the paper's normal/dim ratio (459/141 of 600)."""
+    """Lighting per pair with the paper's normal/dim ratio (459/141 of 600), the dim pairs spread evenly
+    through the plan so that any prefix (a run stopped early, a shard) keeps the ratio."""
     n_dim = int(round(n_pairs * 141 / 600))
     normal = ["strong_sun", "weak_sun", "indoor"]
-    return [normal[i % 3] for i in range(n_pairs - n_dim)] + ["dark"] * n_dim
+    out, j = [], 0
+    for k in range(n_pairs):
+        if (k + 1) * n_dim // n_pairs > k * n_dim // n_pairs:
+            out.append("dark")
+        else:
+            out.append(normal[j % 3])
+            j += 1
+    return out
 
 
 def scene_plan(spec: SetSpec, count: int | None = None):
