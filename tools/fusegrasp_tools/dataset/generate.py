@@ -45,7 +45,7 @@ class SetSpec:
 
 
 SETS = {
-    "stage1": SetSpec("stage1", "train", 12000, (320, 240), 4, False),
+    "stage1": SetSpec("stage1", "train", 20000, (320, 240), 4, False),
     "stage2": SetSpec("stage2", "train", 600, (640, 480), 1, True),
     "test": SetSpec("test", "test", 100, (640, 480), 1, True),
 }

@@ -198,17 +198,54 @@ def intersect(o: np.ndarray, d: np.ndarray, surfaces: list[Surface]):
         return _intersect(o, d, surfaces, n_r)
 
 
+def _bound(s: Surface) -> tuple[float, float, float, float, float]:
+    """(cx, cy, z_lo, z_hi, radius) of a vertical cylinder holding surface ``s``."""
+    p = s.p
+    if s.kind == "cone":
+        return p[0], p[1], p[2], p[3], max(p[4], p[5])
+    if s.kind == "disc":
+        return p[0], p[1], p[2], p[2], p[4]
+    return p[0], p[1], p[5], p[6], float(np.hypot(p[3], p[4]))
+
+
+def _object_spheres(surfaces):
+    """Bounding sphere (centre, radius) of each object's surfaces, and each surface's object group."""
+    groups: dict[int, list[int]] = {}
+    for i, s in enumerate(surfaces):
+        groups.setdefault(s.obj, []).append(i)
+    out = []
+    for members in groups.values():
+        b = np.array([_bound(surfaces[i]) for i in members])
+        c = np.array([b[:, 0].mean(), b[:, 1].mean(), 0.5 * (b[:, 2].min() + b[:, 3].max())])
+        lat = np.max(np.hypot(b[:, 0] - c[0], b[:, 1] - c[1]) + b[:, 4])
+        r = float(np.hypot(lat, 0.5 * (b[:, 3].max() - b[:, 2].min()))) * 1.001 + 1e-6
+        out.append((c, r, members))
+    return out
+
+
 def _intersect(o, d, surfaces, n_r):
     best = np.full(n_r, np.inf)
     idx = np.full(n_r, -1)
     nor = np.zeros((n_r, 3))
-    for i, s in enumerate(surfaces):
-        t, n = _HIT[s.kind](o, d, s.p)
-        closer = t < best
-        if closer.any():
-            best = np.where(closer, t, best)
-            idx = np.where(closer, i, idx)
-            nor[closer] = n[closer] * s.sign
+    dn = np.linalg.norm(d, axis=1)
+    for c, r, members in _object_spheres(surfaces):
+        # only the rays that pass the object's bounding sphere (most camera rays miss every object)
+        w = c[None, :] - o
+        along = np.einsum("ij,ij->i", w, d) / np.maximum(dn, 1e-30)
+        near = (np.einsum("ij,ij->i", w, w) - along ** 2 <= r * r) & (along > -r)
+        if not near.any():
+            continue
+        rays = np.nonzero(near)[0]
+        oo, dd = o[rays], d[rays]
+        for i in members:
+            s = surfaces[i]
+            t, n = _HIT[s.kind](oo, dd, s.p)
+            closer = t < best[rays]
+            if closer.any():
+                sel = rays[closer]
+                best[sel] = t[closer]
+                idx[sel] = i
+                nor[sel] = n[closer] * s.sign
     return best, idx, nor
 
 
