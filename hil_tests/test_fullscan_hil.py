@@ -1,18 +1,29 @@
 """What it must show, items 1 and 4, on the emulator (reduced raster in make test; `make hil-full` for 161 x 88)."""
 import os
 
+import pytest
 
-def test_scan_recorded_through_emulator_images_like_the_simulation(tmp_path):
+
+@pytest.mark.parametrize("pause_s", [0.0, 0.1], ids=["steady", "device-frozen-0.1s"])
+def test_scan_recorded_through_emulator_images_like_the_simulation(tmp_path, pause_s):
     from fusegrasp_tools.emulate.fullscan import run
 
     full = os.environ.get("FUSEGRASP_HIL_FULL") == "1"
-    r = run(None if full else 41, None if full else 2, tmp_path, scene="bowls" if full else "point")
+    if full and pause_s:
+        pytest.skip("the frozen-device case runs on the reduced raster only (make test)")
+    r = run(None if full else 41, None if full else 2, tmp_path, scene="bowls" if full else "point",
+            pause_device_s=pause_s)
     rec, q, fit = r["recorded"], r["quantisation"], r["fitted_clocks"]
     print(f"\nfull scan {r['aperture']}: {rec['radar_frames']} frames, {rec['radar_missing']} missing; image diff on "
           f"the devices' clocks {r['image_rel_diff_db']:.1f} dB, quantisation {q['db']:.1f} dB (radar "
           f"{q['radar_db']:.1f}, pose {q['pose_db']:.1f}); with the host's clock fits {fit['image_rel_diff_db']:.1f} dB "
           f"(radar-arm offset {fit['radar_minus_arm_s'] * 1e6:+.1f} us)")
-    assert rec["radar_frames"] == r["adc_frames"] and rec["radar_missing"] == 0 and rec["radar_dropped_bytes"] == 0
+    # zero unexplained loss: a frame is missing only if the device program reported losing it (this host
+    # fell behind by whole frame periods; it takes its ADC frame and number with it)
+    assert rec["radar_frames"] + r["device_skipped"] == r["adc_frames"]
+    assert rec["radar_missing"] <= r["device_skipped"] and rec["radar_dropped_bytes"] == 0
+    if pause_s:
+        assert r["device_skipped"] >= 5          # 0.1 s frozen at 100 frames/s
     assert rec["arm_missing"] == 0
     assert r["peak_direct"] == r["peak_recorded"]
     # item 1: what the links carried images like the simulation within the wire formats' quantisation

@@ -42,6 +42,7 @@ typedef struct {
     host_adc_reader rd;
     int loop, exit_on_eof, adc_on, adc_eof;
     uint64_t period_ns, next_ns;
+    uint64_t frames_skipped;        /* slots lost because this host fell behind (reported on stderr) */
     fg_adc_layout layout;
 } dev_t_;
 
@@ -325,10 +326,20 @@ int main(int argc, char **argv)
             d.frame_ns = 0;
             d.next_ns += d.period_ns;
             if (now_ns() > d.next_ns + 2 * d.period_ns) {
-                /* this host fell behind by whole periods: the recording goes on where it was, the
-                 * device clock skips ahead (the frames' start ticks show the gap) */
+                /* this host fell behind by whole periods: those frames are lost as on a board whose
+                 * chain overran — their ADC frames and frame numbers go with their time slots, so
+                 * every frame sent keeps the data, the number and the start tick of one slot */
                 const uint64_t behind = (now_ns() - d.next_ns) / d.period_ns;
+                uint64_t j;
+                for (j = 0; j < behind && !d.adc_eof; j++) {
+                    if (host_adc_next(&d.rd, fg_app_layout(&app), d.loop) <= 0)
+                        d.adc_eof = 1;
+                    app.frame_number++;
+                }
                 d.next_ns += behind * d.period_ns;
+                d.frames_skipped += behind;
+                fprintf(stderr, "fgdevice: fell behind: %llu frame(s) skipped (%llu in all)\n",
+                        (unsigned long long)behind, (unsigned long long)d.frames_skipped);
             }
         }
     }

@@ -111,6 +111,7 @@ class Emulator:
         self._lock_samples: list[float] = []
         self.t_zero_mono: float | None = None   # monotonic time of the plan's true time 0
         self._radar_clock0_s: float | None = None
+        self._old_devices: list[FgDevice] = []
         self.device_restarts = 0
         self._replay_thread: threading.Thread | None = None
 
@@ -193,6 +194,20 @@ class Emulator:
             log.info("arm locked to radar frame 0 at %.6f (estimated, spread %.2f ms)", frame0_mono,
                      1e3 * (max(self._lock_samples) - frame0_mono))
 
+    @property
+    def frames_skipped(self) -> int:
+        """Frames the device program lost because this host fell behind (it reports them on stderr;
+        their frame numbers are skipped with them, so the recorder counts them as missing)."""
+        import re
+
+        total = 0
+        for dev in [*self._old_devices, self.device]:
+            if dev is None:
+                continue
+            counts = [int(m.group(1)) for ln in dev.stderr_lines if (m := re.search(r"\((\d+) in all\)", ln))]
+            total += counts[-1] if counts else 0
+        return total
+
     def reference_clocks(self) -> dict | None:
         """The emulated devices' true clocks on this host's monotonic clock (what a recording's clock fits
         estimate from receive times): radar host time = ``radar_clock0_s + ticks / tick_rate``; arm host time
@@ -230,6 +245,7 @@ class Emulator:
         """The board resets mid-stream: a new device program (fresh CLI, sensor stopped); the ports stay."""
         old = self.device
         old.stop()
+        self._old_devices.append(old)
         self.device = self._start_device()
         self.device_restarts += 1
         self.cli_tap.retarget(self.device.cli_addr)

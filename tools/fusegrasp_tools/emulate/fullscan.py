@@ -81,7 +81,11 @@ def _reference_tracks(session, ref: dict):
     return fr, arm, radar, fitted
 
 
-def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan", seed: int = 1, scene: str = "bowls"):
+def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan", seed: int = 1, scene: str = "bowls",
+        pause_device_s: float = 0.0):
+    """Record, image and compare (module docstring). ``pause_device_s``: freeze the device program that
+    long (SIGSTOP/SIGCONT) one second into the recording, as a loaded host would: it loses the frames
+    of the periods it missed, with their numbers, and everything else must still match."""
     from fusegrasp.config import default_config
     from fusegrasp.links.arm import open_arm
     from fusegrasp.links.radar import open_radar
@@ -109,17 +113,33 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
     t0 = time.monotonic()
     with Emulator(plan, arm_channel=f"fullscan-{seed}") as emu, open_radar(emu.radar_url, stall_timeout_s=5) as radar, \
             open_arm(emu.arm_url, config=cfg) as arm:
+        if pause_device_s > 0:
+            import os
+            import signal
+            import threading
+
+            def freeze(pid=emu.device.proc.pid):
+                time.sleep(1.0)
+                os.kill(pid, signal.SIGSTOP)
+                time.sleep(pause_device_s)
+                os.kill(pid, signal.SIGCONT)
+
+            threading.Thread(target=freeze, daemon=True).start()
         st = record(out / "recorded.mcap", cfg, radar=radar, arm=arm, frames=n, stall_timeout_s=5)
         ref_clocks = emu.reference_clocks()
+        skipped = emu.frames_skipped
     t_rec = time.monotonic() - t0
     if ref_clocks is None:
         raise RuntimeError("the emulator did not lock the arm to the radar's clock (no frame 0 / no clock zero)")
     sa, sb = open_session(direct), open_session(out / "recorded.mcap")
     fa, pa = radar_frames_from_session(sa), pose_track_from_session(sa)
-    a = image_from_frames(fa, pa, cfg).image
     # 1. the data path: the recording's frames and poses on the devices' true clocks (one timing path), so
     #    what differs is what the links carried (radar wire bytes, CAN pose frames), not the clock fits
     fb, pb_ref, radar_ref, pb_fit = _reference_tracks(sb, ref_clocks)
+    # the device numbers frames from 0 in ADC order (a frame lost to a loaded host takes its number with
+    # it): compare with the same ADC frames of the simulation
+    fa = fa.subset(np.asarray(fb.frame_number, int)[np.asarray(fb.frame_number, int) < len(fa.frame_number)])
+    a = image_from_frames(fa, pa, cfg).image
     b_ref = image_from_frames(fb, pb_ref, cfg, radar_clock=radar_ref).image
     # 2. the host's clock fits to the recording's receive times (what the pipeline does without a target)
     b_fit = image_session(sb).raw.image
@@ -135,14 +155,15 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
         target = scenarios.REFLECTOR.position_m
         la = estimate_latency(fa, pa, cfg, target).latency_s
         lb = estimate_latency(fb, pb_fit, cfg, target).latency_s
-        a2 = image_session(sa, latency_s=la).raw.image
-        b2 = image_session(sb, latency_s=lb).raw.image
+        a2 = image_from_frames(fa, pa, cfg, latency_s=la).image
+        b2 = image_from_frames(fb, pb_fit, cfg, latency_s=lb).image
         aligned = {"latency_direct_s": la, "latency_recorded_s": lb,
                    "image_rel_diff_db": _db(np.linalg.norm(a2 - b2) / np.linalg.norm(a2))}
     q = _quantisation(fa, pa, cfg, a)
     rel_ref = float(np.linalg.norm(a - b_ref) / np.linalg.norm(a))
     rel_fit = float(np.linalg.norm(a - b_fit) / np.linalg.norm(a))
     res = {"aperture": [cfg.scan.nx, cfg.scan.passes * 8], "adc_frames": n, "recorded": st.to_dict(),
+           "device_skipped": skipped,
            "aperture_frames": int(cfg.scan.nx * cfg.scan.passes),
            "image_rel_diff": rel_ref, "image_rel_diff_db": _db(rel_ref),
            "quantisation": q, "wire_quantisation_rel": q["radar_rel"], "wire_quantisation_db": q["radar_db"],
