@@ -27,7 +27,7 @@ def test_scan_recorded_through_emulator_images_like_the_simulation(tmp_path, pau
     assert rec["arm_missing"] == 0
     assert r["peak_direct"] == r["peak_recorded"]
     # item 1: what the links carried images like the simulation within the wire formats' quantisation
-    assert r["image_rel_diff"] <= q["rel"]
+    assert r["image_rel_diff"] <= q["rel"], r["diagnostics"]
     # the quantisation reference itself is a real effect (not zero), and the clock fits' error is not hidden
     assert -130.0 < q["db"] < -60.0
     assert abs(fit["radar_minus_arm_s"]) < 2e-3

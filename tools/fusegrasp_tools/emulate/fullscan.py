@@ -160,6 +160,18 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
         aligned = {"latency_direct_s": la, "latency_recorded_s": lb,
                    "image_rel_diff_db": _db(np.linalg.norm(a2 - b2) / np.linalg.norm(a2))}
     q = _quantisation(fa, pa, cfg, a)
+    # where a difference would come from: the radar data frame by frame, and the pose each chirp is given
+    pd = np.linalg.norm((fb.profiles - fa.profiles).reshape(len(fa.profiles), -1), axis=1) \
+        / np.maximum(np.linalg.norm(fa.profiles.reshape(len(fa.profiles), -1), axis=1), 1e-30)
+    ta, _ = frame_times(fa, cfg)
+    tb, _ = frame_times(fb, cfg, radar_ref)
+    inside = (ta.min(1) >= pa.t_first) & (ta.max(1) <= pa.t_last) & (tb.min(1) >= pb_ref.t_first) \
+        & (tb.max(1) <= pb_ref.t_last)
+    dp = np.linalg.norm(pa.at(ta[inside])[0] - pb_ref.at(tb[inside])[0], axis=-1)
+    diag = {"profile_rel_max_db": _db(max(pd.max(), 1e-30)), "worst_profile_frame": int(pd.argmax()),
+            "pose_diff_rms_um": float(1e6 * np.sqrt(np.mean(dp ** 2))), "pose_diff_max_um": float(1e6 * dp.max()),
+            "worst_pose_frame": int(np.nonzero(inside)[0][dp.max(axis=1).argmax()]),
+            "frame_numbers_recorded": [int(fb.frame_number[0]), int(fb.frame_number[-1])]}
     rel_ref = float(np.linalg.norm(a - b_ref) / np.linalg.norm(a))
     rel_fit = float(np.linalg.norm(a - b_fit) / np.linalg.norm(a))
     res = {"aperture": [cfg.scan.nx, cfg.scan.passes * 8], "adc_frames": n, "recorded": st.to_dict(),
@@ -175,7 +187,7 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
            "reference_clocks": ref_clocks,
            "peak_direct": list(map(int, np.unravel_index(np.abs(a).argmax(), a.shape))),
            "peak_recorded": list(map(int, np.unravel_index(np.abs(b_ref).argmax(), b_ref.shape))),
-           "aligned": aligned, "simulate_s": t_sim, "record_s": t_rec}
+           "aligned": aligned, "diagnostics": diag, "simulate_s": t_sim, "record_s": t_rec}
     (out / "fullscan.json").write_text(json.dumps(res, indent=1, default=str))
     return res
 
