@@ -157,18 +157,37 @@ class RadarLink:
         return bytes(buf)
 
     def sync_prompt(self, timeout_s: float = 3.0) -> None:
-        """Drain stray bytes, send an empty line, wait for the prompt (twice if a reply was half-read)."""
+        """Drain stray bytes, then send a numbered comment line (``%sync N``: the CLI echoes it and says
+        "Skipped") and read up to the prompt after it. A prompt that was already on its way (a boot
+        banner's, a reply half-read) comes before the echo, so it cannot be taken for the next reply,
+        however slow the board or the host."""
         self.cli.reset_input_buffer()
         stray = _read_available(self.cli, 0.05)
         while stray:
             self.transcript += stray
             stray = _read_available(self.cli, 0.02)
-        self.cli.write(b"\r\n")
+        self._syncs = getattr(self, "_syncs", 0) + 1
+        token = f"%sync {self._syncs}".encode()
+        self.cli.write(token + b"\r\n")
         self.cli.flush()
-        self._cli_read_until_prompt(timeout_s, "an empty line")
-        # the prompt may have been a stale one from before: a second empty line settles it
-        rest = _read_available(self.cli, 0.02)
-        self.transcript += rest
+        buf = bytearray()
+        deadline = time.monotonic() + timeout_s
+        while True:
+            at = buf.rfind(token)
+            if at >= 0 and buf.endswith(PROMPT) and len(buf) - len(PROMPT) > at:
+                return
+            try:
+                chunk = _read_available(self.cli, min(0.05, max(deadline - time.monotonic(), 0.001)))
+            except Exception as exc:
+                raise LinkIOError(f"radar CLI {self.cli_name} failed while waiting for the prompt: {exc}; "
+                                  f"check the USB cable and that nothing else has the port open") from exc
+            buf += chunk
+            self.transcript += chunk
+            if not chunk and time.monotonic() > deadline:
+                raise LinkTimeout(f"radar CLI {self.cli_name}: no prompt {PROMPT.decode()!r} within {timeout_s:.1f} s "
+                                  f"after {token.decode()!r} (got {bytes(buf[-200:])!r}); check that this is the CLI "
+                                  f"port (the 'Enhanced'/'User UART' one), the board is powered and in functional "
+                                  f"mode (SOP switches 001 on the ISK), and that the firmware is flashed")
 
     def command(self, line: str, timeout_s: float = 3.0, *, check: bool = True) -> str:
         """Send one CLI line; its reply without the echo and the prompt. ``CliError`` if it failed."""

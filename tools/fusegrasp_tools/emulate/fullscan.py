@@ -171,7 +171,8 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
     diag = {"profile_rel_max_db": _db(max(pd.max(), 1e-30)), "worst_profile_frame": int(pd.argmax()),
             "pose_diff_rms_um": float(1e6 * np.sqrt(np.mean(dp ** 2))), "pose_diff_max_um": float(1e6 * dp.max()),
             "worst_pose_frame": int(np.nonzero(inside)[0][dp.max(axis=1).argmax()]),
-            "frame_numbers_recorded": [int(fb.frame_number[0]), int(fb.frame_number[-1])]}
+            "frame_numbers_recorded": [int(fb.frame_number[0]), int(fb.frame_number[-1])],
+            "arm_sample_gap_max_ms": float(1e3 * np.diff(pb_ref.time_s).max())}
     rel_ref = float(np.linalg.norm(a - b_ref) / np.linalg.norm(a))
     rel_fit = float(np.linalg.norm(a - b_fit) / np.linalg.norm(a))
     res = {"aperture": [cfg.scan.nx, cfg.scan.passes * 8], "adc_frames": n, "recorded": st.to_dict(),

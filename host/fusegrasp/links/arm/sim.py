@@ -77,6 +77,7 @@ class SimArm:
         self._window: tuple[float, float] | None = None
         self.epoch = time.monotonic()
         self.sent = 0
+        self.lost = 0                      # samples skipped after a stall of over a second (see _stream)
         self.paused_until = 0.0           # a fault: the stream stops (cable pulled) until then
         self._stop = threading.Event()
         self._lock = threading.Lock()
@@ -127,8 +128,15 @@ class SimArm:
                 continue
             m = next_t                       # the sample's own time (the controller's servo tick)
             next_t += period
-            if now - next_t > 0.05:          # fell far behind (a loaded host): skip ahead, samples lost
-                next_t = now
+            if now - next_t > 1.0:
+                # stalled for over a second (a suspended process): those samples are lost, and their
+                # sequence numbers with them, so the receiver counts them
+                lost = int((now - next_t) / period)
+                next_t += lost * period
+                k += lost
+                self.lost += lost
+            # otherwise a late thread catches up: each sample keeps the pose of its own servo tick (a gap
+            # would leave the receiver interpolating over the arm's turns)
             p, moving = self._position(m)
             if m < self.paused_until:
                 continue
