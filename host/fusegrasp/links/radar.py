@@ -13,7 +13,8 @@ board by USB id (:mod:`.discovery`). Every wait has a timeout, and every failure
 :class:`~.errors.LinkError` naming the port and what to check.
 
 Configuration (the TI ROS driver's most reported failure is a CLI left in a half-read state): before
-the first line, stray bytes are drained and one empty line must bring the ``mmwDemo:/>`` prompt back;
+the first line, stray bytes are drained and a numbered comment line (``%sync N``) must come back echoed
+and followed by the ``mmwDemo:/>`` prompt (so a stale prompt cannot pass for the next reply);
 then each line is sent and its reply read up to the prompt. ``Done`` / ``Skipped`` / ``Ignored`` pass;
 ``Error`` raises :class:`CliError` with the line and the firmware's own message.
 
