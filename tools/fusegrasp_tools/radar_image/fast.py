@@ -27,15 +27,16 @@ Model: image(x) ≈ Σ_p a_p · Σ_n w_n(p) PSF_{h(p),n}(x − x_p) · e^{−j 2
   image at T of a point imaged at T_p is PSF_h(T − T_p) · exp(−jβ[|T−c|² − |T−T_p|² − |T_p−c|²/m]),
   β = k_c/z0, m = z0/(z0 − h) — applied as three multiplications (point amplitude, PSF, output) so a
   (height, node) group stays one FFT convolution (over a window around its points);
-* n — white complex Gaussian noise with the full path's image noise level (a noise-only scan).
+* n — white complex Gaussian noise with the full path's image noise level (a noise-only scan);
+* with a table: the facet → table → radar paths (as points at the wall's foot, lobe per look direction)
+  and the shadow the empty-table background does not cancel (see :func:`reflectivity_points`).
 
 Left out (so part of the stated error, docs/datasets.md has the table from
-``scripts/fast_radar_error.py``): the shape change between nodes 8 cm apart, which the bilinear blend
-does not follow at ≈ 9 cm (24–49 % magnitude error there); scatterers ≥ 12 cm above the table (their
-table-plane image is a range-sidelobe haze over the whole field, beyond any PSF crop: ≈ 95 % wrong);
-the PSF shape of a facet seen from part of the aperture only (its level is the aperture average),
-the frequency dependence of Γ across the band, table multipath
-and the table-shadow residue of background cancellation.
+``scripts/fast_radar_error.py``: 15–44 % magnitude error on tabletop scenes): the PSF's far sidelobes
+beyond the ± 7.7 cm crops; the frequency dependence of Γ and of the through-wall transmission across
+the band (the shadow residue is flat at f_c); the doubly mirrored table path; the shape change between
+nodes 8 cm apart for isolated points ≈ 9 cm up (25–49 %); scatterers ≥ 12 cm above the table alone
+(their table-plane image is a range-sidelobe haze ≈ 54 dB down: ≈ 95 % wrong, buried in a scene).
 """
 from __future__ import annotations
 
