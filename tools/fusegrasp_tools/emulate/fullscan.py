@@ -153,12 +153,16 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
         from fusegrasp.sync import estimate_latency
 
         target = scenarios.REFLECTOR.position_m
-        la = estimate_latency(fa, pa, cfg, target).latency_s
-        lb = estimate_latency(fb, pb_fit, cfg, target).latency_s
-        a2 = image_from_frames(fa, pa, cfg, latency_s=la).image
-        b2 = image_from_frames(fb, pb_fit, cfg, latency_s=lb).image
-        aligned = {"latency_direct_s": la, "latency_recorded_s": lb,
-                   "image_rel_diff_db": _db(np.linalg.norm(a2 - b2) / np.linalg.norm(a2))}
+        try:
+            la = estimate_latency(fa, pa, cfg, target).latency_s
+            lb = estimate_latency(fb, pb_fit, cfg, target).latency_s
+        except ValueError as exc:      # fits tens of ms off on a host too loaded for its receive times
+            aligned = {"error": str(exc)}
+        else:
+            a2 = image_from_frames(fa, pa, cfg, latency_s=la).image
+            b2 = image_from_frames(fb, pb_fit, cfg, latency_s=lb).image
+            aligned = {"latency_direct_s": la, "latency_recorded_s": lb,
+                       "image_rel_diff_db": _db(np.linalg.norm(a2 - b2) / np.linalg.norm(a2))}
     q = _quantisation(fa, pa, cfg, a)
     # where a difference would come from: the radar data frame by frame, and the pose each chirp is given
     pd = np.linalg.norm((fb.profiles - fa.profiles).reshape(len(fa.profiles), -1), axis=1) \
