@@ -208,6 +208,12 @@ class Emulator:
             total += counts[-1] if counts else 0
         return total
 
+    def arm_lateness_s(self, q: float = 0.5) -> float:
+        """Quantile ``q`` of how late the simulated arm sent its samples after their servo ticks: a loaded
+        host makes the emulated stream itself late, which no clock model can tell from an offset."""
+        late = self.arm.lateness_s if self.arm is not None else []
+        return float(np.quantile(late, q)) if late else 0.0
+
     def reference_clocks(self) -> dict | None:
         """The emulated devices' true clocks on this host's monotonic clock (what a recording's clock fits
         estimate from receive times): radar host time = ``radar_clock0_s + ticks / tick_rate``; arm host time

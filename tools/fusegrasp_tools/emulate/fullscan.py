@@ -128,6 +128,7 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
         st = record(out / "recorded.mcap", cfg, radar=radar, arm=arm, frames=n, stall_timeout_s=5)
         ref_clocks = emu.reference_clocks()
         skipped = emu.frames_skipped
+        arm_late = {"median_s": emu.arm_lateness_s(0.5), "p99_s": emu.arm_lateness_s(0.99)}
     t_rec = time.monotonic() - t0
     if ref_clocks is None:
         raise RuntimeError("the emulator did not lock the arm to the radar's clock (no frame 0 / no clock zero)")
@@ -188,7 +189,8 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
                              "radar_offset_error_s": radar_fit_err, "arm_offset_error_s": arm_fit_err,
                              "radar_minus_arm_s": radar_fit_err - arm_fit_err,
                              "radar_residual_rms_s": fit_clock.residual_rms_s,
-                             "arm_residual_rms_s": pb_fit.clock.residual_rms_s},
+                             "arm_residual_rms_s": pb_fit.clock.residual_rms_s,
+                             "emulated_arm_late": arm_late},
            "reference_clocks": ref_clocks,
            "peak_direct": list(map(int, np.unravel_index(np.abs(a).argmax(), a.shape))),
            "peak_recorded": list(map(int, np.unravel_index(np.abs(b_ref).argmax(), b_ref.shape))),

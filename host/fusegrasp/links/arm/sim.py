@@ -78,6 +78,7 @@ class SimArm:
         self.epoch = time.monotonic()
         self.sent = 0
         self.lost = 0                      # samples skipped after a stall of over a second (see _stream)
+        self.lateness_s: list[float] = []  # send time − servo tick of each sample (this host's load)
         self.paused_until = 0.0           # a fault: the stream stops (cable pulled) until then
         self._stop = threading.Event()
         self._lock = threading.Lock()
@@ -153,6 +154,8 @@ class SimArm:
                     pass
             k += 1
             self.sent += 1
+            if len(self.lateness_s) < 200_000:
+                self.lateness_s.append(time.monotonic() - m)   # how far behind its own servo tick it sent
             if m - last_status >= 0.01:
                 last_status = m
                 self._status()
