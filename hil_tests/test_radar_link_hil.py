@@ -59,9 +59,11 @@ def test_clock_model_residual(target):
         cm = r.clock_model(window=50)
     print(f"\n{target.kind}: clock model drift {cm.drift * 1e6:+.1f} ppm, residual rms {cm.residual_rms_s * 1e3:.3f} ms, "
           f"max {cm.residual_max_s * 1e3:.3f} ms over {cm.n} frames")
-    # QEMU's PMU counts its own virtual time (TCG, not locked to the host: drift of hundreds of ppm and
-    # ms-scale scheduling stalls on a loaded host); the emulator's ticks are CLOCK_MONOTONIC; a board's a crystal
-    limit = {"qemu": 30e-3}.get(target.kind, 3e-3)
+    # The residual is this host's receive jitter, so the bound only catches a clock model gone wrong (a
+    # wrong tick rate or unwrap gives residuals of seconds): QEMU's PMU counts its own virtual time (TCG,
+    # drift of hundreds of ppm, ms stalls); the emulator's ticks are CLOCK_MONOTONIC but its frames reach
+    # the host through loopback threads (≈ 1 ms rms here, 6 ms once on a loaded CI host); a board's crystal
+    limit = {"qemu": 30e-3, "emulator": 30e-3}.get(target.kind, 3e-3)
     assert cm.residual_rms_s < limit and abs(cm.drift) < 0.01
 
 
