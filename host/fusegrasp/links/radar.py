@@ -130,6 +130,7 @@ class RadarLink:
         self.decoder = FrameDecoder()
         self.stats = RadarStats()
         self.transcript = bytearray()       # everything the CLI said (for error reports)
+        self._syncs = 0                     # numbers the %sync comment lines (sync_prompt)
         self._buf = bytearray()             # bytes fed to the decoder and not yet consumed
         self._last_fn: int | None = None
         self._pending: list[ReceivedFrame] = []
@@ -167,7 +168,7 @@ class RadarLink:
         while stray:
             self.transcript += stray
             stray = _read_available(self.cli, 0.02)
-        self._syncs = getattr(self, "_syncs", 0) + 1
+        self._syncs += 1
         token = f"%sync {self._syncs}".encode()
         self.cli.write(token + b"\r\n")
         self.cli.flush()

@@ -219,7 +219,7 @@ class Emulator:
         estimate from receive times): radar host time = ``radar_clock0_s + ticks / tick_rate``; arm host time
         = ``arm_epoch_s + (arm_time − arm_offset_s) / (1 + arm_drift)`` (arm time unwrapped as decoded).
         None before the radar was locked through its reported clock zero."""
-        if getattr(self, "_radar_clock0_s", None) is None or self.arm is None:
+        if self._radar_clock0_s is None or self.arm is None:
             return None
         return {"radar_clock0_s": self._radar_clock0_s, "arm_epoch_s": self.arm.epoch,
                 "arm_offset_s": self.arm.clock_offset_s, "arm_drift": self.arm.drift}
