@@ -32,6 +32,8 @@ class NetConfig:
     out_lo_m, out_hi_m : output range of the sigmoid head (metres)
     use_rgb, use_depth : camera inputs the encoder sees (ablations w/o RGB, w/o depth)
     latent : latent channels (Table I: 128)
+    fusion_input : ``"camera+radar"`` (the fusion layer sees the latent mean, log-variance and radar
+        features) or ``"radar"`` (radar features only: the correction cannot refit camera errors)
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -40,6 +42,7 @@ class NetConfig:
     use_rgb: bool = True
     use_depth: bool = True
     latent: int = 128
+    fusion_input: str = "camera+radar"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -146,7 +149,10 @@ class FuseGraspNet(nn.Module):
         self.cfg = self.cvae.cfg
         L = self.cfg.latent
         self.radar_encoder = RadarEncoder(L)
-        self.fusion = nn.Sequential(nn.Conv2d(3 * L, L, 3, 1, 1), nn.ReLU(inplace=True), nn.Conv2d(L, 2 * L, 1))
+        if self.cfg.fusion_input not in ("camera+radar", "radar"):
+            raise ValueError(f"fusion_input {self.cfg.fusion_input!r}: 'camera+radar' or 'radar'")
+        cin = 3 * L if self.cfg.fusion_input == "camera+radar" else L
+        self.fusion = nn.Sequential(nn.Conv2d(cin, L, 3, 1, 1), nn.ReLU(inplace=True), nn.Conv2d(L, 2 * L, 1))
         nn.init.zeros_(self.fusion[2].weight)
         nn.init.zeros_(self.fusion[2].bias)
 
@@ -161,7 +167,8 @@ class FuseGraspNet(nn.Module):
     def forward(self, rgb, depth, radar, radar_mask, generator=None, sample: bool | None = None):
         mu0, lv0 = self.cvae.encode(rgb, depth)
         r = self.radar_encoder(radar, radar_mask)
-        d_mu, d_lv = self.fusion(torch.cat([mu0, lv0, r], 1)).chunk(2, 1)
+        f_in = torch.cat([mu0, lv0, r], 1) if self.cfg.fusion_input == "camera+radar" else r
+        d_mu, d_lv = self.fusion(f_in).chunk(2, 1)
         mu, logvar = mu0 + d_mu, lv0 + d_lv
         z = self.cvae.sample(mu, logvar, generator, self.training if sample is None else sample)
         return {"depth": self.cvae.decode(z), "mu": mu, "logvar": logvar}

@@ -32,10 +32,10 @@ import numpy as np
 import torch
 
 from .data import DepthSet, batch_tensors
-from .losses import LossConfig, total_loss
+from .losses import LossConfig, kl_warmup_scale, total_loss
 from .nets import CameraCVAE, FuseGraspNet, NetConfig, build_model
 
-__all__ = ["RunSpec", "train_run", "load_model", "make_model", "RECIPES", "recipe_runs", "main"]
+__all__ = ["RunSpec", "train_run", "load_model", "make_model", "RECIPES", "recipe_runs", "flip_batch", "main"]
 
 
 @dataclass
@@ -53,6 +53,10 @@ class RunSpec:
     epochs, batch, lr, step_epochs, gamma : schedule (Adam, StepLR per epoch)
     seed : seeds the initialisation, the batch order and the latent sampling
     net : NetConfig fields; loss : LossConfig fields
+    augment : flip each training sample left–right and up–down at random (inputs, radar and ground
+        truth together; the radar image lies in the camera's view, so the pair stays consistent)
+    kl_warmup_steps : α rises linearly from 0 over this many steps in a run that starts from a fresh
+        initialisation (``init`` None); runs that start from trained weights use α throughout
     """
     name: str
     kind: str
@@ -69,6 +73,8 @@ class RunSpec:
     net: dict = field(default_factory=dict)
     loss: dict = field(default_factory=dict)
     ckpt_every_s: float = 60.0
+    kl_warmup_steps: int = 0
+    augment: bool = False
 
 
 def make_model(kind: str, net: dict) -> torch.nn.Module:
@@ -120,6 +126,24 @@ def _set_train_mode(model, spec: RunSpec):
     model.train()
     if spec.mode == "radar":
         model.cvae.eval()          # frozen batch-norm statistics: the stage-1 model stays as it was
+
+
+def flip_batch(x: dict, gt: torch.Tensor, flips: np.ndarray) -> tuple[dict, torch.Tensor]:
+    """Flip sample i of every input and the ground truth left–right where ``flips[i, 0]`` and
+    up–down where ``flips[i, 1]`` (a (B, 2) bool array).
+
+    The D435 intrinsics' principal point is within 3 px of the image centre, so the surface normals
+    of a flipped depth map differ by well under a degree from a true mirror view.
+    """
+    def apply(t):
+        t = t.clone()
+        for i, (lr, ud) in enumerate(flips):
+            dims = [d for d, f in ((-1, lr), (-2, ud)) if f]
+            if dims:
+                t[i] = torch.flip(t[i], dims)
+        return t
+
+    return {k: apply(v) for k, v in x.items()}, apply(gt)
 
 
 def _atomic_save(obj, path: Path):
@@ -205,8 +229,11 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
             break
         idx = state["order"][state["pos"]][rank::world]
         x, gt, _ = batch_tensors(data, idx)
+        if spec.augment:
+            x, gt = flip_batch(x, gt, rng.random((len(idx), 2)) < 0.5)
         o = ddp(**x, generator=gen)
-        loss, parts = total_loss(o, gt, lcfg)
+        kl_scale = kl_warmup_scale(state["step"], spec.kl_warmup_steps) if spec.init is None else 1.0
+        loss, parts = total_loss(o, gt, lcfg, kl_scale)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -254,7 +281,8 @@ CAMERA_ONLY = ("camera", "wo_radar", "unet")
 
 
 def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: float | None, batch1: int = 8,
-                batch2: int = 8, epochs1: int = 100, epochs2: int = 500, loss: dict | None = None) -> list[RunSpec]:
+                batch2: int = 8, epochs1: int = 100, epochs2: int = 500, loss: dict | None = None,
+                kl_warmup_steps: int = 300, augment: bool = True) -> list[RunSpec]:
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`)."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
@@ -265,7 +293,8 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
         s1 = data == "stage1"
         ep = epochs1 if s1 else (epochs2 if b != "B12" else epochs1 + epochs2)
         out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init, budget_s=budgets[b], epochs=ep,
-                           batch=batch1 if s1 else batch2, seed=seed, net=dict(net), loss=dict(loss or {})))
+                           batch=batch1 if s1 else batch2, seed=seed, net=dict(net), loss=dict(loss or {}),
+                           kl_warmup_steps=kl_warmup_steps, augment=augment))
     return out
 
 
@@ -283,6 +312,10 @@ def main(argv=None) -> int:
     ap.add_argument("--limit1", type=int, help="use the first N stage-1 views")
     ap.add_argument("--paper-schedule", action="store_true",
                     help="no CPU budget: 100 epochs / batch 32, then 500 epochs / batch 16 (paper)")
+    ap.add_argument("--kl-warmup", type=int, default=300, help="steps over which α rises from 0 (runs from scratch)")
+    ap.add_argument("--depth-sigma", type=float, default=LossConfig.depth_sigma_m,
+                    help="depth noise σ (m) of the L_d likelihood (the KL/depth balance)")
+    ap.add_argument("--no-augment", action="store_true", help="no random flips of the training samples")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
@@ -293,6 +326,7 @@ def main(argv=None) -> int:
     kw = dict(budget1_s=a.budget1, budget2_s=a.budget2, batch1=a.batch1, batch2=a.batch2)
     if a.paper_schedule:
         kw = dict(budget1_s=None, budget2_s=None, batch1=32, batch2=16)
+    kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment)
     done = set()
     for m in models:
         for spec in recipe_runs(m, seed=a.seed, **kw):

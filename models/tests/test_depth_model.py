@@ -12,9 +12,10 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from fusegrasp_models.data import batch_tensors, synthetic_set  # noqa: E402
-from fusegrasp_models.losses import LossConfig, check_depth_range, kl_loss, normal_loss, total_loss, valid_pixels  # noqa: E402
+from fusegrasp_models.losses import (LossConfig, check_depth_range, kl_loss, kl_warmup_scale, normal_loss,  # noqa: E402
+                                     total_loss, valid_pixels)
 from fusegrasp_models.nets import CameraCVAE, FuseGraspNet, build_model  # noqa: E402
-from fusegrasp_models.train import RunSpec, load_model, recipe_runs, train_run  # noqa: E402
+from fusegrasp_models.train import RunSpec, flip_batch, load_model, recipe_runs, train_run  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -80,6 +81,19 @@ def test_stage2_starts_equal_to_stage1_and_radar_matters_after_training(tiny):
     assert float(diff) > 1e-7                                          # > float32 rounding at 0.5 m (6e-8)
 
 
+def test_radar_only_fusion_input(tiny):
+    from fusegrasp_models.nets import NetConfig
+
+    cfg = NetConfig(fusion_input="radar")
+    fused = FuseGraspNet(cfg).eval()
+    assert fused.fusion[0].in_channels == cfg.latent
+    x, _, _ = _inputs(tiny)
+    with torch.no_grad():
+        assert torch.equal(fused(**x)["depth"], fused.cvae(**x)["depth"])
+    with pytest.raises(ValueError, match="fusion_input"):
+        FuseGraspNet(NetConfig(fusion_input="rgb"))
+
+
 def test_losses():
     cfg = LossConfig()
     gt = torch.full((1, 1, 20, 20), 0.5)
@@ -88,7 +102,9 @@ def test_losses():
     assert int(v.sum()) == 360
     out = {"depth": gt + 0.01, "mu": torch.zeros(1, 4, 2, 2), "logvar": torch.zeros(1, 4, 2, 2)}
     loss, parts = total_loss(out, gt, cfg)
-    assert parts["depth"] == pytest.approx(360 * 1e-4, rel=1e-4)   # summed over valid pixels
+    assert parts["depth"] == pytest.approx(360 * (0.01 / cfg.depth_sigma_m) ** 2, rel=1e-4)   # summed, in σ units
+    _, p1 = total_loss(out, gt, LossConfig(depth_sigma_m=1.0))
+    assert p1["depth"] == pytest.approx(360 * 1e-4, rel=1e-4)      # σ = 1 m: m²
     assert parts["kl"] == pytest.approx(0.0, abs=1e-7)
     assert parts["normal"] == pytest.approx(0.0, abs=1e-5)          # a shifted plane: same normals
     tilted = gt + torch.linspace(0, 0.05, 20).view(1, 1, 1, 20)
@@ -97,6 +113,30 @@ def test_losses():
     assert check_depth_range(cfg, 0.6)                                # table on the edge: a note
     with pytest.raises(ValueError, match="excludes object"):
         check_depth_range(LossConfig(depth_lo_m=0.5), 0.6)
+
+
+def test_kl_warmup_scale():
+    assert [kl_warmup_scale(s, 4) for s in (0, 2, 4, 9)] == [0.0, 0.5, 1.0, 1.0]
+    assert kl_warmup_scale(0, 0) == 1.0
+    out = {"depth": torch.full((1, 1, 4, 4), 0.5), "mu": torch.ones(1, 2, 1, 1), "logvar": torch.zeros(1, 2, 1, 1)}
+    gt = torch.full((1, 1, 4, 4), 0.5)
+    full, _ = total_loss(out, gt, LossConfig())
+    half, _ = total_loss(out, gt, LossConfig(), kl_scale=0.5)
+    assert float(full) == pytest.approx(0.1 * 1.0) and float(half) == pytest.approx(0.05)
+
+
+def test_flip_batch_keeps_pairs_aligned(tiny):
+    x, gt, _ = _inputs(tiny, (0, 1, 2))
+    fx, fgt = flip_batch(x, gt, np.array([[True, False], [False, True], [False, False]]))
+    assert torch.equal(fgt[0], torch.flip(gt[0], [-1])) and torch.equal(fgt[1], torch.flip(gt[1], [-2]))
+    assert torch.equal(fgt[2], gt[2])
+    for k in x:
+        assert torch.equal(fx[k][0], torch.flip(x[k][0], [-1])), k
+        assert torch.equal(fx[k][1], torch.flip(x[k][1], [-2])), k
+    # the synthetic radar blob sits over its cylinder: after a flip it still does
+    r, m = fx["radar"][0, 0].numpy(), fgt[0, 0].numpy() < 0.59
+    assert r[m[::2, ::2]].mean() > r[~m[::2, ::2]].mean() + 0.1
+    assert torch.equal(x["rgb"], _inputs(tiny, (0, 1, 2))[0]["rgb"])      # inputs not changed in place
 
 
 def test_budgeted_training_checkpoint_resume(tmp_path, tiny):
