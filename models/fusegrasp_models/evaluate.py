@@ -103,15 +103,27 @@ def _fmt_table(tab: dict, title: str) -> str:
 
 
 def compare(tab: dict, a: str, b: str) -> dict:
-    """Does ``a`` beat ``b`` on every metric by more than twice the seed spread (the larger std)?"""
+    """Does ``a`` beat ``b`` on every metric by more than twice the seed spread (the larger std)?
+
+    A δ threshold that both models meet on every pixel of every seed (100 %) cannot be beaten: it is
+    marked ``ceiling`` (``pass`` None) instead of failed."""
     out = {}
     for k in ("rmse", "mae", "d105", "d110", "d125"):
         if k not in tab.get(a, {}) or k not in tab.get(b, {}):
             continue
         (ma, sa, na), (mb, sb, nb) = tab[a][k], tab[b][k]
         gain = (mb - ma) if k in ("rmse", "mae") else (ma - mb)
+        if k.startswith("d") and min(ma, mb) >= 100.0 - 1e-9:
+            out[k] = {"gain": 0.0, "two_spread": 2 * max(sa, sb), "pass": None, "ceiling": True}
+            continue
         out[k] = {"gain": gain, "two_spread": 2 * max(sa, sb), "pass": bool(gain > 2 * max(sa, sb) and min(na, nb) >= 3)}
     return out
+
+
+def _verdict(v: dict) -> str:
+    if v.get("ceiling"):
+        return "both 100 %"
+    return "PASS" if v["pass"] else "fail"
 
 
 def figure(ds: DepthSet, preds: dict, path, idx=None):
@@ -194,7 +206,7 @@ def main(argv=None) -> int:
             if "fused" in tab and b in tab:
                 c = compare(tab, "fused", b)
                 md.append(f"- {split}: fused vs {b}: " + ", ".join(
-                    f"{k} {'PASS' if v['pass'] else 'fail'} (gain {v['gain']:.4f} vs 2σ {v['two_spread']:.4f})"
+                    f"{k} {_verdict(v)} (gain {v['gain']:.4f} vs 2σ {v['two_spread']:.4f})"
                     for k, v in c.items()))
     (out / "tables.md").write_text("\n".join(md) + "\n")
     if fig_preds:

@@ -208,5 +208,7 @@ def test_evaluation_tables_and_figure(tmp_path, tiny):
     c = compare(tab, "a", "b")
     assert c["mae"]["pass"] and c["rmse"]["gain"] > 0
     assert not compare(tab, "b", "a")["mae"]["pass"]
+    same = {"a": res["a"], "c": res["a"]}                             # δ1.05 = 100 % for both: a ceiling, not a win
+    assert compare(seed_table(same), "a", "c")["d105"] == {"gain": 0.0, "two_spread": 0.0, "pass": None, "ceiling": True}
     figure(tiny, {"x": gt}, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 1000
