@@ -23,7 +23,7 @@ from fusegrasp.eval import DEPTH_METRIC_KEYS, depth_metrics
 from .data import DepthSet, batch_tensors, load_set
 from .train import CAMERA_ONLY, FINAL, load_model
 
-__all__ = ["predict", "evaluate_predictions", "seed_table", "main"]
+__all__ = ["predict", "evaluate_predictions", "seed_table", "latent_use_m", "main"]
 
 HEIGHT_BINS_M = ((0.0, 0.05), (0.05, 0.10), (0.10, 0.16))
 
@@ -37,6 +37,20 @@ def predict(model: torch.nn.Module, ds: DepthSet, batch: int = 8) -> np.ndarray:
             x, _, _ = batch_tensors(ds, range(i, min(i + batch, len(ds))))
             out.append(model(**x, sample=False)["depth"][:, 0].numpy())
     return np.concatenate(out)
+
+
+def latent_use_m(model: torch.nn.Module, ds: DepthSet, n: int = 8) -> float | None:
+    """Mean |D(mu) − D(0)| (m) over the first ``n`` samples: how far the decoded depth moves when the
+    latent mean is replaced by the prior's mean. About zero means posterior collapse (the decoder
+    ignores its input); None for networks without a latent."""
+    cvae = getattr(model, "cvae", model)
+    if not hasattr(cvae, "decode"):
+        return None
+    model.eval()
+    with torch.no_grad():
+        x, _, _ = batch_tensors(ds, range(min(n, len(ds))))
+        mu = model(**x, sample=False)["mu"]
+        return float((cvae.decode(mu) - cvae.decode(torch.zeros_like(mu))).abs().mean())
 
 
 def _material_masks(ds: DepthSet):
@@ -182,7 +196,8 @@ def main(argv=None) -> int:
                 print(f"skip {ck}: unfinished run")
                 continue
             p = predict(m, ds)
-            results.setdefault(model, {})[Path(run).name] = evaluate_predictions(p, ds)
+            results.setdefault(model, {})[Path(run).name] = r = evaluate_predictions(p, ds)
+            r["latent_use_m"] = latent_use_m(m, ds)
             if model not in fig_preds:
                 fig_preds[model] = p
     (out / "results.json").write_text(json.dumps(results, indent=1))
@@ -198,6 +213,12 @@ def main(argv=None) -> int:
         h = next(iter(per_seed.values()))["height_mae"]
         md.append(f"| {model} | " + " | ".join(f"{v['mae']:.4f} (n={v['objects']})" if v["mae"] is not None else "–"
                                                for v in h.values()) + " |")
+    md.append("")
+    md.append("### Latent use: mean |D(mu) − D(0)| (m), per seed (≈ 0: posterior collapse)\n")
+    for model, per_seed in results.items():
+        use = [v.get("latent_use_m") for v in per_seed.values()]
+        if any(u is not None for u in use):
+            md.append(f"- {model}: " + ", ".join(f"{u:.4f}" for u in use if u is not None))
     md.append("")
     md.append("### Fused vs camera-only (gain > 2 × seed std, ≥ 3 seeds)\n")
     for split in ("all", "dim"):

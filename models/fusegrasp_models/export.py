@@ -116,13 +116,17 @@ def model_card(name: str, ck: dict, manifest: dict, *, metrics: dict | None, par
                      f"Adam {s['lr']:g}, ×{s['gamma']} every {s['step_epochs']} ep, batch {s['batch']}, ≤ {s['epochs']} ep | "
                      f"{s['budget_s']} CPU-s | {c['cpu_s']:.0f} CPU-s ({c.get('threads', 1)} thread, "
                      f"{c.get('world_size', 1)} process) | {c['step']} | {c['epoch']} | {c['samples']} |")
-    lines += ["", f"Loss: Eq. 12–13, α = {chain[-1]['spec']['loss'].get('alpha', 0.1)}, β = "
-              f"{chain[-1]['spec']['loss'].get('beta', 0.01)}, valid depth [0.3, 0.6] m; seed {chain[-1]['spec']['seed']}.", ""]
+    last = chain[-1]["spec"]
+    sigma = last["loss"].get("depth_sigma_m", 1.0)
+    lines += ["", f"Loss: Eq. 12–13, α = {last['loss'].get('alpha', 0.1)}, β = {last['loss'].get('beta', 0.01)}, "
+              f"depth error in units of σ = {sigma * 100:g} cm, valid depth [0.3, 0.6] m; KL warm-up "
+              f"{chain[0]['spec'].get('kl_warmup_steps', 0)} steps from scratch; random flips "
+              f"{'on' if last.get('augment') else 'off'}; seed {last['seed']}.", ""]
     if metrics:
         lines += ["## Test metrics (held-out test set, transparent pixels; `fusegrasp.eval.depth_metrics`)", "",
                   "| split | RMSE (m) | MAE (m) | REL | δ1.05 (%) | δ1.10 (%) | δ1.25 (%) |", "|---|---|---|---|---|---|---|"]
         for split, m in metrics.items():
-            if split == "height_mae":
+            if split == "height_mae" or not isinstance(m, dict):
                 continue
             lines.append(f"| {split} | {m['rmse']:.4f} | {m['mae']:.4f} | {m['rel']:.4f} | {m['d105']:.2f} | "
                          f"{m['d110']:.2f} | {m['d125']:.2f} |")

@@ -210,5 +210,14 @@ def test_evaluation_tables_and_figure(tmp_path, tiny):
     assert not compare(tab, "b", "a")["mae"]["pass"]
     same = {"a": res["a"], "c": res["a"]}                             # δ1.05 = 100 % for both: a ceiling, not a win
     assert compare(seed_table(same), "a", "c")["d105"] == {"gain": 0.0, "two_spread": 0.0, "pass": None, "ceiling": True}
+    from fusegrasp_models.evaluate import latent_use_m
+
+    cvae = CameraCVAE().eval()
+    assert latent_use_m(cvae, tiny) > 0
+    with torch.no_grad():                                             # an encoder that outputs the prior's mean
+        cvae.mu_head.weight.zero_()
+        cvae.mu_head.bias.zero_()
+    assert latent_use_m(cvae, tiny) == 0.0
+    assert latent_use_m(build_model("unet"), tiny) is None
     figure(tiny, {"x": gt}, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 1000
