@@ -220,7 +220,7 @@ def main(argv=None) -> int:
         if any(u is not None for u in use):
             md.append(f"- {model}: " + ", ".join(f"{u:.4f}" for u in use if u is not None))
     md.append("")
-    md.append("### Fused vs camera-only (gain > 2 × seed std, ≥ 3 seeds)\n")
+    md.append("### Fused vs camera-only and w/o fine-tune (gain > 2 × seed std, ≥ 3 seeds)\n")
     for split in ("all", "dim"):
         tab = seed_table(results, split)
         for b in list(CAMERA_ONLY) + ["wo_finetune"]:
