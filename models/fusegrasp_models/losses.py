@@ -83,7 +83,7 @@ def valid_pixels(gt: torch.Tensor, cfg: LossConfig) -> torch.Tensor:
     return (gt >= cfg.depth_lo_m) & (gt <= cfg.depth_hi_m)
 
 
-def depth_loss(pred, gt, valid, sigma_m: float = 1.0) -> torch.Tensor:
+def depth_loss(pred, gt, valid, sigma_m: float) -> torch.Tensor:
     """Squared depth error in units of ``sigma_m`` (dimensionless) summed over ``valid`` pixels per
     image, mean over the batch."""
     return (((pred - gt) / sigma_m) ** 2 * valid).sum() / pred.shape[0]
@@ -118,11 +118,12 @@ def kl_warmup_scale(step: int, warmup_steps: int) -> float:
     """KL weight factor at optimiser step ``step`` (0-based): linear from 0 to 1 over ``warmup_steps``
     (1 throughout when ``warmup_steps`` ≤ 0).
 
-    Why: with the full α from the first step, the KL term pulls every latent to the prior before the
-    decoder has learnt to read it, and the CVAE settles in posterior collapse (mu ≈ 0, σ ≈ 1, the
-    output one mean depth image whatever the input; seen here after 140 steps). Annealing the KL
-    weight from zero is the usual remedy (Bowman et al., "Generating Sentences from a Continuous
-    Space", CoNLL 2016).
+    Why: with the full α from the first step, the KL term can pull every latent to the prior before
+    the decoder has learnt to read it (posterior collapse: mu ≈ 0, σ ≈ 1, one mean depth image
+    whatever the input). Annealing the KL weight from zero is the usual guard (Bowman et al.,
+    "Generating Sentences from a Continuous Space", CoNLL 2016). Measured here it is not enough on its
+    own: with L_d in metres and a 300-step warm-up the CVAE was still collapsed at step 320 (σ = 0.995,
+    one depth value on every transparent pixel); the loss unit (``depth_sigma_m``) is what fixed it.
     """
     if warmup_steps <= 0:
         return 1.0
