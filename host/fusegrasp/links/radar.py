@@ -139,10 +139,11 @@ class RadarLink:
         self._nb: list[int] = []
 
     # ------------------------------------------------------------------ CLI
-    def _cli_read_until_prompt(self, timeout_s: float, what: str) -> bytes:
+    def _cli_read_until_prompt(self, timeout_s: float, what: str, done=None) -> bytes:
+        """Read the CLI until it ends in the prompt (and ``done(buf)`` holds, when given)."""
         buf = bytearray()
         deadline = time.monotonic() + timeout_s
-        while not buf.endswith(PROMPT):
+        while not (buf.endswith(PROMPT) and (done is None or done(buf))):
             try:
                 chunk = _read_available(self.cli, min(0.05, max(deadline - time.monotonic(), 0.001)))
             except Exception as exc:      # serial.SerialException, OSError: the port vanished
@@ -172,24 +173,9 @@ class RadarLink:
         token = f"%sync {self._syncs}".encode()
         self.cli.write(token + b"\r\n")
         self.cli.flush()
-        buf = bytearray()
-        deadline = time.monotonic() + timeout_s
-        while True:
-            at = buf.rfind(token)
-            if at >= 0 and buf.endswith(PROMPT) and len(buf) - len(PROMPT) > at:
-                return
-            try:
-                chunk = _read_available(self.cli, min(0.05, max(deadline - time.monotonic(), 0.001)))
-            except Exception as exc:
-                raise LinkIOError(f"radar CLI {self.cli_name} failed while waiting for the prompt: {exc}; "
-                                  f"check the USB cable and that nothing else has the port open") from exc
-            buf += chunk
-            self.transcript += chunk
-            if not chunk and time.monotonic() > deadline:
-                raise LinkTimeout(f"radar CLI {self.cli_name}: no prompt {PROMPT.decode()!r} within {timeout_s:.1f} s "
-                                  f"after {token.decode()!r} (got {bytes(buf[-200:])!r}); check that this is the CLI "
-                                  f"port (the 'Enhanced'/'User UART' one), the board is powered and in functional "
-                                  f"mode (SOP switches 001 on the ISK), and that the firmware is flashed")
+        # done once the prompt follows the echo of this very token
+        self._cli_read_until_prompt(timeout_s, repr(token.decode()),
+                                    done=lambda buf: len(buf) - len(PROMPT) > buf.rfind(token) >= 0)
 
     def command(self, line: str, timeout_s: float = 3.0, *, check: bool = True) -> str:
         """Send one CLI line; its reply without the echo and the prompt. ``CliError`` if it failed."""
