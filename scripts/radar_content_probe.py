@@ -1,0 +1,134 @@
+"""Probe: how much can the fusion stage gain from what its radar input carries?
+
+Trains FuseGrasp's stage 2 (radar encoder + fusion layer, stage-1 CVAE frozen, the recipe's spec and
+budget) from one trained stage-1 checkpoint, once per *radar variant*, and evaluates each on the test
+set with the same variant in place of the radar image:
+
+* ``radar``      the simulated radar image (what the shipped model sees)
+* ``zeros``      no radar content (radar 0, its mask kept): what the fusion layer alone buys
+* ``footprint``  the true transparent-object mask, 2 × 2-averaged to the radar grid: a perfect 2-D
+                 outline, the most a table-plane image could say about where the objects are
+* ``height``     the footprint times the true height above the table (÷ 16 cm): an oracle for a
+                 radar that also measured how tall each point is (a 3-D image's height of the peak)
+
+    .venv/bin/python scripts/radar_content_probe.py --s1 out/models_v2/seed0/s1_cvae.pt \
+        --stage2 datasets/stage2q --test datasets/testn --out out/radar_probe --variants radar,zeros
+
+Runs of different variants can go in separate processes (same ``--out``); ``--report`` prints the
+table of every finished variant in ``--out``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from fusegrasp.eval import depth_metrics
+from fusegrasp_models.data import DepthSet, load_set
+from fusegrasp_models.evaluate import predict
+from fusegrasp_models.train import load_model, recipe_runs, train_run
+
+VARIANTS = ("radar", "zeros", "footprint", "height")
+HEIGHT_SCALE_M = 0.16
+
+
+def _to_radar_grid(a: np.ndarray) -> np.ndarray:
+    """(N, 240, 320) → (N, 120, 160) by 2 × 2 block means (the radar image is the camera view at half size)."""
+    n, h, w = a.shape
+    return a.reshape(n, h // 2, 2, w // 2, 2).mean(axis=(2, 4))
+
+
+def with_variant(ds: DepthSet, variant: str) -> DepthSet:
+    """A copy of ``ds`` whose radar image is replaced by ``variant`` (see the module docstring)."""
+    if variant == "radar":
+        return ds
+    radar_mask = ds.radar_mask
+    if variant == "zeros":
+        radar = np.zeros_like(ds.radar, np.float32)
+    else:
+        m = ds.mask.astype(np.float32)
+        if variant == "footprint":
+            img = m
+        elif variant == "height":
+            gt = ds.gt_mm.astype(np.float32) / 1000
+            table = np.array([np.median(g[(~t) & (g > 0)]) for g, t in zip(gt, ds.mask)], np.float32)
+            img = m * np.clip((table[:, None, None] - gt) / HEIGHT_SCALE_M, 0, 1)
+        else:
+            raise ValueError(f"unknown variant {variant!r}; known: {VARIANTS}")
+        radar = _to_radar_grid(img)
+        radar_mask = np.ones_like(ds.radar_mask)
+    return replace(ds, radar=radar.astype(np.float16), radar_mask=radar_mask)
+
+
+def metrics(model, ds: DepthSet) -> dict:
+    pred = predict(model, ds)
+    gt = ds.gt_mm.astype(np.float32) / 1000
+    dim = np.array([m.get("group") == "dim" for m in ds.meta])
+    out = {"all": depth_metrics(pred, gt, ds.mask)}
+    if dim.any():
+        out["dim"] = depth_metrics(pred[dim], gt[dim], ds.mask[dim])
+    return {k: {q: float(v[q]) for q in ("rmse", "mae", "d105", "d110")} for k, v in out.items()}
+
+
+def report(out: Path) -> None:
+    rows = {p.stem: json.loads(p.read_text()) for p in sorted(out.glob("result_*.json"))}
+    if not rows:
+        print(f"no finished variants in {out}")
+        return
+    print("| radar input | train RMSE (m) | test RMSE (m) | test MAE (m) | δ1.05 (%) | dim RMSE (m) |")
+    print("|---|---|---|---|---|---|")
+    base = next(iter(rows.values()))["stage1"]
+    print(f"| (stage-1 model, no stage 2) | {base['train']['all']['rmse']:.4f} | {base['test']['all']['rmse']:.4f} | "
+          f"{base['test']['all']['mae']:.4f} | {base['test']['all']['d105']:.2f} | {base['test']['dim']['rmse']:.4f} |")
+    for v in VARIANTS:
+        r = rows.get(f"result_{v}")
+        if r:
+            t = r["test"]
+            print(f"| {v} | {r['train']['all']['rmse']:.4f} | {t['all']['rmse']:.4f} | {t['all']['mae']:.4f} | "
+                  f"{t['all']['d105']:.2f} | {t['dim']['rmse']:.4f} |")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--s1", help="stage-1 CVAE checkpoint (s1_cvae.pt)")
+    ap.add_argument("--stage2", help="stage-2 dataset folder")
+    ap.add_argument("--test", help="test dataset folder")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--variants", default=",".join(VARIANTS))
+    ap.add_argument("--budget2", type=float, default=240.0, help="stage-2 CPU seconds per variant")
+    ap.add_argument("--report", action="store_true", help="only print the table of finished variants")
+    a = ap.parse_args()
+    out = Path(a.out)
+    if a.report:
+        report(out)
+        return
+    torch.set_num_threads(1)
+    out.mkdir(parents=True, exist_ok=True)
+    s1 = out / "s1_cvae.pt"
+    if not s1.is_file():
+        shutil.copyfile(a.s1, s1)
+    seed = torch.load(s1, map_location="cpu", weights_only=False)["spec"]["seed"]
+    stage2 = load_set(a.stage2)
+    test = load_set(a.test, "test")
+    train_eval = stage2.subset(np.arange(0, len(stage2), 3))
+    s1_model = load_model(s1)[0]
+    stage1_row = {"train": metrics(s1_model, train_eval), "test": metrics(s1_model, test)}
+    spec = recipe_runs("fused", seed=seed, budget1_s=None, budget2_s=a.budget2)[-1]
+    for v in a.variants.split(","):
+        run = replace(spec, name=f"fused_{v}")
+        train_run(run, with_variant(stage2, v), out)
+        model = load_model(out / f"{run.name}.pt")[0]
+        res = {"variant": v, "stage1": stage1_row, "train": metrics(model, with_variant(train_eval, v)),
+               "test": metrics(model, with_variant(test, v))}
+        (out / f"result_{v}.json").write_text(json.dumps(res, indent=1))
+        print(f"{v}: test RMSE {res['test']['all']['rmse']:.4f} m (stage 1 {stage1_row['test']['all']['rmse']:.4f})")
+    report(out)
+
+
+if __name__ == "__main__":
+    main()
