@@ -184,6 +184,44 @@ def test_z_planes_focus_best_at_the_true_depth(data, img_rma):
     assert np.argmax(np.abs(rma(d2, X, Y, FREQS, Z0, z_planes=zs)).max(axis=(1, 2))) == 3
 
 
+def test_z_stack_height_map_finds_a_point_between_planes():
+    from fusegrasp.radar.aperture import Aperture
+    from fusegrasp.radar.imaging import image_from_aperture, peak_height_map
+
+    h_true = 0.034                                     # 3.4 cm above the table, between the 1 cm planes
+    d = point_target_data(X, Y, FREQS, [(0.0, 0.0, Z0 - h_true)])
+    ap = Aperture(d, X, Y, FREQS, Z0, np.ones((NY, NX), bool), np.zeros(3))
+    heights = np.arange(0.0, 0.0701, 0.01)
+    im = image_from_aperture(ap, pad_to=None, heights_m=heights)
+    j, i = np.unravel_index(np.argmax(np.abs(im.image)), im.image.shape)
+    assert (i, j) == (20, 16)
+    assert abs(im.height_m[j, i] - h_true) < 0.003        # plane quantisation alone: 4 mm
+    assert image_from_aperture(ap, pad_to=None).height_m is None
+    # the parabola's vertex, checked on a synthetic stack; peaks on the end planes are not refined
+    prof = np.exp(-((heights - 0.047) / 0.03) ** 2)
+    st = np.stack([prof, prof[::-1]], axis=1)[:, :, None]   # (nz, 2, 1)
+    hm = peak_height_map(st, heights)
+    assert abs(hm[0, 0] - 0.047) < 0.002 and abs(hm[1, 0] - 0.023) < 0.002
+    edge = np.linspace(1, 0, heights.size)[:, None, None]
+    assert peak_height_map(edge, heights)[0, 0] == 0.0
+    with pytest.raises(ValueError, match="does not match"):
+        peak_height_map(st, heights[:-1])
+
+
+def test_top_height_map_finds_the_weaker_return_above_the_table():
+    from fusegrasp.radar.imaging import top_height_map
+
+    h = np.arange(0.0, 0.1601, 0.01)
+    table = np.exp(-(h / 0.03) ** 2)                        # the table-plane return, decaying upwards
+    top = 0.1 * np.exp(-((h - 0.114) / 0.02) ** 2)           # an object's top, 20 dB weaker
+    cols = np.stack([table + top, table, table + 0.1 * np.exp(-((h - 0.01) / 0.02) ** 2)], axis=1)[:, :, None]
+    out = top_height_map(cols, h)
+    assert abs(out[0, 0] - 0.114) < 0.003                   # the brightest plane would say 0
+    assert np.isnan(out[1, 0])                             # nothing above the table
+    assert np.isnan(out[2, 0])                             # a bump below min_height_m does not count
+    assert np.isnan(top_height_map(cols, h, prominence_db=40)[0, 0])
+
+
 def test_padding_keeps_peaks_in_place_and_widens_the_field_of_view(data, img_rma):
     pad = (64, 96)
     img = rma(data, X, Y, FREQS, Z0, pad_to=pad)

@@ -24,12 +24,16 @@ DEFAULT_PAD = (512, 512)
 
 @dataclass
 class RadarImage:
-    """Complex reflectivity ``image`` (ny, nx) at the table plane on the grid ``x_m`` × ``y_m``."""
+    """Complex reflectivity ``image`` (ny, nx) at the table plane on the grid ``x_m`` × ``y_m``; from a
+    z-stack (planes ``info["heights_m"]`` above the table), ``height_m`` (ny, nx) is each pixel's height
+    of its brightest plane and ``stack_magnitude`` (nz, ny, nx, float32) the stack's magnitude."""
     image: np.ndarray
     x_m: np.ndarray
     y_m: np.ndarray
     z0_m: float
     info: dict = field(default_factory=dict)
+    height_m: np.ndarray | None = None
+    stack_magnitude: np.ndarray | None = None
 
     @property
     def magnitude_db(self) -> np.ndarray:
@@ -104,7 +108,7 @@ def image_from_aperture(ap: Aperture, *, pad_to: tuple[int, int] | None = DEFAUL
                         window: str | None = None, heights_m=None) -> RadarImage:
     """RMA image at the table plane; with ``heights_m`` (above the table) the maximum-intensity
     projection of a z-stack, which keeps objects' rims sharp (a rim h above the table is blurred by
-    about ±h·L/(2 z0) in the table-plane image)."""
+    about ±h·L/(2 z0) in the table-plane image), and the height map of :func:`peak_height_map`."""
     from .sar import image_coordinates, rma
 
     info = {"fill_ratio": ap.fill_ratio, "rms_offset_m": ap.rms_offset_m.tolist()}
@@ -116,8 +120,70 @@ def image_from_aperture(ap: Aperture, *, pad_to: tuple[int, int] | None = DEFAUL
         best = np.argmax(np.abs(stack), axis=0)
         img = np.take_along_axis(stack, best[None], axis=0)[0]
         info["heights_m"] = list(map(float, heights_m))
+        mag = np.abs(stack).astype(np.float32)
+        height = peak_height_map(mag, heights_m)
     x, y = image_coordinates(ap.x_m, ap.y_m, img.shape)
-    return RadarImage(img, x, y, ap.z0_m, info)
+    if heights_m is None:
+        return RadarImage(img, x, y, ap.z0_m, info)
+    return RadarImage(img, x, y, ap.z0_m, info, height, mag)
+
+
+def peak_height_map(magnitude_stack: np.ndarray, heights_m) -> np.ndarray:
+    """Per pixel, the height of the magnitude peak along a z-stack (nz, ny, nx) imaged at ``heights_m``
+    (increasing), refined between planes by a parabola through the peak and its neighbours (planes
+    closer than the range cell c/2B sample the peak's lobe, so the vertex is a better estimate than the
+    plane); a peak on the first or last plane is not refined. The range resolution sets the accuracy
+    only for one scatterer per pixel: two at different heights in one pixel give the stronger one."""
+    h = _check_stack(magnitude_stack, heights_m)
+    return _refined_height(magnitude_stack, h, np.argmax(magnitude_stack, axis=0))
+
+
+def top_height_map(magnitude_stack: np.ndarray, heights_m, *, min_height_m: float = 0.02,
+                   prominence_db: float = 3.0) -> np.ndarray:
+    """Per pixel, the height of the strongest return *above* the table plane: the largest local
+    maximum along z at or above ``min_height_m`` that stands ``prominence_db`` over the weakest
+    level between it and the table (refined as in :func:`peak_height_map`); NaN where there is none.
+
+    Why not the brightest plane: after background cancellation the strongest return over an object is
+    at the table plane (the wall–table corners and the table's shadow, which the empty-table scan
+    cannot cancel); an object's top shows as a second, weaker peak at its height (full path, 12 cm
+    cylinders: 20 dB below the table-plane return, 6–9 dB over the dip beneath it)."""
+    h = _check_stack(magnitude_stack, heights_m)
+    m = magnitude_stack
+    if h.size < 3:
+        return np.full(m.shape[1:], np.nan)
+    floor = np.minimum.accumulate(m, axis=0)                         # weakest level from the table up
+    locmax = np.zeros(m.shape, bool)
+    locmax[1:-1] = (m[1:-1] >= m[:-2]) & (m[1:-1] >= m[2:])
+    locmax[-1] = m[-1] > m[-2]
+    with np.errstate(divide="ignore"):
+        prom = 20 * np.log10(np.maximum(m, 1e-30) / np.maximum(floor, 1e-30))
+    cand = locmax & (h[:, None, None] >= min_height_m - 1e-12) & (prom >= prominence_db)
+    best = np.argmax(np.where(cand, m, -np.inf), axis=0)
+    out = _refined_height(m, h, best)
+    return np.where(cand.any(axis=0), out, np.nan)
+
+
+def _check_stack(magnitude_stack: np.ndarray, heights_m) -> np.ndarray:
+    h = np.asarray(heights_m, float)
+    if magnitude_stack.ndim != 3 or magnitude_stack.shape[0] != h.size:
+        raise ValueError(f"stack {magnitude_stack.shape} does not match {h.size} heights")
+    return h
+
+
+def _refined_height(magnitude_stack: np.ndarray, h: np.ndarray, best: np.ndarray) -> np.ndarray:
+    """h[best] moved to the vertex of the parabola through the peak plane and its two neighbours."""
+    if h.size < 3:
+        return h[best]
+    k = np.clip(best, 1, h.size - 2)
+    a, b, c = (np.take_along_axis(magnitude_stack, (k + o)[None], axis=0)[0] for o in (-1, 0, 1))
+    den = a - 2 * b + c
+    with np.errstate(invalid="ignore", divide="ignore"):
+        off = np.where(den < 0, 0.5 * (a - c) / den, 0.0)
+    off = np.where(best == k, np.clip(off, -0.5, 0.5), 0.0)
+    # non-uniform planes: step to the neighbour on the side the vertex lies
+    step = np.where(off >= 0, h[np.minimum(k + 1, h.size - 1)] - h[k], h[k] - h[k - 1])
+    return h[best] + off * step
 
 
 def image_from_frames(frames: RadarFrames, arm: PoseTrack, cfg: Config, **kw) -> RadarImage:

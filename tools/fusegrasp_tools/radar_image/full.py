@@ -14,8 +14,9 @@ __all__ = ["image_scan", "full_radar_image"]
 
 
 def image_scan(cfg: Config, sim_scene, rng: np.random.Generator, *, errors=None, background_path=None,
-               workers: int = 2, noise: bool = True, workdir=None, name: str = "scan"):
-    """Scan ``sim_scene`` and image it at the table plane.
+               workers: int = 2, noise: bool = True, workdir=None, name: str = "scan", heights_m=None):
+    """Scan ``sim_scene`` and image it at the table plane (with ``heights_m``: a z-stack's
+    maximum-intensity projection and height map, ``fusegrasp.radar.imaging.image_from_aperture``).
 
     Parameters
     ----------
@@ -47,7 +48,8 @@ def image_scan(cfg: Config, sim_scene, rng: np.random.Generator, *, errors=None,
     res = simulate_scan(cfg, sim_scene, errors=errors, rng=rng, workers=workers, noise=noise)
     write_session(res, path)
     bg = open_session(background_path) if background_path else None
-    imgs = image_session(open_session(path), background=bg, latency_s=errors.clocks.radar_arm_latency_s)
+    imgs = image_session(open_session(path), background=bg, latency_s=errors.clocks.radar_arm_latency_s,
+                         heights_m=heights_m)
     img = imgs.final
     if tmp is not None:
         tmp.cleanup()
