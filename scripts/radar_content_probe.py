@@ -15,7 +15,7 @@ set with the same variant in place of the radar image:
         --stage2 datasets/stage2q --test datasets/testn --out out/radar_probe --variants radar,zeros
 
 Runs of different variants can go in separate processes (same ``--out``); ``--report`` prints the
-table of every finished variant in ``--out``.
+table of every finished variant in ``--out`` (several folders, one per stage-1 seed: mean ± std).
 """
 from __future__ import annotations
 
@@ -75,22 +75,34 @@ def metrics(model, ds: DepthSet) -> dict:
     return {k: {q: float(v[q]) for q in ("rmse", "mae", "d105", "d110")} for k, v in out.items()}
 
 
-def report(out: Path) -> None:
-    rows = {p.stem: json.loads(p.read_text()) for p in sorted(out.glob("result_*.json"))}
-    if not rows:
-        print(f"no finished variants in {out}")
+def report(outs: list[Path]) -> None:
+    """Markdown table of the finished variants: mean ± std over the folders (one per stage-1 seed)."""
+    per = [{p.stem[len("result_"):]: json.loads(p.read_text()) for p in sorted(o.glob("result_*.json"))} for o in outs]
+    per = [r for r in per if r]
+    if not per:
+        print(f"no finished variants in {', '.join(map(str, outs))}")
         return
-    print("| radar input | train RMSE (m) | test RMSE (m) | test MAE (m) | δ1.05 (%) | dim RMSE (m) |")
-    print("|---|---|---|---|---|---|")
-    base = next(iter(rows.values()))["stage1"]
-    print(f"| (stage-1 model, no stage 2) | {base['train']['all']['rmse']:.4f} | {base['test']['all']['rmse']:.4f} | "
-          f"{base['test']['all']['mae']:.4f} | {base['test']['all']['d105']:.2f} | {base['test']['dim']['rmse']:.4f} |")
+    cols = (("train", "all", "rmse", "train RMSE (m)", 1), ("test", "all", "rmse", "test RMSE (m)", 1),
+            ("test", "all", "mae", "test MAE (m)", 1), ("test", "all", "d105", "δ1.05 (%)", 100),
+            ("test", "dim", "rmse", "dim RMSE (m)", 1))
+    print(f"{len(per)} stage-1 seed(s); mean ± std over them\n")
+    print("| radar input | seeds | " + " | ".join(c[3] for c in cols) + " | test RMSE per seed |")
+    print("|---|---|" + "---|" * len(cols) + "---|")
+
+    def row(name, recs):
+        cells = []
+        for part, split, key, _, scale in cols:
+            v = np.array([r[part][split][key] for r in recs])
+            fmt = ".2f" if scale == 100 else ".4f"
+            cells.append(f"{v.mean():{fmt}} ± {v.std():{fmt}}")
+        seeds = ", ".join(f"{r['test']['all']['rmse']:.4f}" for r in recs)
+        print(f"| {name} | {len(recs)} | " + " | ".join(cells) + f" | {seeds} |")
+
+    row("(stage-1 model, no stage 2)", [next(iter(r.values()))["stage1"] for r in per])
     for v in VARIANTS:
-        r = rows.get(f"result_{v}")
-        if r:
-            t = r["test"]
-            print(f"| {v} | {r['train']['all']['rmse']:.4f} | {t['all']['rmse']:.4f} | {t['all']['mae']:.4f} | "
-                  f"{t['all']['d105']:.2f} | {t['dim']['rmse']:.4f} |")
+        recs = [r[v] for r in per if v in r]
+        if recs:
+            row(v, recs)
 
 
 def main() -> None:
@@ -98,15 +110,17 @@ def main() -> None:
     ap.add_argument("--s1", help="stage-1 CVAE checkpoint (s1_cvae.pt)")
     ap.add_argument("--stage2", help="stage-2 dataset folder")
     ap.add_argument("--test", help="test dataset folder")
-    ap.add_argument("--out", required=True)
+    ap.add_argument("--out", required=True, nargs="+", help="probe folder (several with --report: one per seed)")
     ap.add_argument("--variants", default=",".join(VARIANTS))
     ap.add_argument("--budget2", type=float, default=240.0, help="stage-2 CPU seconds per variant")
     ap.add_argument("--report", action="store_true", help="only print the table of finished variants")
     a = ap.parse_args()
-    out = Path(a.out)
     if a.report:
-        report(out)
+        report([Path(o) for o in a.out])
         return
+    if len(a.out) != 1:
+        ap.error("training takes one --out folder")
+    out = Path(a.out[0])
     torch.set_num_threads(1)
     out.mkdir(parents=True, exist_ok=True)
     s1 = out / "s1_cvae.pt"
@@ -127,7 +141,7 @@ def main() -> None:
                "test": metrics(model, with_variant(test, v))}
         (out / f"result_{v}.json").write_text(json.dumps(res, indent=1))
         print(f"{v}: test RMSE {res['test']['all']['rmse']:.4f} m (stage 1 {stage1_row['test']['all']['rmse']:.4f})")
-    report(out)
+    report([out])
 
 
 if __name__ == "__main__":

@@ -105,13 +105,18 @@ def figure(saved: list[Path], rows: list[dict], path: Path, n: int = 3) -> None:
             axs[r, c].set_xlabel("x (cm)", fontsize=7)
             axs[r, c].set_ylabel("y (cm)", fontsize=7)
     t = np.array([q["true_m"] for q in rows]) * 100
-    for c, (k, title) in enumerate((("brightest_m", "brightest plane"), ("top_m", "strongest return above the table"))):
+    panels = ((("brightest_m", "brightest plane"), ("top_m", "top of the footprint's profile")),
+              (("top_px_m", "median of the per-pixel top map"),))
+    rs = np.random.default_rng(0).uniform(-0.3, 0.3, t.size)         # spread the four catalogue heights
+    for c, sets in enumerate(panels):
         ax = axs[n, c]
-        ax.scatter(t, np.array([q[k] for q in rows]) * 100, s=12)
+        for k, label in sets:
+            ax.scatter(t + rs, np.array([q[k] for q in rows]) * 100, s=12, label=label)
         ax.plot([0, 18], [0, 18], "k--", lw=0.8)
         ax.set_xlabel("true object height (cm)", fontsize=8)
         ax.set_ylabel("radar height (cm)", fontsize=8)
-        ax.set_title(f"per transparent object: {title}", fontsize=8)
+        ax.set_title("per transparent object", fontsize=8)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=80)
@@ -127,8 +132,12 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", required=True)
     ap.add_argument("--figure")
+    ap.add_argument("--replot", action="store_true", help="only redraw --figure from the results in --out")
     a = ap.parse_args()
     out = Path(a.out)
+    if a.replot:
+        figure(sorted(out.glob("[0-9]*.npz")), json.loads((out / "results.json").read_text())["rows"], Path(a.figure))
+        return
     out.mkdir(parents=True, exist_ok=True)
     cfg = default_config()
     heights = np.arange(0.0, a.top + 1e-9, a.step)
