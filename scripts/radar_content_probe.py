@@ -10,6 +10,9 @@ set with the same variant in place of the radar image:
                  outline, the most a table-plane image could say about where the objects are
 * ``height``     the footprint times the true height above the table (÷ 16 cm): an oracle for a
                  radar that also measured how tall each point is (a 3-D image's height of the peak)
+* ``radar_top``  a radar that does: the fast-path z-stack's top-height map in the camera view
+                 (÷ 16 cm, 0 where none), from ``scripts/radar_height_channel.py maps``
+                 (``--top-train``, ``--top-test``)
 
     .venv/bin/python scripts/radar_content_probe.py --s1 out/models_v2/seed0/s1_cvae.pt \
         --stage2 datasets/stage2q --test datasets/testn --out out/radar_probe --variants radar,zeros
@@ -33,7 +36,7 @@ from fusegrasp_models.data import DepthSet, load_set
 from fusegrasp_models.evaluate import predict
 from fusegrasp_models.train import load_model, recipe_runs, train_run
 
-VARIANTS = ("radar", "zeros", "footprint", "height")
+VARIANTS = ("radar", "zeros", "footprint", "height", "radar_top")
 HEIGHT_SCALE_M = 0.16
 
 
@@ -43,11 +46,25 @@ def _to_radar_grid(a: np.ndarray) -> np.ndarray:
     return a.reshape(n, h // 2, 2, w // 2, 2).mean(axis=(2, 4))
 
 
-def with_variant(ds: DepthSet, variant: str) -> DepthSet:
+def load_top_maps(path, ds: DepthSet) -> np.ndarray:
+    """(N, 120, 160) top heights (m, NaN = none) of ``ds``'s views, checked to be in ``ds``'s order."""
+    z = np.load(path)
+    views = [str(v) for v in z["views"]]
+    if views != [m["path"] for m in ds.meta]:
+        raise ValueError(f"{path}: its views are not the data set's views in the same order")
+    return z["top_m"]
+
+
+def with_variant(ds: DepthSet, variant: str, top_m: np.ndarray | None = None) -> DepthSet:
     """A copy of ``ds`` whose radar image is replaced by ``variant`` (see the module docstring)."""
     if variant == "radar":
         return ds
     radar_mask = ds.radar_mask
+    if variant == "radar_top":
+        if top_m is None:
+            raise ValueError("variant radar_top needs the top-height maps (--top-train / --top-test)")
+        radar = np.clip(np.nan_to_num(top_m, nan=0.0) / HEIGHT_SCALE_M, 0, 1)
+        return replace(ds, radar=radar.astype(np.float16))
     if variant == "zeros":
         radar = np.zeros_like(ds.radar, np.float32)
     else:
@@ -114,6 +131,8 @@ def main() -> None:
     ap.add_argument("--variants", default=",".join(VARIANTS))
     ap.add_argument("--budget2", type=float, default=240.0, help="stage-2 CPU seconds per variant")
     ap.add_argument("--report", action="store_true", help="only print the table of finished variants")
+    ap.add_argument("--top-train", help="top-height maps of the stage-2 set (variant radar_top)")
+    ap.add_argument("--top-test", help="top-height maps of the test set (variant radar_top)")
     a = ap.parse_args()
     if a.report:
         report([Path(o) for o in a.out])
@@ -129,16 +148,20 @@ def main() -> None:
     seed = torch.load(s1, map_location="cpu", weights_only=False)["spec"]["seed"]
     stage2 = load_set(a.stage2)
     test = load_set(a.test, "test")
-    train_eval = stage2.subset(np.arange(0, len(stage2), 3))
+    eval_idx = np.arange(0, len(stage2), 3)
+    train_eval = stage2.subset(eval_idx)
+    top_train = load_top_maps(a.top_train, stage2) if a.top_train else None
+    top_test = load_top_maps(a.top_test, test) if a.top_test else None
     s1_model = load_model(s1)[0]
     stage1_row = {"train": metrics(s1_model, train_eval), "test": metrics(s1_model, test)}
     spec = recipe_runs("fused", seed=seed, budget1_s=None, budget2_s=a.budget2)[-1]
     for v in a.variants.split(","):
         run = replace(spec, name=f"fused_{v}")
-        train_run(run, with_variant(stage2, v), out)
+        train_run(run, with_variant(stage2, v, top_train), out)
         model = load_model(out / f"{run.name}.pt")[0]
-        res = {"variant": v, "stage1": stage1_row, "train": metrics(model, with_variant(train_eval, v)),
-               "test": metrics(model, with_variant(test, v))}
+        res = {"variant": v, "stage1": stage1_row,
+               "train": metrics(model, with_variant(train_eval, v, None if top_train is None else top_train[eval_idx])),
+               "test": metrics(model, with_variant(test, v, top_test))}
         (out / f"result_{v}.json").write_text(json.dumps(res, indent=1))
         print(f"{v}: test RMSE {res['test']['all']['rmse']:.4f} m (stage 1 {stage1_row['test']['all']['rmse']:.4f})")
     report([out])

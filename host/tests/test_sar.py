@@ -220,6 +220,7 @@ def test_top_height_map_finds_the_weaker_return_above_the_table():
     assert np.isnan(out[1, 0])                             # nothing above the table
     assert np.isnan(out[2, 0])                             # a bump below min_height_m does not count
     assert np.isnan(top_height_map(cols, h, prominence_db=40)[0, 0])
+    assert np.isnan(top_height_map(cols, h, min_magnitude=0.2)[0, 0])      # the top is 0.1: below the floor
 
 
 def test_padding_keeps_peaks_in_place_and_widens_the_field_of_view(data, img_rma):

@@ -46,6 +46,31 @@ def test_fast_path_matches_full_simulation_for_a_point(small, h):
     assert np.unravel_index(a.argmax(), a.shape) == pytest.approx(np.unravel_index(b.argmax(), b.shape), abs=2)
 
 
+@pytest.fixture(scope="module")
+def focused(small):
+    cfg, _ = small
+    return make_psf_bank(cfg, [0.0, 0.05, 0.08], np.random.default_rng(0), half=48, workers=1, focus_m=0.05)
+
+
+@pytest.mark.parametrize("h", [0.0, 0.05, 0.08])
+def test_fast_path_at_a_plane_above_the_table_matches_the_full_z_stack(small, focused, h):
+    """One plane (5 cm up) of an RMA z-stack: a point below, on and above that plane."""
+    cfg, _ = small
+    bank = focused
+    assert bank.focus_m == 0.05 and np.allclose(bank.heights_m, [-0.05, 0.0, 0.03])
+    p = np.array([bank.ref_xy_m[0] + 12 * (bank.x_m[1] - bank.x_m[0]), bank.ref_xy_m[1] - 0.02, h])
+    full, _ = image_scan(cfg, Scene(points=(PointTarget(tuple(p), 0.01),), table=None), np.random.default_rng(1),
+                         noise=False, workers=1, heights_m=[0.05])
+    fast = fast_radar_image(p[None], np.array([0.01 + 0j]), bank, None, noise=False)
+    em, ec = _errors(full.image, fast)
+    assert em < MAG_MAX and ec < CPLX_MAX, (em, ec)
+    assert abs(20 * np.log10(np.abs(fast).max() / np.abs(full.image).max())) < 1.5
+    # and the table-plane bank is not a stand-in for it: the image differs from the focused one
+    if h != 0.05:
+        table_plane = fast_radar_image(p[None], np.array([0.01 + 0j]), small[1], None, noise=False)
+        assert _errors(full.image, table_plane)[0] > 2 * em
+
+
 def test_camera_view_puts_a_table_point_on_its_pixel_and_marks_validity(small):
     _, bank = small
     iy, ix = 200, 300
@@ -59,6 +84,22 @@ def test_camera_view_puts_a_table_point_on_its_pixel_and_marks_validity(small):
     r, c = np.unravel_index(np.abs(view).argmax(), view.shape)
     assert abs(r - v) <= 1 and abs(c - u) <= 1
     assert valid.mean() > 0.8 and not valid.all()    # the view's edge lies outside the 62 cm radar field
+
+
+def test_camera_view_of_a_raised_plane_puts_its_point_where_the_camera_sees_it(small):
+    _, bank = small
+    iy, ix, f = 260, 330, 0.10
+    yy, xx = np.mgrid[0:len(bank.y_m), 0:len(bank.x_m)]
+    img = np.exp(-((yy - iy) ** 2 + (xx - ix) ** 2) / (2 * 6.0 ** 2)).astype(complex)
+    intr = D435_COLOR_640.scaled(160, 120)
+    pose = capture_pose(rng=np.random.default_rng(3), xy_jitter_m=0.02, tilt_jitter_rad=0.03)
+    p = np.array([bank.x_m[ix], bank.y_m[iy], f])
+    (u, v), _ = project(p, intr, pose)
+    (u0, v0), _ = project(p * [1, 1, 0], intr, pose)
+    assert np.hypot(u - u0, v - v0) > 3                  # the parallax the plane's homography must apply
+    view, _ = to_camera_view(img, bank.x_m, bank.y_m, intr, pose, z_plane_m=f)
+    r, c = np.unravel_index(np.abs(view).argmax(), view.shape)
+    assert abs(r - v) <= 1 and abs(c - u) <= 1
 
 
 def test_lateral_bank_fits_a_raised_point_far_off_centre(small):

@@ -139,10 +139,12 @@ def peak_height_map(magnitude_stack: np.ndarray, heights_m) -> np.ndarray:
 
 
 def top_height_map(magnitude_stack: np.ndarray, heights_m, *, min_height_m: float = 0.02,
-                   prominence_db: float = 3.0) -> np.ndarray:
+                   prominence_db: float = 3.0, min_magnitude: float = 0.0) -> np.ndarray:
     """Per pixel, the height of the strongest return *above* the table plane: the largest local
     maximum along z at or above ``min_height_m`` that stands ``prominence_db`` over the weakest
-    level between it and the table (refined as in :func:`peak_height_map`); NaN where there is none.
+    level between it and the table and reaches ``min_magnitude`` (e.g. a multiple of the image noise,
+    so that noise-only pixels stay empty), refined as in :func:`peak_height_map`; NaN where there is
+    none.
 
     Why not the brightest plane: after background cancellation the strongest return over an object is
     at the table plane (the wall–table corners and the table's shadow, which the empty-table scan
@@ -158,7 +160,7 @@ def top_height_map(magnitude_stack: np.ndarray, heights_m, *, min_height_m: floa
     locmax[-1] = m[-1] > m[-2]
     with np.errstate(divide="ignore"):
         prom = 20 * np.log10(np.maximum(m, 1e-30) / np.maximum(floor, 1e-30))
-    cand = locmax & (h[:, None, None] >= min_height_m - 1e-12) & (prom >= prominence_db)
+    cand = locmax & (h[:, None, None] >= min_height_m - 1e-12) & (prom >= prominence_db) & (m >= min_magnitude)
     best = np.argmax(np.where(cand, m, -np.inf), axis=0)
     out = _refined_height(m, h, best)
     return np.where(cand.any(axis=0), out, np.nan)

@@ -71,6 +71,7 @@ class PSFBank:
     half: int
     node_ix: np.ndarray = None
     node_iy: np.ndarray = None
+    focus_m: float = 0.0
 
     def __post_init__(self):
         if self.psf.ndim == 3:           # a one-node (centre only) bank, as cached before lateral nodes
@@ -88,14 +89,15 @@ class PSFBank:
     def save(self, path):
         np.savez_compressed(path, heights_m=self.heights_m, psf=self.psf, ref_xy_m=np.array(self.ref_xy_m),
                             x_m=self.x_m, y_m=self.y_m, z0_m=self.z0_m, fc_hz=self.fc_hz, noise_std=self.noise_std,
-                            half=self.half, node_ix=self.node_ix, node_iy=self.node_iy)
+                            half=self.half, node_ix=self.node_ix, node_iy=self.node_iy, focus_m=self.focus_m)
 
     @classmethod
     def load(cls, path) -> "PSFBank":
         z = np.load(path)
         nodes = (z["node_ix"], z["node_iy"]) if "node_ix" in z.files else (None, None)
+        focus = float(z["focus_m"]) if "focus_m" in z.files else 0.0
         return cls(z["heights_m"], z["psf"], tuple(z["ref_xy_m"]), z["x_m"], z["y_m"], float(z["z0_m"]),
-                   float(z["fc_hz"]), float(z["noise_std"]), int(z["half"]), *nodes)
+                   float(z["fc_hz"]), float(z["noise_std"]), int(z["half"]), *nodes, focus)
 
 
 def _nearest(grid, v):
@@ -104,9 +106,15 @@ def _nearest(grid, v):
 
 def make_psf_bank(cfg: Config, heights_m, rng: np.random.Generator, *, half: int = 64, workers: int = 2,
                   errors=None, node_step_m: float | None = 0.08, node_extent_m: float = 0.24,
-                  stride: int = 3) -> PSFBank:
+                  stride: int = 3, focus_m: float = 0.0) -> PSFBank:
     """Image unit points at ``heights_m`` with the full path (no table, no noise) and one noise-only
     scan.
+
+    ``focus_m`` > 0: the images are formed at the plane ``focus_m`` above the table instead of the
+    table (one plane of an RMA z-stack). The geometry is the table-plane case with the aperture
+    ``z0 − focus_m`` above the image plane, so the bank stores its heights relative to the focus plane
+    (negative below it) and that distance as ``z0_m``; :func:`fast_radar_image` shifts the scatterers
+    by ``focus_m``.
 
     Lateral nodes: a square grid of image-plane pixels every ≈ ``node_step_m`` (a whole number of
     pixels) out to ± ``node_extent_m`` around the aperture centre (``node_step_m=None``: the centre
@@ -120,9 +128,12 @@ def make_psf_bank(cfg: Config, heights_m, rng: np.random.Generator, *, half: int
     from .full import image_scan
 
     heights = np.asarray(heights_m, float)
+    planes = None if focus_m == 0 else [float(focus_m)]
     # the noise-only scan first: it gives the image grid, and the reference point sits on a grid node
     # nearest the aperture centre (no sub-pixel offset between a PSF and its centre pixel)
-    noise_img, _ = image_scan(cfg, Scene(table=None), rng, errors=errors, workers=workers, noise=True, name="noise")
+    noise_img, _ = image_scan(cfg, Scene(table=None), rng, errors=errors, workers=workers, noise=True, name="noise",
+                              heights_m=planes)
+    z0f = noise_img.z0_m - focus_m                 # aperture to image plane
     noise_std = float(np.sqrt(np.mean(np.abs(noise_img.image) ** 2)))
     xg, yg = noise_img.x_m, noise_img.y_m
     ix, iy = _nearest(xg, cfg.scan.centre_xy_m[0]), _nearest(yg, cfg.scan.centre_xy_m[1])
@@ -139,20 +150,20 @@ def make_psf_bank(cfg: Config, heights_m, rng: np.random.Generator, *, half: int
     stride = min(stride, len(kk))
     d = derive(cfg)
     kc = 2 * np.pi * float(d.centre_freq_hz) / C
-    beta = kc / noise_img.z0_m
+    beta = kc / z0f
     H = half
     u = (np.arange(2 * H) - H) * dx
     v = (np.arange(2 * H) - H) * (yg[1] - yg[0])
     psf = np.zeros((len(heights), len(niy), len(nix), 2 * H, 2 * H), np.complex64)
     for hi_, h in enumerate(heights):
-        m = noise_img.z0_m / (noise_img.z0_m - h)
+        m = z0f / (z0f - (h - focus_m))
         for sy in range(stride):
             for sx in range(stride):
                 js, ks = np.arange(sy, len(niy), stride), np.arange(sx, len(nix), stride)
                 pts = tuple(PointTarget((cx + (xg[nix[k]] - cx) / m, cy + (yg[niy[j]] - cy) / m, float(h)), 1.0)
                             for j in js for k in ks)
                 img, _ = image_scan(cfg, Scene(points=pts, table=None), rng, errors=errors, workers=workers,
-                                    noise=False, name=f"psf_{h:.3f}_{sy}{sx}")
+                                    noise=False, name=f"psf_{h:.3f}_{sy}{sx}", heights_m=planes)
                 pad = np.pad(img.image, H)
                 for j in js:
                     for k in ks:
@@ -162,8 +173,8 @@ def make_psf_bank(cfg: Config, heights_m, rng: np.random.Generator, *, half: int
                         tt = (ty + v[:, None]) ** 2 + (tx + u[None, :]) ** 2
                         car = np.exp(1j * beta * (tt - (v[:, None] ** 2 + u[None, :] ** 2) - (tx ** 2 + ty ** 2) / m))
                         psf[hi_, j, k] = crop * car
-    return PSFBank(heights, psf, (cx, cy), xg, yg, noise_img.z0_m, float(d.centre_freq_hz), noise_std, half,
-                   nix, niy)
+    return PSFBank(heights - focus_m, psf, (cx, cy), xg, yg, z0f, float(d.centre_freq_hz), noise_std, half,
+                   nix, niy, float(focus_m))
 
 
 def aperture_samples(cfg: Config, n: tuple[int, int] = (5, 3)) -> np.ndarray:
@@ -367,7 +378,8 @@ def _lobe_kernel(psf, lobes: Lobes, b: int, node_offset, beta: float, kc: float,
 
 def fast_radar_image(pos: np.ndarray, amp: np.ndarray, bank: PSFBank, rng: np.random.Generator | None, *,
                      noise: bool = True, pattern_exponent: float = 1.25, lobes: "Lobes | None" = None) -> np.ndarray:
-    """Complex table-plane image on ``bank``'s grid (same grid and units as the full path).
+    """Complex table-plane image on ``bank``'s grid (same grid and units as the full path); with a
+    bank made with ``focus_m``, the image at that plane above the table.
 
     Parameters
     ----------
@@ -384,6 +396,8 @@ def fast_radar_image(pos: np.ndarray, amp: np.ndarray, bank: PSFBank, rng: np.ra
         spectral component is seen from (:func:`_lobe_kernel`), so a wall seen from one side of the
         aperture images with that side's sub-aperture.
     """
+    if bank.focus_m:
+        pos = pos - np.array([0.0, 0.0, bank.focus_m])     # heights relative to the bank's image plane
     ny, nx = len(bank.y_m), len(bank.x_m)
     lid = lobes.index if lobes is not None else np.full(len(pos), -1)
     dx, dy = bank.x_m[1] - bank.x_m[0], bank.y_m[1] - bank.y_m[0]

@@ -19,14 +19,16 @@ RADAR_VIEW_SIZE = (160, 120)
 RADAR_DB_RANGE = 60.0
 
 
-def to_camera_view(image: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, intr: Intrinsics, pose: CameraPose):
-    """Resample a complex table-plane image (ny, nx) on ``x_m`` × ``y_m`` into the view of ``intr``.
+def to_camera_view(image: np.ndarray, x_m: np.ndarray, y_m: np.ndarray, intr: Intrinsics, pose: CameraPose,
+                   z_plane_m: float = 0.0):
+    """Resample a complex table-plane image (ny, nx) on ``x_m`` × ``y_m`` into the view of ``intr``
+    (an image focused ``z_plane_m`` above the table: through that plane's homography).
 
     Returns
     -------
     view : (H, W) complex64; valid : (H, W) bool.
     """
-    Hm = table_homography(intr, pose)
+    Hm = table_homography(intr, pose, z_plane_m)
     v, u = np.mgrid[0:intr.height, 0:intr.width].astype(float)
     w = np.stack([u, v, np.ones_like(u)], -1) @ Hm.T
     X, Y = w[..., 0] / w[..., 2], w[..., 1] / w[..., 2]

@@ -1,0 +1,188 @@
+"""Experiment: a radar *height* channel for the depth network, from a fast-path RMA z-stack.
+
+The table-plane radar image carries where transparent objects stand, not how tall they are
+(``scripts/radar_content_probe.py``); a full-path z-stack measures their tops to ≈ 1–2 cm
+(``scripts/radar_height_study.py``). This script makes that channel for existing dataset views with
+the fast path, one PSF bank per focus plane (``make_psf_bank(focus_m=...)``), so that a stage-2 run
+can be trained on it (``radar_content_probe.py --variants radar_top``):
+
+    # PSF banks, one per plane (≈ 2.3 min a plane on 2 cores; the table plane's bank is the dataset's)
+    .venv/bin/python scripts/radar_height_channel.py banks --out out/zstack --planes 0.03,0.06,0.09,0.12,0.15
+    # fast vs full z-stack on a few held-out scenes (per-object median top height)
+    .venv/bin/python scripts/radar_height_channel.py compare --banks out/zstack --table-bank datasets/stage2q/_cache/psf_bank.npz
+    # the channel for every view of a set: (N, 120, 160) top height (m, NaN = none) in the camera view
+    .venv/bin/python scripts/radar_height_channel.py maps --banks out/zstack \
+        --table-bank datasets/stage2q/_cache/psf_bank.npz --set datasets/stage2q --out out/zstack/top_stage2q.npz
+
+Each focus plane's image is resampled into the camera view through *its own* plane's homography, so a
+top at height h lands on the pixel where the camera sees it, and ``top_height_map`` runs per camera
+pixel. Noise: independent per plane at the bank's level (the full path's planes share one noise
+draw; a simplification).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from fusegrasp.config import default_config
+from fusegrasp.radar.imaging import top_height_map
+from fusegrasp_tools.radar_image.fast import PSFBank, fast_radar_image, make_psf_bank, reflectivity_points
+from fusegrasp_tools.radar_image.view import RADAR_VIEW_SIZE, to_camera_view
+from fusegrasp_tools.rgbd import D435_COLOR_640
+from fusegrasp_tools.rgbd.camera import CameraPose
+
+BANK_HEIGHTS_M = np.arange(0.0, 0.1601, 0.01)
+NOISE_FLOOR = 4.0          # a top must reach this many noise std (bank.noise_std) to count
+
+
+def load_banks(folder: Path, table_bank: Path) -> list[PSFBank]:
+    banks = [PSFBank.load(table_bank)] + [PSFBank.load(p) for p in sorted(folder.glob("psf_bank_f*.npz"))]
+    if len(banks) < 3:
+        raise SystemExit(f"{folder}: need at least two focus-plane banks (run `banks` first)")
+    return sorted(banks, key=lambda b: b.focus_m)
+
+
+def fast_stack(scene, cfg, banks, rng) -> np.ndarray:
+    """Complex z-stack (nz, ny, nx), one fast image per bank's focus plane."""
+    pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), cfg)
+    return np.stack([fast_radar_image(pos, amp, b, rng, lobes=lobes) for b in banks])
+
+
+def camera_top_map(stack: np.ndarray, banks, intr, pose) -> np.ndarray:
+    """Top-height map (m, NaN = none) in the camera view from a table-grid complex z-stack."""
+    views = []
+    for img, b in zip(stack, banks):
+        v, valid = to_camera_view(img, b.x_m, b.y_m, intr, pose, z_plane_m=b.focus_m)
+        views.append(np.where(valid, np.abs(v), 0.0))
+    planes = np.array([b.focus_m for b in banks])
+    return top_height_map(np.stack(views), planes, min_magnitude=NOISE_FLOOR * banks[0].noise_std)
+
+
+def cmd_banks(a) -> None:
+    cfg = default_config()
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for f in tqdm([float(x) for x in a.planes.split(",")], desc="focus planes"):
+        path = out / f"psf_bank_f{f:.3f}.npz"
+        if path.is_file():
+            continue
+        bank = make_psf_bank(cfg, BANK_HEIGHTS_M, np.random.default_rng(7), workers=a.workers, focus_m=f)
+        tmp = out / f"psf_bank_f{f:.3f}.tmp.npz"
+        bank.save(tmp)
+        tmp.replace(path)
+
+
+def cmd_compare(a) -> None:
+    import importlib.util
+
+    from fusegrasp_tools.radar_image.full import image_scan
+    from fusegrasp_tools.scenes import random_scene
+    from fusegrasp_tools.sim import Scene
+
+    spec = importlib.util.spec_from_file_location("hstudy", Path(__file__).with_name("radar_height_study.py"))
+    hs = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hs)
+    cfg = default_config()
+    banks = load_banks(Path(a.banks), Path(a.table_bank))
+    planes = np.array([b.focus_m for b in banks])
+    rng = np.random.default_rng(a.seed)
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="fg_zcmp_") as tmp:
+        _, bg = image_scan(cfg, Scene(), np.random.default_rng(8), workdir=tmp, name="background", workers=a.workers)
+        for s in tqdm(range(a.scenes), desc="scenes"):
+            scene = random_scene(rng, split="test")
+            full, _ = image_scan(cfg, scene.to_radar_scene(table=True), rng, background_path=bg, workers=a.workers,
+                                 workdir=tmp, name=f"s{s}", heights_m=planes)
+            fast = np.abs(fast_stack(scene, cfg, banks, rng))
+            x, y = full.x_m, full.y_m
+            floor = NOISE_FLOOR * banks[0].noise_std
+            tops = {"full": top_height_map(full.stack_magnitude, planes, min_magnitude=floor),
+                    "fast": top_height_map(fast, planes, min_magnitude=floor)}
+            for po in scene.objects:
+                if not po.spec.transparent:
+                    continue
+                cx, cy = po.centre_xy_m
+                fp = (x[None, :] - cx) ** 2 + (y[:, None] - cy) ** 2 <= hs.footprint_radius_m(po.spec) ** 2
+                r = {"scene": s, "name": po.spec.name, "shape": po.spec.shape, "true_m": float(po.spec.top_m)}
+                for k, t in tops.items():
+                    v = t[fp][np.isfinite(t[fp])]
+                    r[k] = float(np.median(v)) if v.size else 0.0
+                    r[f"{k}_share"] = float(v.size / fp.sum())
+                rows.append(r)
+    print(f"{'object':22s} {'true':>5s} {'full':>5s} {'fast':>5s} (cm)  share full/fast")
+    for r in rows:
+        print(f"{r['name']:22s} {r['true_m'] * 100:5.1f} {r['full'] * 100:5.1f} {r['fast'] * 100:5.1f}      "
+              f"{r['full_share']:.2f}/{r['fast_share']:.2f}")
+    t = np.array([r["true_m"] for r in rows])
+    for k in ("full", "fast"):
+        e = np.array([r[k] for r in rows]) - t
+        print(f"{k}: RMSE {np.sqrt(np.mean(e ** 2)) * 100:.1f} cm, bias {e.mean() * 100:+.1f} cm")
+    d = np.array([r["fast"] - r["full"] for r in rows])
+    print(f"fast − full: RMSE {np.sqrt(np.mean(d ** 2)) * 100:.1f} cm over {len(rows)} objects")
+    if a.out:
+        Path(a.out).write_text(json.dumps(rows, indent=1))
+
+
+def cmd_maps(a) -> None:
+    from fusegrasp_tools.dataset import scan_dataset
+    from fusegrasp_tools.scenes import TabletopScene
+
+    cfg = default_config()
+    banks = load_banks(Path(a.banks), Path(a.table_bank))
+    root = Path(a.set)
+    meta = json.loads((root / "metadata.json").read_text())
+    split = a.split or ("test" if meta.get("test") and not meta.get("train") else "train")
+    views, _, problems = scan_dataset(root, split)
+    if problems:
+        raise SystemExit(f"{root}: {problems[0]}")
+    rw, rh = RADAR_VIEW_SIZE
+    intr = D435_COLOR_640.scaled(rw, rh)
+    tops = np.full((len(views), rh, rw), np.nan, np.float32)
+    cache: dict = {}
+    rng = np.random.default_rng(a.seed)
+    for i, v in enumerate(tqdm(views, desc=f"top maps {root.name}")):
+        lab = json.loads((Path(v) / "labels1.json").read_text()) if (Path(v) / "labels1.json").is_file() else None
+        if lab is None:
+            lab = json.loads(next(Path(v).glob("labels*.json")).read_text())
+        key = json.dumps(lab["scene"], sort_keys=True)
+        if key not in cache:              # views of one scene share its scan
+            cache = {key: fast_stack(TabletopScene.from_dict(lab["scene"]), cfg, banks, rng)}
+        pose = CameraPose(np.array(lab["camera_pose"]["R_wc"]), np.array(lab["camera_pose"]["position_m"]))
+        tops[i] = camera_top_map(cache[key], banks, intr, pose)
+    np.savez_compressed(a.out, top_m=tops, views=np.array([str(v) for v in views]),
+                        planes_m=np.array([b.focus_m for b in banks]))
+    print(f"wrote {a.out}: {len(views)} views, top defined on {np.isfinite(tops).mean() * 100:.1f} % of pixels")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    b = sub.add_parser("banks")
+    b.add_argument("--out", required=True)
+    b.add_argument("--planes", default="0.03,0.06,0.09,0.12,0.15")
+    b.add_argument("--workers", type=int, default=2)
+    c = sub.add_parser("compare")
+    c.add_argument("--banks", required=True)
+    c.add_argument("--table-bank", required=True)
+    c.add_argument("--scenes", type=int, default=4)
+    c.add_argument("--seed", type=int, default=11)
+    c.add_argument("--workers", type=int, default=2)
+    c.add_argument("--out")
+    m = sub.add_parser("maps")
+    m.add_argument("--banks", required=True)
+    m.add_argument("--table-bank", required=True)
+    m.add_argument("--set", required=True)
+    m.add_argument("--split")
+    m.add_argument("--seed", type=int, default=5)
+    m.add_argument("--out", required=True)
+    a = ap.parse_args()
+    {"banks": cmd_banks, "compare": cmd_compare, "maps": cmd_maps}[a.cmd](a)
+
+
+if __name__ == "__main__":
+    main()
