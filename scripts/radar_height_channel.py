@@ -10,9 +10,14 @@ can be trained on it (``radar_content_probe.py --variants radar_top``):
     .venv/bin/python scripts/radar_height_channel.py banks --out out/zstack --planes 0.03,0.06,0.09,0.12,0.15
     # fast vs full z-stack on a few held-out scenes (per-object median top height)
     .venv/bin/python scripts/radar_height_channel.py compare --banks out/zstack --table-bank datasets/stage2q/_cache/psf_bank.npz
-    # the channel for every view of a set: (N, 120, 160) top height (m, NaN = none) in the camera view
+    # the channel for every view of a set: (N, 120, 160) top height (m, NaN = none) in the camera view;
+    # --shard k/n runs in n processes, `merge` joins the shards in the set's order
     .venv/bin/python scripts/radar_height_channel.py maps --banks out/zstack \
         --table-bank datasets/stage2q/_cache/psf_bank.npz --set datasets/stage2q --out out/zstack/top_stage2q.npz
+    .venv/bin/python scripts/radar_height_channel.py merge --set datasets/stage2q --out out/zstack/top_stage2q.npz \
+        out/zstack/top_stage2q_0.npz out/zstack/top_stage2q_1.npz
+    .venv/bin/python scripts/radar_height_channel.py figure --set datasets/testn --maps out/zstack/top_testn.npz \
+        --out docs/figures/radar_top_channel.png
 
 Each focus plane's image is resampled into the camera view through *its own* plane's homography, so a
 top at height h lands on the pixel where the camera sees it, and ``top_height_map`` runs per camera
@@ -53,13 +58,14 @@ def fast_stack(scene, cfg, banks, rng) -> np.ndarray:
     return np.stack([fast_radar_image(pos, amp, b, rng, lobes=lobes) for b in banks])
 
 
-def camera_top_map(stack: np.ndarray, banks, intr, pose) -> np.ndarray:
-    """Top-height map (m, NaN = none) in the camera view from a table-grid complex z-stack."""
-    views = []
+def camera_top_map(table_view: np.ndarray, stack: np.ndarray, banks, intr, pose) -> np.ndarray:
+    """Top-height map (m, NaN = none) in the camera view from the view's table-plane radar image (as
+    the dataset stores it, camera view) and a table-grid complex z-stack at the banks' planes above."""
+    views = [np.abs(table_view)]
     for img, b in zip(stack, banks):
         v, valid = to_camera_view(img, b.x_m, b.y_m, intr, pose, z_plane_m=b.focus_m)
         views.append(np.where(valid, np.abs(v), 0.0))
-    planes = np.array([b.focus_m for b in banks])
+    planes = np.array([0.0] + [b.focus_m for b in banks])
     return top_height_map(np.stack(views), planes, min_magnitude=NOISE_FLOOR * banks[0].noise_std)
 
 
@@ -129,17 +135,14 @@ def cmd_compare(a) -> None:
 
 
 def cmd_maps(a) -> None:
-    from fusegrasp_tools.dataset import scan_dataset
     from fusegrasp_tools.scenes import TabletopScene
 
     cfg = default_config()
-    banks = load_banks(Path(a.banks), Path(a.table_bank))
+    banks = load_banks(Path(a.banks), Path(a.table_bank))[1:]      # the table plane is the stored image
     root = Path(a.set)
-    meta = json.loads((root / "metadata.json").read_text())
-    split = a.split or ("test" if meta.get("test") and not meta.get("train") else "train")
-    views, _, problems = scan_dataset(root, split)
-    if problems:
-        raise SystemExit(f"{root}: {problems[0]}")
+    views = _set_views(root, a.split)
+    k, n = map(int, a.shard.split("/"))
+    views = views[k::n]
     rw, rh = RADAR_VIEW_SIZE
     intr = D435_COLOR_640.scaled(rw, rh)
     tops = np.full((len(views), rh, rw), np.nan, np.float32)
@@ -153,10 +156,64 @@ def cmd_maps(a) -> None:
         if key not in cache:              # views of one scene share its scan
             cache = {key: fast_stack(TabletopScene.from_dict(lab["scene"]), cfg, banks, rng)}
         pose = CameraPose(np.array(lab["camera_pose"]["R_wc"]), np.array(lab["camera_pose"]["position_m"]))
-        tops[i] = camera_top_map(cache[key], banks, intr, pose)
+        tops[i] = camera_top_map(np.load(Path(v) / "radar1.npy"), cache[key], banks, intr, pose)
     np.savez_compressed(a.out, top_m=tops, views=np.array([str(v) for v in views]),
-                        planes_m=np.array([b.focus_m for b in banks]))
+                        planes_m=np.array([0.0] + [b.focus_m for b in banks]))
     print(f"wrote {a.out}: {len(views)} views, top defined on {np.isfinite(tops).mean() * 100:.1f} % of pixels")
+
+
+def _set_views(root: Path, split: str | None) -> list[str]:
+    from fusegrasp_tools.dataset import scan_dataset
+
+    meta = json.loads((root / "metadata.json").read_text())
+    split = split or ("test" if meta.get("test") and not meta.get("train") else "train")
+    views, _, problems = scan_dataset(root, split)
+    if problems:
+        raise SystemExit(f"{root}: {problems[0]}")
+    return [str(v) for v in views]
+
+
+def cmd_merge(a) -> None:
+    parts = [np.load(p) for p in a.parts]
+    got = {str(v): t for p in parts for v, t in zip(p["views"], p["top_m"])}
+    views = _set_views(Path(a.set), a.split)
+    missing = [v for v in views if v not in got]
+    if missing:
+        raise SystemExit(f"{len(missing)} views of {a.set} are in none of the parts, first {missing[0]}")
+    np.savez_compressed(a.out, top_m=np.stack([got[v] for v in views]), views=np.array(views),
+                        planes_m=parts[0]["planes_m"])
+    print(f"wrote {a.out}: {len(views)} views")
+
+
+def cmd_figure(a) -> None:
+    """RGB, true height above the table, table-plane radar image and the top-height channel."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from fusegrasp_models.data import load_set
+
+    ds = load_set(a.set, a.split)
+    top = np.load(a.maps)["top_m"]
+    idx = np.linspace(0, len(ds) - 1, a.rows).round().astype(int)
+    fig, axs = plt.subplots(len(idx), 4, figsize=(10, 1.9 * len(idx)), squeeze=False)
+    for r, i in enumerate(idx):
+        gt = ds.gt_mm[i] / 1000
+        table = np.median(gt[(~ds.mask[i]) & (gt > 0)])
+        panels = [("RGB", ds.rgb[i].transpose(1, 2, 0), {}),
+                  ("true height above table (cm)", np.where(gt > 0, (table - gt) * 100, np.nan),
+                   dict(vmin=0, vmax=16, cmap="viridis")),
+                  ("radar, table plane (norm. dB)", ds.radar[i].astype(float), dict(vmin=0, vmax=1, cmap="magma")),
+                  ("radar top height (cm)", top[i] * 100, dict(vmin=0, vmax=16, cmap="viridis"))]
+        for c, (title, im, kw) in enumerate(panels):
+            h = axs[r, c].imshow(im, **kw)
+            axs[r, c].set_title(title, fontsize=7)
+            axs[r, c].axis("off")
+            if r == 0 and c in (1, 3):
+                fig.colorbar(h, ax=axs[r, c], fraction=0.04)
+    fig.tight_layout()
+    fig.savefig(a.out, dpi=80)
+    print(f"wrote {a.out}")
 
 
 def main() -> None:
@@ -179,9 +236,21 @@ def main() -> None:
     m.add_argument("--set", required=True)
     m.add_argument("--split")
     m.add_argument("--seed", type=int, default=5)
+    m.add_argument("--shard", default="0/1", help="k/n: every n-th view from the k-th (parallel processes)")
     m.add_argument("--out", required=True)
+    g = sub.add_parser("merge")
+    g.add_argument("--set", required=True)
+    g.add_argument("--split")
+    g.add_argument("--out", required=True)
+    g.add_argument("parts", nargs="+")
+    f = sub.add_parser("figure")
+    f.add_argument("--set", required=True)
+    f.add_argument("--split")
+    f.add_argument("--maps", required=True)
+    f.add_argument("--rows", type=int, default=4)
+    f.add_argument("--out", required=True)
     a = ap.parse_args()
-    {"banks": cmd_banks, "compare": cmd_compare, "maps": cmd_maps}[a.cmd](a)
+    {"banks": cmd_banks, "compare": cmd_compare, "maps": cmd_maps, "merge": cmd_merge, "figure": cmd_figure}[a.cmd](a)
 
 
 if __name__ == "__main__":
