@@ -13,6 +13,8 @@ set with the same variant in place of the radar image:
 * ``radar_top``  a radar that does: the fast-path z-stack's top-height map in the camera view
                  (÷ 16 cm, 0 where none), from ``scripts/radar_height_channel.py maps``
                  (``--top-train``, ``--top-test``)
+* ``radar_top_gated`` the same, kept only where the table-plane image is above ``TOP_GATE`` (its
+                 normalised dB scale): drops the sidelobe "tops" away from the objects
 
     .venv/bin/python scripts/radar_content_probe.py --s1 out/models_v2/seed0/s1_cvae.pt \
         --stage2 datasets/stage2q --test datasets/testn --out out/radar_probe --variants radar,zeros
@@ -36,8 +38,9 @@ from fusegrasp_models.data import DepthSet, load_set
 from fusegrasp_models.evaluate import predict
 from fusegrasp_models.train import load_model, recipe_runs, train_run
 
-VARIANTS = ("radar", "zeros", "footprint", "height", "radar_top")
+VARIANTS = ("radar", "zeros", "footprint", "height", "radar_top", "radar_top_gated")
 HEIGHT_SCALE_M = 0.16
+TOP_GATE = 0.2
 
 
 def _to_radar_grid(a: np.ndarray) -> np.ndarray:
@@ -60,10 +63,12 @@ def with_variant(ds: DepthSet, variant: str, top_m: np.ndarray | None = None) ->
     if variant == "radar":
         return ds
     radar_mask = ds.radar_mask
-    if variant == "radar_top":
+    if variant.startswith("radar_top"):
         if top_m is None:
-            raise ValueError("variant radar_top needs the top-height maps (--top-train / --top-test)")
+            raise ValueError(f"variant {variant} needs the top-height maps (--top-train / --top-test)")
         radar = np.clip(np.nan_to_num(top_m, nan=0.0) / HEIGHT_SCALE_M, 0, 1)
+        if variant == "radar_top_gated":
+            radar = np.where(ds.radar.astype(np.float32) >= TOP_GATE, radar, 0.0)
         return replace(ds, radar=radar.astype(np.float16))
     if variant == "zeros":
         radar = np.zeros_like(ds.radar, np.float32)
