@@ -84,15 +84,10 @@ def cmd_banks(a) -> None:
 
 
 def cmd_compare(a) -> None:
-    import importlib.util
-
     from fusegrasp_tools.radar_image.full import image_scan
     from fusegrasp_tools.scenes import random_scene
     from fusegrasp_tools.sim import Scene
 
-    spec = importlib.util.spec_from_file_location("hstudy", Path(__file__).with_name("radar_height_study.py"))
-    hs = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(hs)
     cfg = default_config()
     banks = load_banks(Path(a.banks), Path(a.table_bank))
     planes = np.array([b.focus_m for b in banks])
@@ -113,7 +108,7 @@ def cmd_compare(a) -> None:
                 if not po.spec.transparent:
                     continue
                 cx, cy = po.centre_xy_m
-                fp = (x[None, :] - cx) ** 2 + (y[:, None] - cy) ** 2 <= hs.footprint_radius_m(po.spec) ** 2
+                fp = (x[None, :] - cx) ** 2 + (y[:, None] - cy) ** 2 <= po.spec.footprint_radius_m ** 2
                 r = {"scene": s, "name": po.spec.name, "shape": po.spec.shape, "true_m": float(po.spec.top_m)}
                 for k, t in tops.items():
                     v = t[fp][np.isfinite(t[fp])]

@@ -40,12 +40,6 @@ SHOW_DB = -35.0           # the figure's height map hides pixels this far below 
 ESTIMATES = ("brightest_m", "top_m", "top_px_m")
 
 
-def footprint_radius_m(spec) -> float:
-    if spec.size_m:
-        return 0.5 * float(np.hypot(spec.size_m[0], spec.size_m[1]))
-    return float(max(spec.radius_m, spec.bottom_radius_m))
-
-
 def object_rows(scene, img, top_px, heights) -> list[dict]:
     mag, hmap, x, y = np.abs(img.image), img.height_m, img.x_m, img.y_m
     rows = []
@@ -53,7 +47,7 @@ def object_rows(scene, img, top_px, heights) -> list[dict]:
         if not po.spec.transparent:
             continue
         cx, cy = po.centre_xy_m
-        fp = (x[None, :] - cx) ** 2 + (y[:, None] - cy) ** 2 <= footprint_radius_m(po.spec) ** 2
+        fp = (x[None, :] - cx) ** 2 + (y[:, None] - cy) ** 2 <= po.spec.footprint_radius_m ** 2
         if not fp.any():
             continue
         m = np.where(fp, mag, 0)
