@@ -117,10 +117,9 @@ def image_from_aperture(ap: Aperture, *, pad_to: tuple[int, int] | None = DEFAUL
     else:
         depths = ap.z0_m - np.asarray(heights_m, float)
         stack = rma(ap.data, ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m, pad_to=pad_to, window=window, z_planes=depths)
-        best = np.argmax(np.abs(stack), axis=0)
-        img = np.take_along_axis(stack, best[None], axis=0)[0]
-        info["heights_m"] = list(map(float, heights_m))
         mag = np.abs(stack).astype(np.float32)
+        img = np.take_along_axis(stack, np.argmax(mag, axis=0)[None], axis=0)[0]
+        info["heights_m"] = list(map(float, heights_m))
         height = peak_height_map(mag, heights_m)
     x, y = image_coordinates(ap.x_m, ap.y_m, img.shape)
     if heights_m is None:
