@@ -33,9 +33,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fusegrasp.eval import depth_metrics
 from fusegrasp_models.data import DepthSet, load_set
-from fusegrasp_models.evaluate import predict
+from fusegrasp_models.evaluate import evaluate_predictions, predict
 from fusegrasp_models.train import load_model, recipe_runs, train_run
 
 VARIANTS = ("radar", "zeros", "footprint", "height", "radar_top", "radar_top_gated")
@@ -88,13 +87,9 @@ def with_variant(ds: DepthSet, variant: str, top_m: np.ndarray | None = None) ->
 
 
 def metrics(model, ds: DepthSet) -> dict:
-    pred = predict(model, ds)
-    gt = ds.gt_mm.astype(np.float32) / 1000
-    dim = np.array([m.get("group") == "dim" for m in ds.meta])
-    out = {"all": depth_metrics(pred, gt, ds.mask)}
-    if dim.any():
-        out["dim"] = depth_metrics(pred[dim], gt[dim], ds.mask[dim])
-    return {k: {q: float(v[q]) for q in ("rmse", "mae", "d105", "d110")} for k, v in out.items()}
+    """RMSE, MAE, δ1.05/1.10 overall and on the dim views (``evaluate_predictions``' splits)."""
+    res = evaluate_predictions(predict(model, ds), ds)
+    return {k: {q: float(res[k][q]) for q in ("rmse", "mae", "d105", "d110")} for k in ("all", "dim") if k in res}
 
 
 def report(outs: list[Path]) -> None:

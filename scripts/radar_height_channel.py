@@ -18,6 +18,8 @@ can be trained on it (``radar_content_probe.py --variants radar_top``):
         out/zstack/top_stage2q_0.npz out/zstack/top_stage2q_1.npz
     .venv/bin/python scripts/radar_height_channel.py figure --set datasets/testn --maps out/zstack/top_testn.npz \
         --out docs/figures/radar_top_channel.png
+    # coverage and accuracy of the channel, and how the table-plane magnitude goes with height
+    .venv/bin/python scripts/radar_height_channel.py stats --set datasets/testn --maps out/zstack/top_testn.npz
 
 Each focus plane's image is resampled into the camera view through *its own* plane's homography, so a
 top at height h lands on the pixel where the camera sees it, and ``top_height_map`` runs per camera
@@ -211,6 +213,40 @@ def cmd_figure(a) -> None:
     print(f"wrote {a.out}")
 
 
+def cmd_stats(a) -> None:
+    """The numbers docs/depth-model.md quotes about the radar inputs of a set."""
+    from fusegrasp_models.data import load_set
+
+    ds = load_set(a.set, a.split)
+    top = np.load(a.maps)["top_m"] if a.maps else None
+    gt = ds.gt_mm.astype(float) / 1000
+    hs, mags = [], []                                 # per transparent object: true height, mean magnitude
+    for i, meta in enumerate(ds.meta):
+        for o in meta["objects"]:
+            px = (ds.instance[i] == o["mask_id"] - 1) & ds.mask[i]
+            if o.get("transparent") and px.sum() >= 50:
+                hs.append(o["height_m"])
+                mags.append(ds.radar[i].astype(float)[px.reshape(120, 2, 160, 2).any(axis=(1, 3))].mean())
+    print(f"{len(hs)} transparent objects: corr(table-plane magnitude, height) {np.corrcoef(hs, mags)[0, 1]:+.2f}")
+    if top is None:
+        return
+    obj = ds.mask.reshape(-1, 120, 2, 160, 2).mean(axis=(2, 4)) > 0.5
+    has = np.isfinite(top)
+    gated = has & (ds.radar.astype(float) >= a.gate)
+    print(f"top defined on {has[obj].mean() * 100:.0f} % of transparent and {has[~obj].mean() * 100:.0f} % of "
+          f"other pixels; gated at {a.gate}: {gated[obj].mean() * 100:.0f} % / {gated[~obj].mean() * 100:.1f} %")
+    truth, est = [], []
+    for i in range(len(ds)):
+        table = np.median(gt[i][(~ds.mask[i]) & (gt[i] > 0)])
+        h = (table - gt[i]).reshape(120, 2, 160, 2).mean(axis=(1, 3))
+        sel = obj[i] & has[i]
+        truth.append(h[sel])
+        est.append(top[i][sel])
+    t, e = np.concatenate(truth), np.concatenate(est)
+    print(f"per transparent pixel with a top: corr with true height {np.corrcoef(t, e)[0, 1]:.2f}, RMSE "
+          f"{np.sqrt(np.mean((e - t) ** 2)) * 100:.1f} cm, bias {np.mean(e - t) * 100:+.1f} cm")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -244,8 +280,14 @@ def main() -> None:
     f.add_argument("--maps", required=True)
     f.add_argument("--rows", type=int, default=4)
     f.add_argument("--out", required=True)
+    t = sub.add_parser("stats")
+    t.add_argument("--set", required=True)
+    t.add_argument("--split")
+    t.add_argument("--maps", help="top-height maps of the set (else only the table-plane statistics)")
+    t.add_argument("--gate", type=float, default=0.2, help="table-plane level of radar_content_probe's gated variant")
     a = ap.parse_args()
-    {"banks": cmd_banks, "compare": cmd_compare, "maps": cmd_maps, "merge": cmd_merge, "figure": cmd_figure}[a.cmd](a)
+    {"banks": cmd_banks, "compare": cmd_compare, "maps": cmd_maps, "merge": cmd_merge, "figure": cmd_figure,
+     "stats": cmd_stats}[a.cmd](a)
 
 
 if __name__ == "__main__":
