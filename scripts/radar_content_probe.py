@@ -15,6 +15,10 @@ set with the same variant in place of the radar image:
                  (``--top-train``, ``--top-test``)
 * ``radar_top_gated`` the same, kept only where the table-plane image is above ``TOP_GATE`` (its
                  normalised dB scale): drops the sidelobe "tops" away from the objects
+* ``radar+top``  the radar image *and* the top-height map as a second radar channel (metres,
+                 ``NetConfig.radar_height``): where the objects stand and how tall they are
+* ``radar+top_smooth`` the same with the map through ``smooth_top_map`` (7 × 7 mean where half the
+                 window has a top)
 
     .venv/bin/python scripts/radar_content_probe.py --s1 out/models_v2/seed0/s1_cvae.pt \
         --stage2 datasets/stage2q --test datasets/testn --out out/radar_probe --variants radar,zeros
@@ -33,11 +37,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from fusegrasp.radar.imaging import smooth_top_map
 from fusegrasp_models.data import DepthSet, load_set
 from fusegrasp_models.evaluate import evaluate_predictions, predict
 from fusegrasp_models.train import load_model, recipe_runs, train_run
 
-VARIANTS = ("radar", "zeros", "footprint", "height", "radar_top", "radar_top_gated")
+VARIANTS = ("radar", "zeros", "footprint", "height", "radar_top", "radar_top_gated", "radar+top", "radar+top_smooth")
+TWO_CHANNEL = ("radar+top", "radar+top_smooth")
 HEIGHT_SCALE_M = 0.16
 TOP_GATE = 0.2
 
@@ -62,6 +68,12 @@ def with_variant(ds: DepthSet, variant: str, top_m: np.ndarray | None = None) ->
     if variant == "radar":
         return ds
     radar_mask = ds.radar_mask
+    if variant in TWO_CHANNEL:
+        if top_m is None:
+            raise ValueError(f"variant {variant} needs the top-height maps (--top-train / --top-test)")
+        if variant == "radar+top_smooth":
+            top_m = np.stack([smooth_top_map(t) for t in top_m])
+        return replace(ds, radar_height=np.nan_to_num(top_m, nan=0.0).astype(np.float16))
     if variant.startswith("radar_top"):
         if top_m is None:
             raise ValueError(f"variant {variant} needs the top-height maps (--top-train / --top-test)")
@@ -154,9 +166,9 @@ def main() -> None:
     top_test = load_top_maps(a.top_test, test) if a.top_test else None
     s1_model = load_model(s1)[0]
     stage1_row = {"train": metrics(s1_model, train_eval), "test": metrics(s1_model, test)}
-    spec = recipe_runs("fused", seed=seed, budget1_s=None, budget2_s=a.budget2)[-1]
+    spec = recipe_runs("fused", seed=seed, budget1_s=None, budget2_s=a.budget2, radar_height=False)[-1]
     for v in a.variants.split(","):
-        run = replace(spec, name=f"fused_{v}")
+        run = replace(spec, name=f"fused_{v}", net={**spec.net, **({"radar_height": True} if v in TWO_CHANNEL else {})})
         train_run(run, with_variant(stage2, v, top_train), out)
         model = load_model(out / f"{run.name}.pt")[0]
         res = {"variant": v, "stage1": stage1_row,

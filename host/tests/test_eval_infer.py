@@ -11,7 +11,7 @@ import pytest
 
 from fusegrasp.eval import depth_metrics, depth_metrics_per_image
 from fusegrasp.infer import (ModelError, load_depth_model, prepare_inputs, radar_db_from_complex, radar_db_from_png,
-                             read_manifest)
+                             radar_height_input, read_manifest)
 
 MODELS = Path(__file__).resolve().parents[2] / "models" / "onnx"
 
@@ -68,6 +68,24 @@ def test_preprocess_radar_png_and_complex_agree():
     assert x["radar"].shape == x["radar_mask"].shape == (1, 120, 160)
     with pytest.raises(ValueError, match="rgb"):
         prepare_inputs(np.zeros((240, 320, 3)), np.zeros((240, 320)))
+
+
+def test_preprocess_radar_height_channel():
+    top = np.full((120, 160), np.nan)
+    top[40:60, 50:70] = 0.09
+    valid = np.ones((120, 160), bool)
+    valid[:, :55] = False
+    h = radar_height_input(top, valid)
+    assert h.dtype == np.float32 and np.isfinite(h).all()
+    assert h[50, 60] == pytest.approx(0.09, abs=1e-6) and h[0, 0] == 0 and h[50, 52] == 0    # none / invalid → 0
+    x = prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.full((120, 160), 0.5), valid, h)
+    assert x["radar_height"].shape == (1, 120, 160) and x["radar_height"][0, 50, 60] == pytest.approx(0.09)
+    assert not prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)))["radar_height"].any()
+    with pytest.raises(ValueError, match="radar_height: not finite"):
+        prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.zeros((120, 160)), None, top)
+    with pytest.raises(ValueError, match="radar_height"):
+        prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.zeros((120, 160)), None,
+                       np.zeros((60, 80)))
 
 
 @pytest.mark.skipif(not (MODELS / "fusegrasp.onnx").is_file(), reason="no committed model")

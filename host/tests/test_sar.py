@@ -223,6 +223,21 @@ def test_top_height_map_finds_the_weaker_return_above_the_table():
     assert np.isnan(top_height_map(cols, h, min_magnitude=0.2)[0, 0])      # the top is 0.1: below the floor
 
 
+def test_smooth_top_map_averages_dense_tops_and_drops_isolated_ones():
+    from fusegrasp.radar.imaging import smooth_top_map
+
+    t = np.full((30, 30), np.nan)
+    t[5:15, 5:15] = 0.10
+    t[5:15:2, 5:15:2] = np.nan                         # speckle: a quarter of the object's pixels miss
+    t[8, 8] = 0.14
+    t[25, 25] = 0.12                                   # an isolated sidelobe "top"
+    out = smooth_top_map(t, size=5, min_share=0.5)
+    assert np.isfinite(out[10, 10]) and abs(out[10, 10] - 0.10) < 0.005      # hole filled, near 10 cm
+    assert out[8, 8] < 0.12                                                # outlier pulled towards its neighbours
+    assert np.isnan(out[25, 25]) and np.isnan(out[0, 0])
+    assert np.isnan(smooth_top_map(np.full((9, 9), np.nan))).all()
+
+
 def test_padding_keeps_peaks_in_place_and_widens_the_field_of_view(data, img_rma):
     pad = (64, 96)
     img = rma(data, X, Y, FREQS, Z0, pad_to=pad)

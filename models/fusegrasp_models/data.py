@@ -3,7 +3,7 @@
 :func:`load_set` reads a TransCG-layout folder with ``fusegrasp_tools.dataset.scan_dataset`` /
 ``read_view`` (ours or a real TransCG download) at 320 × 240, turns every view into network inputs
 with ``fusegrasp.infer.prepare_inputs`` (radar with ``radar_db_from_complex`` and the view's stored
-full scale) and keeps them compactly in memory (:class:`DepthSet`: RGB uint8, depths uint16 mm).
+full scale; the height channel, where the set has ``radar_height1.npy``, with ``radar_height_input``) and keeps them compactly in memory (:class:`DepthSet`: RGB uint8, depths uint16 mm).
 :func:`synthetic_set` makes a small set of the same shapes for tests (planes with cylinders whose
 radar echo depends on their height), so tests run without a generated dataset.
 """
@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fusegrasp.infer.preprocess import IMAGE_SIZE, RADAR_SIZE, prepare_inputs, radar_db_from_complex
+from fusegrasp.infer.preprocess import IMAGE_SIZE, RADAR_SIZE, prepare_inputs, radar_db_from_complex, radar_height_input
 
 __all__ = ["DepthSet", "load_set", "synthetic_set", "batch_tensors"]
 
@@ -33,6 +33,8 @@ class DepthSet:
     radar : (N, 120, 160) float16 normalised radar magnitude (0…1); radar_mask (N, 120, 160) bool
     instance : (N, 240, 320) int8, object index (−1 = table) or None
     meta : list of per-sample dicts (``path``, ``lighting``, ``group``, ``objects``)
+    radar_height : (N, 120, 160) float16, the radar's top height above the table in metres (0 = no
+        top), or None where the set has no height channel (the networks then get zeros)
     """
     rgb: np.ndarray
     depth_mm: np.ndarray
@@ -42,6 +44,7 @@ class DepthSet:
     radar_mask: np.ndarray
     instance: np.ndarray | None = None
     meta: list = field(default_factory=list)
+    radar_height: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.rgb)
@@ -54,19 +57,21 @@ class DepthSet:
         idx = np.asarray(idx)
         return DepthSet(self.rgb[idx], self.depth_mm[idx], self.gt_mm[idx], self.mask[idx], self.radar[idx],
                         self.radar_mask[idx], None if self.instance is None else self.instance[idx],
-                        [self.meta[i] for i in idx])
+                        [self.meta[i] for i in idx], None if self.radar_height is None else self.radar_height[idx])
 
     def save(self, path) -> None:
         np.savez(path, rgb=self.rgb, depth_mm=self.depth_mm, gt_mm=self.gt_mm, mask=self.mask, radar=self.radar,
                  radar_mask=self.radar_mask, instance=self.instance if self.instance is not None else np.zeros(0),
-                 meta=np.array(json.dumps(self.meta)))
+                 meta=np.array(json.dumps(self.meta)),
+                 radar_height=self.radar_height if self.radar_height is not None else np.zeros(0))
 
     @classmethod
     def load(cls, path) -> "DepthSet":
         z = np.load(path)
         inst = z["instance"] if z["instance"].size else None
+        rh = z["radar_height"] if "radar_height" in z and z["radar_height"].size else None
         return cls(z["rgb"], z["depth_mm"], z["gt_mm"], z["mask"], z["radar"], z["radar_mask"], inst,
-                   json.loads(str(z["meta"])))
+                   json.loads(str(z["meta"])), rh)
 
 
 def _mm(a):
@@ -94,7 +99,12 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
         raise ValueError(f"{root}: {len(problems)} broken entries, first: {problems[0]}")
     if limit:
         views = views[:limit]
-    cf = root / "_cache" / f"depthset-{split}-{len(views)}.npz"
+    with_height = [(Path(v) / "radar_height1.npy").is_file() for v in views]
+    if any(with_height) and not all(with_height):
+        raise ValueError(f"{views[with_height.index(False)]}: no radar_height1.npy, while {sum(with_height)} of the "
+                         f"set's {len(views)} views have one (finish `fusegrasp dataset add-height {root}`)")
+    has_height = bool(views) and all(with_height)
+    cf = root / "_cache" / f"depthset-{split}-{len(views)}{'-h' if has_height else ''}.npz"
     if cache and cf.is_file():
         return DepthSet.load(cf)
     W, H = IMAGE_SIZE
@@ -102,7 +112,7 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
     n = len(views)
     ds = DepthSet(np.zeros((n, 3, H, W), np.uint8), np.zeros((n, H, W), np.uint16), np.zeros((n, H, W), np.uint16),
                   np.zeros((n, H, W), bool), np.zeros((n, rh, rw), np.float16), np.zeros((n, rh, rw), bool),
-                  np.full((n, H, W), -1, np.int8), [])
+                  np.full((n, H, W), -1, np.int8), [], np.zeros((n, rh, rw), np.float16) if has_height else None)
     for i, v in enumerate(views):
         s = read_view(v, intr, size=IMAGE_SIZE)
         lab = s.get("labels", {})
@@ -113,13 +123,16 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
                 raise ValueError(f"{v}: radar without labels1.json radar.full_scale")
             rv = s["radar_valid"]
             r01 = radar_db_from_complex(s["radar"], fs, rv)
-        x = prepare_inputs(s["rgb"], s["depth"], r01, rv)
+        h = radar_height_input(s["radar_height"], rv) if has_height else None
+        x = prepare_inputs(s["rgb"], s["depth"], r01, rv, h)
         ds.rgb[i] = s["rgb"].transpose(2, 0, 1)
         ds.depth_mm[i] = _mm(x["depth"][0])
         ds.gt_mm[i] = _mm(s["depth_gt"])
         ds.mask[i] = s["mask"]
         ds.radar[i] = x["radar"][0]
         ds.radar_mask[i] = x["radar_mask"][0] > 0
+        if has_height:
+            ds.radar_height[i] = x["radar_height"][0]
         if "instance" in s:
             ds.instance[i] = s["instance"]
         objs = [{"name": o.get("name"), "material": o.get("material"), "class": o.get("class"),
@@ -136,12 +149,13 @@ def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_s
     """A small stand-in set with the real shapes: a table plane at 0.6 m with 1–2 upright cylinders
     (2–15 cm tall), transparent in the mask; the raw depth reads through them (the table's depth) in
     random blobs; "dim" samples have darker, noisier RGB; the radar shows a blob at each cylinder
-    whose strength grows with its height, so radar carries information the camera lacks."""
+    whose strength grows with its height, so radar carries information the camera lacks, and its
+    height channel reads each cylinder's height (± 1 cm) over most of its footprint."""
     W, H = IMAGE_SIZE
     rw, rh = RADAR_SIZE
     ds = DepthSet(np.zeros((n, 3, H, W), np.uint8), np.zeros((n, H, W), np.uint16), np.zeros((n, H, W), np.uint16),
                   np.zeros((n, H, W), bool), np.zeros((n, rh, rw), np.float16), np.zeros((n, rh, rw), bool),
-                  np.full((n, H, W), -1, np.int8), [])
+                  np.full((n, H, W), -1, np.int8), [], np.zeros((n, rh, rw), np.float16) if radar else None)
     vv, uu = np.mgrid[0:H, 0:W]
     rv, ru = np.mgrid[0:rh, 0:rw]
     for i in range(n):
@@ -159,6 +173,9 @@ def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_s
             ds.instance[i][m] = k
             img[m] = img[m] * 0.8 + 40
             rad += (0.3 + 3 * h) * np.exp(-((ru - cu / 2) ** 2 + (rv - cv / 2) ** 2) / (2 * (r / 2) ** 2))
+            if radar:
+                top = ((ru - cu / 2) ** 2 + (rv - cv / 2) ** 2 < (r / 2) ** 2) & (rng.random((rh, rw)) < 0.8)
+                ds.radar_height[i][top] = np.clip(h + rng.normal(0, 0.01, top.sum()), 0, None)
             objs.append({"name": f"cyl{k}", "material": "glass" if rng.random() < 0.5 else "plastic", "class": "glass",
                          "transparent": True, "height_m": h, "mask_id": k + 1})
         raw = gt + rng.normal(0, 0.002, gt.shape)
@@ -186,5 +203,7 @@ def batch_tensors(ds: DepthSet, idx) -> tuple[dict, torch.Tensor, torch.Tensor]:
          "depth": torch.from_numpy(ds.depth_mm[idx].astype(np.float32)[:, None] / 1000.0),
          "radar": torch.from_numpy(ds.radar[idx].astype(np.float32)[:, None]),
          "radar_mask": torch.from_numpy(ds.radar_mask[idx].astype(np.float32)[:, None])}
+    x["radar_height"] = torch.zeros_like(x["radar"]) if ds.radar_height is None else \
+        torch.from_numpy(ds.radar_height[idx].astype(np.float32)[:, None])
     gt = torch.from_numpy(ds.gt_mm[idx].astype(np.float32)[:, None] / 1000.0)
     return x, gt, torch.from_numpy(ds.mask[idx][:, None])

@@ -23,24 +23,28 @@ INPUT_DOCS = {
     "depth": {"units": "m", "normalisation": "raw sensor depth in metres, 0 = no return"},
     "radar": {"units": "normalised dB", "normalisation": "20·log10(|r|/full_scale), −60…0 dB → 0…1, 0 where invalid"},
     "radar_mask": {"units": "1", "normalisation": "1 = inside the radar field, 0 = outside"},
+    "radar_height": {"units": "m", "normalisation": "radar top height above the table (radar_height_input: "
+                     "top_height_map, 7 × 7 smoothed), 0 = no top or invalid; the graph divides by "
+                     "radar_height_scale_m and clips to 0…1"},
 }
 
 
 class InferenceGraph(torch.nn.Module):
-    """(rgb, depth, radar, radar_mask) → depth (N, 1, 240, 320), eval mode, latent mean."""
+    """(rgb, depth, radar, radar_mask, radar_height) → depth (N, 1, 240, 320), eval mode, latent mean."""
 
     def __init__(self, model: torch.nn.Module):
         super().__init__()
         self.model = model.eval()
 
-    def forward(self, rgb, depth, radar, radar_mask):
-        return self.model(rgb, depth, radar, radar_mask, sample=False)["depth"]
+    def forward(self, rgb, depth, radar, radar_mask, radar_height):
+        return self.model(rgb, depth, radar, radar_mask, radar_height, sample=False)["depth"]
 
 
 def _example(batch=1, seed=0):
     g = torch.Generator().manual_seed(seed)
     return (torch.rand(batch, 3, 240, 320, generator=g), 0.3 + 0.3 * torch.rand(batch, 1, 240, 320, generator=g),
-            torch.rand(batch, 1, 120, 160, generator=g), torch.ones(batch, 1, 120, 160))
+            torch.rand(batch, 1, 120, 160, generator=g), torch.ones(batch, 1, 120, 160),
+            0.16 * torch.rand(batch, 1, 120, 160, generator=g))
 
 
 def export_onnx(model: torch.nn.Module, path, *, name: str, card: dict | None = None, opset: int = 17) -> dict:

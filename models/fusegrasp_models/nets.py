@@ -3,7 +3,8 @@ baselines of issue 7 (direct fusion, a DFNet-style U-Net).
 
 Every network takes the host's inputs (``fusegrasp.infer.preprocess``), all float32:
 ``rgb`` (B, 3, 240, 320) in [0, 1], ``depth`` (B, 1, 240, 320) metres (0 = none), ``radar``
-(B, 1, 120, 160) in [0, 1], ``radar_mask`` (B, 1, 120, 160) in {0, 1}; and returns a dict with
+(B, 1, 120, 160) in [0, 1], ``radar_mask`` (B, 1, 120, 160) in {0, 1}, ``radar_height`` (B, 1, 120, 160)
+metres above the table of the radar's top echo (0 = none; used where ``NetConfig.radar_height``); and returns a dict with
 ``depth`` (B, 1, 240, 320) in metres and, for the CVAE, ``mu`` / ``logvar`` (B, 128, 15, 20).
 
 Depth normalisation inside the graph: the raw depth enters as ``(d − centre) / scale`` where it is
@@ -34,6 +35,8 @@ class NetConfig:
     latent : latent channels (Table I: 128)
     fusion_input : ``"camera+radar"`` (the fusion layer sees the latent mean, log-variance and radar
         features) or ``"radar"`` (radar features only: the correction cannot refit camera errors)
+    radar_height : the radar encoders also see the radar's top-height channel (÷ ``radar_height_scale_m``,
+        clipped to 0…1): the magnitude says where objects stand, this channel how tall they are
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -43,6 +46,8 @@ class NetConfig:
     use_depth: bool = True
     latent: int = 128
     fusion_input: str = "camera+radar"
+    radar_height: bool = False
+    radar_height_scale_m: float = 0.16
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -74,6 +79,20 @@ def camera_channels(cfg: NetConfig, rgb, depth) -> torch.Tensor:
 
 def n_camera_channels(cfg: NetConfig) -> int:
     return 3 * cfg.use_rgb + 2 * cfg.use_depth
+
+
+def radar_channels(cfg: NetConfig, radar, radar_mask, radar_height=None) -> torch.Tensor:
+    """Radar encoder input: magnitude, (if ``cfg.radar_height``) normalised top height, validity."""
+    parts = [radar * radar_mask]
+    if cfg.radar_height:
+        if radar_height is None:
+            raise ValueError("this network takes a radar_height input (NetConfig.radar_height)")
+        parts.append((radar_height / cfg.radar_height_scale_m).clamp(0, 1) * radar_mask)
+    return torch.cat(parts + [radar_mask], 1)
+
+
+def n_radar_channels(cfg: NetConfig) -> int:
+    return 2 + cfg.radar_height
 
 
 def depth_head(x, cfg: NetConfig):
@@ -116,23 +135,26 @@ class CameraCVAE(nn.Module):
         eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
         return mu + torch.exp(0.5 * logvar.clamp(-20, 10)) * eps
 
-    def forward(self, rgb, depth, radar=None, radar_mask=None, generator=None, sample: bool | None = None):
+    def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, generator=None,
+                sample: bool | None = None):
         mu, logvar = self.encode(rgb, depth)
         z = self.sample(mu, logvar, generator, self.training if sample is None else sample)
         return {"depth": self.decode(z), "mu": mu, "logvar": logvar}
 
 
 class RadarEncoder(nn.Module):
-    """Radar encoder E_r: fewer blocks than E_c; radar image and validity (2 × 120 × 160) down-sampled
-    ÷8 to the latent's 15 × 20 (16-32-64 at stride 2), then a 1 × 1 projection to ``latent`` channels."""
+    """Radar encoder E_r: fewer blocks than E_c; the radar channels (:func:`radar_channels`, 120 × 160)
+    down-sampled ÷8 to the latent's 15 × 20 (16-32-64 at stride 2), then a 1 × 1 projection to
+    ``latent`` channels."""
 
-    def __init__(self, latent: int = 128):
+    def __init__(self, cfg: NetConfig):
         super().__init__()
-        self.net = nn.Sequential(conv_block(2, 16, 2), conv_block(16, 32, 2), conv_block(32, 64, 2),
-                                 nn.Conv2d(64, latent, 1))
+        self.cfg = cfg
+        self.net = nn.Sequential(conv_block(n_radar_channels(cfg), 16, 2), conv_block(16, 32, 2),
+                                 conv_block(32, 64, 2), nn.Conv2d(64, cfg.latent, 1))
 
-    def forward(self, radar, radar_mask):
-        return self.net(torch.cat([radar * radar_mask, radar_mask], 1))
+    def forward(self, radar, radar_mask, radar_height=None):
+        return self.net(radar_channels(self.cfg, radar, radar_mask, radar_height))
 
 
 class FuseGraspNet(nn.Module):
@@ -148,7 +170,7 @@ class FuseGraspNet(nn.Module):
         self.cvae = cvae or CameraCVAE(cfg)
         self.cfg = self.cvae.cfg
         L = self.cfg.latent
-        self.radar_encoder = RadarEncoder(L)
+        self.radar_encoder = RadarEncoder(self.cfg)
         if self.cfg.fusion_input not in ("camera+radar", "radar"):
             raise ValueError(f"fusion_input {self.cfg.fusion_input!r}: 'camera+radar' or 'radar'")
         cin = 3 * L if self.cfg.fusion_input == "camera+radar" else L
@@ -164,9 +186,9 @@ class FuseGraspNet(nn.Module):
         """The stage-2 parameters: radar encoder and fusion layer."""
         return list(self.radar_encoder.parameters()) + list(self.fusion.parameters())
 
-    def forward(self, rgb, depth, radar, radar_mask, generator=None, sample: bool | None = None):
+    def forward(self, rgb, depth, radar, radar_mask, radar_height=None, generator=None, sample: bool | None = None):
         mu0, lv0 = self.cvae.encode(rgb, depth)
-        r = self.radar_encoder(radar, radar_mask)
+        r = self.radar_encoder(radar, radar_mask, radar_height)
         f_in = torch.cat([mu0, lv0, r], 1) if self.cfg.fusion_input == "camera+radar" else r
         d_mu, d_lv = self.fusion(f_in).chunk(2, 1)
         mu, logvar = mu0 + d_mu, lv0 + d_lv
@@ -183,14 +205,14 @@ class DirectFusionNet(nn.Module):
         super().__init__()
         self.cfg = cfg or NetConfig()
         c = self.cfg
-        self.encoder = nn.Sequential(conv_block(n_camera_channels(c) + 2, 8, 1), conv_block(8, 16, 2),
+        self.encoder = nn.Sequential(conv_block(n_camera_channels(c) + n_radar_channels(c), 8, 1), conv_block(8, 16, 2),
                                      conv_block(16, 32, 2), conv_block(32, 64, 2), conv_block(64, c.latent, 2))
         self.decoder = nn.Sequential(deconv_block(c.latent, 64), deconv_block(64, 32), deconv_block(32, 16),
                                      deconv_block(16, 4), nn.Conv2d(4, 1, 3, 1, 1))
 
-    def forward(self, rgb, depth, radar, radar_mask, generator=None, sample=None):
+    def forward(self, rgb, depth, radar, radar_mask, radar_height=None, generator=None, sample=None):
         H, W = rgb.shape[-2:]
-        rad = F.interpolate(torch.cat([radar * radar_mask, radar_mask], 1), size=(H, W), mode="nearest")
+        rad = F.interpolate(radar_channels(self.cfg, radar, radar_mask, radar_height), size=(H, W), mode="nearest")
         x = torch.cat([camera_channels(self.cfg, rgb, depth), rad], 1)
         return {"depth": depth_head(self.decoder(self.encoder(x)), self.cfg)}
 
@@ -213,7 +235,7 @@ class UNetDFNet(nn.Module):
         self.u0, self.d0 = deconv_block(2 * w, w), conv_block(2 * w, w, 1)
         self.head = nn.Conv2d(w, 1, 3, 1, 1)
 
-    def forward(self, rgb, depth, radar=None, radar_mask=None, generator=None, sample=None):
+    def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, generator=None, sample=None):
         x0 = self.e0(camera_channels(self.cfg, rgb, depth))
         x1 = self.e1(x0)
         x2 = self.e2(x1)

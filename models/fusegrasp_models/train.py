@@ -282,8 +282,10 @@ CAMERA_ONLY = ("camera", "wo_radar", "unet")
 
 def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: float | None, batch1: int = 8,
                 batch2: int = 8, epochs1: int = 100, epochs2: int = 500, loss: dict | None = None,
-                kl_warmup_steps: int = 300, augment: bool = True) -> list[RunSpec]:
-    """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`)."""
+                kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True) -> list[RunSpec]:
+    """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
+    ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
+    channel (``NetConfig.radar_height``)."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
     budgets = {"B1": budget1_s, "B2": budget2_s,
@@ -293,7 +295,9 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
         s1 = data == "stage1"
         ep = epochs1 if s1 else (epochs2 if b != "B12" else epochs1 + epochs2)
         out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init, budget_s=budgets[b], epochs=ep,
-                           batch=batch1 if s1 else batch2, seed=seed, net=dict(net), loss=dict(loss or {}),
+                           batch=batch1 if s1 else batch2, seed=seed,
+                           net={**net, **({"radar_height": True} if radar_height and kind in ("fused", "direct") else {})},
+                           loss=dict(loss or {}),
                            kl_warmup_steps=kl_warmup_steps, augment=augment))
     return out
 
@@ -316,6 +320,8 @@ def main(argv=None) -> int:
     ap.add_argument("--depth-sigma", type=float, default=LossConfig.depth_sigma_m,
                     help="depth noise σ (m) of the L_d likelihood (the KL/depth balance)")
     ap.add_argument("--no-augment", action="store_true", help="no random flips of the training samples")
+    ap.add_argument("--no-radar-height", action="store_true",
+                    help="radar networks see the magnitude only (the models before the height channel)")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
@@ -326,7 +332,8 @@ def main(argv=None) -> int:
     kw = dict(budget1_s=a.budget1, budget2_s=a.budget2, batch1=a.batch1, batch2=a.batch2)
     if a.paper_schedule:
         kw = dict(budget1_s=None, budget2_s=None, batch1=32, batch2=16)
-    kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment)
+    kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment,
+              radar_height=not a.no_radar_height)
     done = set()
     for m in models:
         for spec in recipe_runs(m, seed=a.seed, **kw):

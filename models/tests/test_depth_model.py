@@ -4,6 +4,7 @@ export, onnxruntime parity through the host loader, radar changes the output).""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from dataclasses import replace
 
 import numpy as np
@@ -175,7 +176,7 @@ def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
         assert torch.equal(v, s2["model"]["cvae." + k]), k
     model, _ = load_model(tmp_path / "fused.pt")
     man = export_onnx(model, tmp_path / "fused.onnx", name="smoke")
-    assert [i["name"] for i in man["inputs"]] == ["rgb", "depth", "radar", "radar_mask"]
+    assert [i["name"] for i in man["inputs"]] == ["rgb", "depth", "radar", "radar_mask", "radar_height"]
     err = parity(model, tmp_path / "fused.onnx")
     print(f"onnxruntime parity: max |torch - ort| = {err:.2e} m")
     assert err < 1e-4
@@ -188,6 +189,10 @@ def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
     change = float(np.abs(a - b).max())
     print(f"radar reversed: max depth change {change:.2e} m")
     assert change > max(1e-6, 20 * err)                              # radar changes the depth
+    c = dm.predict_inputs(dict(xn, radar_height=np.zeros_like(xn["radar_height"])))
+    assert float(np.abs(a - c).max()) > max(1e-6, 20 * err)          # and so does its height channel
+    with pytest.raises(ValueError, match="radar_height"):
+        dm.predict(xn["rgb"], xn["depth"], xn["radar"], xn["radar_mask"])
     assert json.loads((tmp_path / "fused.json").read_text())["sha256"] == man["sha256"]
 
 
@@ -221,3 +226,17 @@ def test_evaluation_tables_and_figure(tmp_path, tiny):
     assert latent_use_m(build_model("unet"), tiny) is None
     figure(tiny, {"x": gt}, tmp_path / "f.png")
     assert (tmp_path / "f.png").stat().st_size > 1000
+
+
+def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
+    import shutil
+
+    from fusegrasp_models.data import load_set
+    from fusegrasp_tools.dataset.io import write_radar_height
+
+    root = tmp_path / "tcg"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "tools" / "tests" / "fixtures" / "transcg_tiny", root)
+    assert load_set(root, "train", cache=False).radar_height is None
+    write_radar_height(root / "scene1" / "0", np.full((120, 160), 0.05, np.float32))
+    with pytest.raises(ValueError, match="scene1/1: no radar_height1.npy"):
+        load_set(root, "train", cache=False)

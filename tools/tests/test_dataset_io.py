@@ -59,6 +59,32 @@ def test_broken_folders_are_reported_with_their_path(tmp_path):
         read_view(root / "scene1" / "1", intr)
 
 
+def test_radar_height_channel_round_trip_and_bad_files(tmp_path):
+    from fusegrasp_tools.dataset.io import write_radar_height
+
+    root = _copy_fixture(tmp_path)
+    v = root / "scene1" / "0"
+    h = np.full((120, 160), np.nan, np.float32)
+    h[10:20, 30:40] = 0.07
+    write_radar_height(v, h)
+    assert not list(v.glob("*.tmp.npy"))
+    _, intr, _ = scan_dataset(root, "train")
+    got = read_view(v, intr)["radar_height"]
+    assert got.dtype == np.float32 and np.array_equal(np.isnan(got), np.isnan(h)) and np.nanmax(got) == np.float32(0.07)
+    np.save(v / "radar_height1.npy", np.zeros((120, 160), complex))
+    with pytest.raises(DatasetError, match="radar_height1.npy: expected a float 2-D"):
+        read_view(v, intr)
+    (v / "radar_height1.npy").write_bytes(b"junk")
+    with pytest.raises(DatasetError, match="radar_height1.npy: unreadable"):
+        read_view(v, intr)
+    with pytest.raises(ValueError, match="2-D"):
+        write_radar_height(v, np.zeros(5))
+    from fusegrasp_tools.dataset.generate import add_height_channel
+
+    with pytest.raises(ValueError, match="not a generated set with radar"):
+        add_height_channel(root, progress=False)
+
+
 def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
     plan = scene_plan(SETS["stage2"])
     lights = [p[1][0] for p in plan]

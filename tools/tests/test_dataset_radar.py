@@ -138,3 +138,29 @@ def test_fast_path_models_the_table_under_and_beside_an_object(small, tmp_path):
     print(f"\ncan on the table: fast path magnitude error {100 * em:.0f} % (complex {100 * ec:.0f} %), "
           f"without the table terms {100 * em0:.0f} %")
     assert em < 0.45 and em0 > em + 0.1, (em, em0)   # measured: 35 % against 54 %
+
+
+def test_height_channel_reads_a_top_where_the_camera_sees_it(small):
+    """zstack.camera_top_map: planes resampled through their own homographies, then the strongest
+    return above the table per camera pixel (here a top at 9 cm, weaker than the table's return)."""
+    from fusegrasp_tools.radar_image.zstack import camera_top_map
+
+    _, bank = small
+    iy, ix, h_top = 250, 310, 0.09
+    yy, xx = np.mgrid[0:len(bank.y_m), 0:len(bank.x_m)]
+    blob = np.exp(-((yy - iy) ** 2 + (xx - ix) ** 2) / (2 * 10.0 ** 2))
+    intr = D435_COLOR_640.scaled(160, 120)
+    pose = capture_pose(rng=np.random.default_rng(3), xy_jitter_m=0.02, tilt_jitter_rad=0.03)
+    hs = [0.03, 0.06, 0.09, 0.12, 0.15]
+    # the table's return falls with height; the top's peaks at 9 cm, 12 dB below the table plane
+    planes = [((np.exp(-(z / 0.03) ** 2) + 0.25 * np.exp(-((z - h_top) / 0.025) ** 2)) * blob + 1e-3,
+               bank.x_m, bank.y_m, z) for z in hs]
+    table, _ = to_camera_view((1.0 + 0.25 * np.exp(-(h_top / 0.025) ** 2)) * blob + 1e-3 + 0j, bank.x_m, bank.y_m,
+                              intr, pose)
+    top = camera_top_map(table, planes, intr, pose, noise_std=1e-3)
+    (u, v), _ = project(np.array([bank.x_m[ix], bank.y_m[iy], h_top]), intr, pose)
+    r, c = int(round(v)), int(round(u))
+    assert abs(top[r, c] - h_top) < 0.01
+    assert np.isnan(top[5, 5])                       # far from the blob: nothing over the noise floor
+    with pytest.raises(ValueError, match="ascend"):
+        camera_top_map(table, planes[::-1], intr, pose, noise_std=1e-3)

@@ -11,6 +11,9 @@ rgb        (3, 240, 320)    sRGB / 255, in [0, 1]
 depth      (1, 240, 320)    raw sensor depth in metres, 0 = no return (non-finite → 0)
 radar      (1, 120, 160)    radar magnitude, 20 log10(|r| / full scale) mapped −60…0 dB → 0…1
 radar_mask (1, 120, 160)    radar validity, 1 = inside the radar's field, else 0 (radar = 0 there)
+radar_      (1, 120, 160)   the radar's top height above the table in metres (0 = no top or
+height                      invalid), from ``fusegrasp.radar.imaging.top_height_map`` through
+                            :func:`radar_height_input`
 ========== ================ ============================================================
 
 The radar's fixed full scale is the dataset's (a 0.01 m² reflector on the table at the aperture
@@ -22,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["IMAGE_SIZE", "RADAR_SIZE", "RADAR_DB_RANGE", "radar_db_from_complex", "radar_db_from_png",
-           "prepare_inputs", "stack_inputs"]
+           "radar_height_input", "prepare_inputs", "stack_inputs"]
 
 #: (width, height) of the camera inputs and of the predicted depth
 IMAGE_SIZE = (320, 240)
@@ -69,12 +72,27 @@ def radar_db_from_png(png: np.ndarray, valid: np.ndarray | None = None) -> np.nd
     return out
 
 
+def radar_height_input(top_m: np.ndarray, valid: np.ndarray | None = None, *, smooth: bool = True) -> np.ndarray:
+    """The network's height channel from a top-height map in the radar's camera view (m, NaN = no
+    top): ``smooth_top_map`` (7 × 7 local mean where half the window has a top; ``smooth``), then
+    0 where there is no top or the radar is invalid, negative heights clipped to 0."""
+    from ..radar.imaging import smooth_top_map
+
+    t = np.asarray(top_m, np.float64)
+    if smooth:
+        t = smooth_top_map(t)
+    out = np.clip(np.nan_to_num(t, nan=0.0), 0, None).astype(np.float32)
+    if valid is not None:
+        out = np.where(np.asarray(valid, bool), out, np.float32(0))
+    return out
+
+
 def _check_shape(a, shape, name):
     if a.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
 
 
-def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None) -> dict:
+def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=None) -> dict:
     """One sample's network inputs (see the module docstring for shapes and units).
 
     Parameters
@@ -86,11 +104,13 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None) -> dict:
         mask 0), as for the stage-1 RGB-D set.
     radar_valid : (120, 160) bool, optional
         Radar validity; default: valid wherever ``radar01`` is given.
+    radar_height_m : (120, 160) float, optional
+        Output of :func:`radar_height_input` (m above the table, 0 = none); None = zeros.
 
     Returns
     -------
-    dict of float32 arrays ``rgb`` (3, 240, 320), ``depth`` (1, 240, 320), ``radar`` (1, 120, 160),
-    ``radar_mask`` (1, 120, 160).
+    dict of float32 arrays ``rgb`` (3, 240, 320), ``depth`` (1, 240, 320), ``radar``, ``radar_mask``,
+    ``radar_height`` (each 1, 120, 160).
     """
     W, H = IMAGE_SIZE
     rw, rh = RADAR_SIZE
@@ -110,8 +130,16 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None) -> dict:
         m = np.ones((rh, rw), np.float32) if radar_valid is None else np.asarray(radar_valid, bool).astype(np.float32)
         _check_shape(m, (rh, rw), "radar_mask")
         r = np.clip(np.where(m > 0, r, 0), 0, 1).astype(np.float32)
+    if radar_height_m is None:
+        h = np.zeros((rh, rw), np.float32)
+    else:
+        h = np.asarray(radar_height_m, np.float32)
+        _check_shape(h, (rh, rw), "radar_height")
+        if not np.all(np.isfinite(h)):
+            raise ValueError("radar_height: not finite (pass the map through radar_height_input)")
+        h = np.where(m > 0, np.clip(h, 0, None), 0).astype(np.float32)
     return {"rgb": np.ascontiguousarray(rgb.transpose(2, 0, 1), np.float32) / np.float32(255),
-            "depth": d[None], "radar": r[None], "radar_mask": m[None]}
+            "depth": d[None], "radar": r[None], "radar_mask": m[None], "radar_height": h[None]}
 
 
 def stack_inputs(samples: list[dict]) -> dict:

@@ -29,7 +29,7 @@ from ..rgbd.render import expose, render_view
 from ..scenes import LIGHTING, TRAIN_BACKGROUNDS, TEST_BACKGROUNDS, random_scene, background_texture
 from .io import write_scene_metadata, write_top_metadata, write_view
 
-__all__ = ["SetSpec", "SETS", "scene_plan", "generate", "grasp_rectangles", "parse_shard"]
+__all__ = ["SetSpec", "SETS", "scene_plan", "generate", "add_height_channel", "grasp_rectangles", "parse_shard"]
 
 SET_SEEDS = {"stage1": 1001, "stage2": 2002, "test": 3003}
 
@@ -124,10 +124,11 @@ def grasp_rectangles(placed, intr, pose, n_angles: int = 4, jaw_m: float = 0.02,
 
 
 class _Radar:
-    """Radar image source of one generation run: the fast path (PSF bank cached under the output) or
-    the full path (empty-table background scanned once per run)."""
+    """Radar image source of one generation run: the fast path (PSF banks cached under the output) or
+    the full path (empty-table background scanned once per run); with ``height`` also the z-stack
+    planes of the height channel (``radar_image.zstack``)."""
 
-    def __init__(self, mode, out: Path, workers: int, heights_step_m: float = 0.005):
+    def __init__(self, mode, out: Path, workers: int, heights_step_m: float = 0.005, height: bool = True):
         from fusegrasp.config import default_config
 
         self.mode, self.cfg, self.workers = mode, default_config(), workers
@@ -146,6 +147,12 @@ class _Radar:
             tmp.replace(bf)
         # full scale of the radar PNG: a 0.01 m² reflector on the table at the aperture centre is −6 dB
         self.full_scale = float(np.abs(self.bank.centre_psf(0)).max() * np.sqrt(1e-2 / (4 * np.pi)) * 2)
+        self.banks = None
+        if height and mode == "fast":
+            from ..radar_image.zstack import focus_banks
+
+            self.banks = focus_banks(self.cfg, cache, workers=workers, progress=print)
+        self.height = height
         self.bg = None
         if mode == "full":
             from ..radar_image.full import image_scan
@@ -156,16 +163,37 @@ class _Radar:
                 _, p = image_scan(self.cfg, Scene(), np.random.default_rng(8), workdir=cache, name="background",
                                   workers=workers)
 
-    def image(self, scene, rng):
+    def image(self, scene, rng, height_rng):
+        """(table-plane image, x_m, y_m, height-channel planes or None): the planes are a list of
+        (image, x_m, y_m, height m) above the table, drawn with their own ``height_rng`` so that adding
+        the channel to an existing set (``add_height_channel``) reproduces what ``generate`` writes."""
         if self.mode == "fast":
             from ..radar_image.fast import fast_radar_image, reflectivity_points
-
             pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), self.cfg)
-            return fast_radar_image(pos, amp, self.bank, rng, lobes=lobes), self.bank.x_m, self.bank.y_m
-        from ..radar_image.full import full_radar_image
+            img = fast_radar_image(pos, amp, self.bank, rng, lobes=lobes)
+            planes = fast_stack_of(self, scene, height_rng) if self.height else None
+            return img, self.bank.x_m, self.bank.y_m, planes
+        from ..radar_image.full import image_scan
+        from ..radar_image.zstack import HEIGHT_PLANES_M
 
-        img = full_radar_image(scene, self.cfg, rng, background_path=self.bg, workers=self.workers)
-        return img.image, img.x_m, img.y_m
+        hs = (0.0,) + HEIGHT_PLANES_M if self.height else None
+        img, _ = image_scan(self.cfg, scene.to_radar_scene(table=True), rng, background_path=self.bg,
+                            workers=self.workers, heights_m=hs)
+        if not self.height:
+            return img.image, img.x_m, img.y_m, None
+        return img.stack[0], img.x_m, img.y_m, [(p, img.x_m, img.y_m, h) for p, h in zip(img.stack[1:], hs[1:])]
+
+    def height_view(self, planes, table_view, pose) -> np.ndarray:
+        """The height channel (m above the table, NaN = no top) in the radar's camera view."""
+        from ..radar_image.zstack import camera_top_map
+
+        return camera_top_map(table_view, planes, D435_COLOR_640.scaled(*RADAR_VIEW_SIZE), pose,
+                              noise_std=self.bank.noise_std)
+
+
+def height_rng(set_seed: int, sid: int) -> np.random.Generator:
+    """The height channel's own noise stream of scene ``sid`` (independent of the scene's draws)."""
+    return np.random.default_rng(np.random.SeedSequence([set_seed, sid, 1]))
 
 
 def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
@@ -197,10 +225,13 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
                   "intrinsics": intr.matrix.tolist(), "exposure": exp_info, "objects": objs, "artifacts": st}
         kw = {}
         if radar is not None:
-            img, xm, ym = radar.image(scene, rng) if v == 0 else (img, xm, ym)
+            if v == 0:
+                img, xm, ym, planes = radar.image(scene, rng, height_rng(set_seed, sid))
             rintr = D435_COLOR_640.scaled(*RADAR_VIEW_SIZE)
             rv, valid = to_camera_view(img, xm, ym, rintr, pose)
             kw = dict(radar=rv, radar_png=radar_png(rv, radar.full_scale), radar_valid=valid)
+            if planes is not None:
+                kw["radar_height"] = radar.height_view(planes, rv, pose)
             labels["radar"] = {"path": radar.mode, "full_scale": radar.full_scale, "intrinsics": rintr.matrix.tolist(),
                                "valid_share": float(valid.mean())}
         write_view(sdir / str(v), rgb=rgb, depth_m=raw, depth_gt_m=view.depth_gt_m, transparent_mask=view.transparent,
@@ -280,3 +311,58 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
              "generation_seconds_summed": secs, "shards_present": shards, "radar": spec.radar}
     return write_top_metadata(out, scenes_by_split={spec.split: list(scenes)}, views_per_scene=scenes,
                               intrinsics=D435_COLOR_640.scaled(*spec.size), extra=extra)
+
+
+def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 2, force: bool = False,
+                       progress: bool = True) -> dict:
+    """Write the radar height channel (``radar_height1.npy``) into the views of an existing
+    fast-path set, as ``generate`` now writes it for new sets (same focus banks, same per-scene noise
+    stream, so the result is the same). Views that have the file already are skipped (resume) unless
+    ``force``. Returns counts (``written``, ``skipped``)."""
+    from tqdm import tqdm
+
+    from ..rgbd.camera import CameraPose
+    from ..scenes import TabletopScene
+    from .io import scan_dataset, write_radar_height
+
+    root = Path(root)
+    meta = json.loads((root / "metadata.json").read_text())
+    fg = meta.get("fusegrasp", {})
+    set_name = fg.get("set")
+    if set_name not in SET_SEEDS or not fg.get("radar"):
+        raise ValueError(f"{root}: not a generated set with radar (metadata set {set_name!r}, radar {fg.get('radar')!r})")
+    split = SETS[set_name].split
+    views, _, problems = scan_dataset(root, split)
+    if problems:
+        raise ValueError(f"{root}: {problems[0]}")
+    i, n = shard
+    rad = None
+    counts = {"written": 0, "skipped": 0}
+    planes_of: dict = {}
+    for v in tqdm(views, desc=f"height channel {root.name} {i}/{n}", unit="view", disable=not progress):
+        v = Path(v)
+        sid = int(v.parent.name.removeprefix("scene"))
+        if (sid - 1) % n != i:
+            continue
+        if (v / "radar_height1.npy").is_file() and not force:
+            counts["skipped"] += 1
+            continue
+        lab = json.loads((v / "labels1.json").read_text())
+        if lab.get("radar", {}).get("path") != "fast":
+            raise ValueError(f"{v}: radar from the {lab.get('radar', {}).get('path')!r} path; only fast-path sets "
+                             "can take the channel afterwards (regenerate a full-path set)")
+        if rad is None:
+            rad = _Radar("fast", root, workers)
+        if sid not in planes_of:       # the views of one scene share its scan
+            scene = TabletopScene.from_dict(lab["scene"])
+            planes_of = {sid: fast_stack_of(rad, scene, height_rng(SET_SEEDS[set_name], sid))}
+        pose = CameraPose(np.array(lab["camera_pose"]["R_wc"]), np.array(lab["camera_pose"]["position_m"]))
+        write_radar_height(v, rad.height_view(planes_of[sid], np.load(v / "radar1.npy"), pose))
+        counts["written"] += 1
+    return counts
+
+
+def fast_stack_of(rad: _Radar, scene, rng):
+    from ..radar_image.zstack import fast_stack
+
+    return fast_stack(scene, rad.cfg, rad.banks, rng)

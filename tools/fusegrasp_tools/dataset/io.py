@@ -7,7 +7,8 @@ Layout (real TransCG: ``metadata.json`` with ``total_scenes``, ``perspective_num
 mm), ``depth1-gt.png`` (uint16 mm), ``depth1-gt-mask.png`` (uint8, non-zero = transparent)).
 Our extension per view: ``instance1.png`` (uint8, object index + 1), ``radar1.npy`` (complex64
 120 × 160 in the camera's view), ``radar1.png`` (uint16, dB, fixed full scale), ``radar1-mask.png``
-(uint8 0/255 validity), ``labels1.json`` (objects: material, class, height, mask id, grasps; camera
+(uint8 0/255 validity), ``radar_height1.npy`` (float32 120 × 160, the radar's top height above
+the table in metres, NaN = no top; ``radar_image.zstack``), ``labels1.json`` (objects: material, class, height, mask id, grasps; camera
 pose; lighting; exposure). Extra top-level keys live under ``"fusegrasp"``.
 """
 from __future__ import annotations
@@ -20,7 +21,7 @@ from PIL import Image
 
 from ..rgbd.camera import Intrinsics
 
-__all__ = ["DatasetError", "write_view", "write_scene_metadata", "write_top_metadata", "read_view", "scan_dataset",
+__all__ = ["DatasetError", "write_view", "write_radar_height", "write_scene_metadata", "write_top_metadata", "read_view", "scan_dataset",
            "load_sample", "crop_to_aspect", "REQUIRED_FILES"]
 
 REQUIRED_FILES = ("rgb1.png", "depth1.png", "depth1-gt.png", "depth1-gt-mask.png")
@@ -36,7 +37,7 @@ def _png(path: Path, arr: np.ndarray):
 
 
 def write_view(view_dir, *, rgb, depth_m, depth_gt_m, transparent_mask, instance=None, radar=None,
-               radar_png=None, radar_valid=None, labels=None):
+               radar_png=None, radar_valid=None, radar_height=None, labels=None):
     """Write one view (perspective) folder; depths in metres are stored as uint16 millimetres."""
     d = Path(view_dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -52,8 +53,21 @@ def write_view(view_dir, *, rgb, depth_m, depth_gt_m, transparent_mask, instance
         _png(d / "radar1.png", np.asarray(radar_png, np.uint16))
     if radar_valid is not None:
         _png(d / "radar1-mask.png", np.asarray(radar_valid).astype(np.uint8) * 255)
+    if radar_height is not None:
+        write_radar_height(d, radar_height)
     if labels is not None:
         (d / "labels1.json").write_text(json.dumps(labels, indent=1))
+
+
+def write_radar_height(view_dir, height_m) -> None:
+    """``radar_height1.npy`` of one view, written whole or not at all (temporary file, then rename)."""
+    h = np.asarray(height_m, np.float32)
+    if h.ndim != 2:
+        raise ValueError(f"radar height channel must be 2-D, got {h.shape}")
+    path = Path(view_dir) / "radar_height1.npy"
+    tmp = path.with_name("radar_height1.tmp.npy")
+    np.save(tmp, h)
+    tmp.replace(path)
 
 
 def write_scene_metadata(scene_dir, *, split, views, scene_type=1, extra=None):
@@ -117,7 +131,8 @@ def read_view(view_dir, intrinsics: Intrinsics | None = None, *, size: tuple[int
     -------
     dict: ``rgb`` (H, W, 3) uint8, ``depth``/``depth_gt`` (H, W) float32 m (0 = none), ``mask`` (H, W)
     bool (transparent), ``intrinsics`` (Intrinsics of the returned images, or None), and when present
-    ``instance``, ``radar`` (complex64, 120 × 160), ``radar_valid``, ``labels``.
+    ``instance``, ``radar`` (complex64, 120 × 160), ``radar_valid``, ``radar_height`` (float32, m, NaN =
+    none), ``labels``.
 
     Raises
     ------
@@ -160,6 +175,15 @@ def read_view(view_dir, intrinsics: Intrinsics | None = None, *, size: tuple[int
             raise DatasetError(f"{d / 'radar1.npy'}: expected a complex 2-D array, found {r.dtype} {r.shape}")
         res["radar"] = r
         res["radar_valid"] = _open(d / "radar1-mask.png", ("L",), "radar validity") > 0
+    if (d / "radar_height1.npy").is_file():
+        try:
+            h = np.load(d / "radar_height1.npy")
+        except Exception as exc:     # noqa: BLE001
+            raise DatasetError(f"{d / 'radar_height1.npy'}: unreadable ({exc})") from None
+        if h.ndim != 2 or not np.issubdtype(h.dtype, np.floating) or ("radar" in res and h.shape != res["radar"].shape):
+            raise DatasetError(f"{d / 'radar_height1.npy'}: expected a float 2-D array the radar image's size, "
+                               f"found {h.dtype} {h.shape}")
+        res["radar_height"] = h
     if (d / "labels1.json").is_file():
         try:
             res["labels"] = json.loads((d / "labels1.json").read_text())

@@ -1,0 +1,84 @@
+"""The radar's height channel: a z-stack of images focused at planes above the table, and per camera
+pixel the height of the strongest return above the table (``fusegrasp.radar.imaging.top_height_map``).
+
+Why: the table-plane image says where transparent objects stand, not how tall they are, and height
+is what the camera-only depth models lack (docs/depth-model.md, "Where the limit is"). The fast path
+forms each plane with its own PSF bank (``make_psf_bank(focus_m=...)``: the table-plane geometry with
+the aperture ``z0 − f`` above the image plane); the full path takes the host pipeline's z-stack.
+Each plane is resampled into the camera view through *its own* plane's homography, so a top at height
+h lands on the pixel where the camera sees it.
+
+Noise of the fast stack is drawn independently per plane at the bank's level (the full path's planes
+share one noise draw; a simplification).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fusegrasp.config import Config
+from fusegrasp.radar.imaging import top_height_map
+
+from .fast import PSFBank, fast_radar_image, make_psf_bank, reflectivity_points
+from .view import to_camera_view
+
+__all__ = ["HEIGHT_PLANES_M", "NOISE_FLOOR", "focus_banks", "fast_stack", "camera_top_map"]
+
+#: focus planes above the table (m) of the height channel; the table plane (0) is the stored image
+HEIGHT_PLANES_M = (0.03, 0.06, 0.09, 0.12, 0.15)
+#: heights (m above the table) each focus-plane bank tabulates its PSFs at
+BANK_HEIGHTS_M = np.arange(0.0, 0.1601, 0.01)
+#: a top must reach this many image-noise standard deviations to count
+NOISE_FLOOR = 4.0
+
+
+def focus_banks(cfg: Config, cache_dir, planes_m=HEIGHT_PLANES_M, *, workers: int = 2, heights_m=BANK_HEIGHTS_M,
+                half: int = 64, progress=None) -> list[PSFBank]:
+    """One PSF bank per focus plane, loaded from ``cache_dir/psf_bank_f<plane>.npz`` or made there
+    (≈ 2.3 min a plane on 2 cores; written atomically, so an interrupted run leaves no half file)."""
+    cache = Path(cache_dir)
+    cache.mkdir(parents=True, exist_ok=True)
+    banks = []
+    for f in planes_m:
+        path = cache / f"psf_bank_f{f:.3f}.npz"
+        if path.is_file():
+            bank = PSFBank.load(path)
+            if abs(bank.focus_m - f) > 1e-9:
+                raise ValueError(f"{path}: a bank focused at {bank.focus_m} m, not {f} m")
+        else:
+            if progress:
+                progress(f"PSF bank for the plane {f * 100:.0f} cm above the table → {path}")
+            bank = make_psf_bank(cfg, heights_m, np.random.default_rng(7), workers=workers, half=half, focus_m=f)
+            tmp = cache / f"psf_bank_f{f:.3f}.tmp.npz"
+            bank.save(tmp)
+            tmp.replace(path)
+        banks.append(bank)
+    return banks
+
+
+def fast_stack(scene, cfg: Config, banks: list[PSFBank], rng: np.random.Generator) -> list:
+    """Fast-path images of a :class:`~fusegrasp_tools.scenes.TabletopScene` at the banks' planes:
+    a list of (complex image, x_m, y_m, plane height m)."""
+    pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), cfg)
+    return [(fast_radar_image(pos, amp, b, rng, lobes=lobes), b.x_m, b.y_m, b.focus_m) for b in banks]
+
+
+def camera_top_map(table_view: np.ndarray, planes: list, intr, pose, *, noise_std: float) -> np.ndarray:
+    """Top height above the table (m, NaN = none) per pixel of the camera view ``intr`` / ``pose``.
+
+    Parameters
+    ----------
+    table_view : (H, W) complex or magnitude, the table-plane image already in the camera view
+    planes : list of (image, x_m, y_m, height m) on the table's world grid, ascending heights > 0
+    noise_std : the images' noise standard deviation (tops below ``NOISE_FLOOR`` × it do not count)
+    """
+    views = [np.abs(table_view)]
+    hs = [0.0]
+    for img, x_m, y_m, z in planes:
+        v, valid = to_camera_view(np.asarray(img, np.complex64), x_m, y_m, intr, pose, z_plane_m=z)
+        views.append(np.where(valid, np.abs(v), 0.0))
+        hs.append(float(z))
+    if np.any(np.diff(hs) <= 0):
+        raise ValueError(f"plane heights must ascend from the table: {hs}")
+    return top_height_map(np.stack(views), np.array(hs), min_magnitude=NOISE_FLOOR * noise_std).astype(np.float32)
