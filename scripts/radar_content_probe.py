@@ -10,15 +10,13 @@ set with the same variant in place of the radar image:
                  outline, the most a table-plane image could say about where the objects are
 * ``height``     the footprint times the true height above the table (÷ 16 cm): an oracle for a
                  radar that also measured how tall each point is (a 3-D image's height of the peak)
-* ``radar_top``  a radar that does: the fast-path z-stack's top-height map in the camera view
-                 (÷ 16 cm, 0 where none), from ``scripts/radar_height_channel.py maps``
-                 (``--top-train``, ``--top-test``)
-* ``radar_top_gated`` the same, kept only where the table-plane image is above ``TOP_GATE`` (its
-                 normalised dB scale): drops the sidelobe "tops" away from the objects
-* ``radar+top``  the radar image *and* the top-height map as a second radar channel (metres,
-                 ``NetConfig.radar_height``): where the objects stand and how tall they are
-* ``radar+top_smooth`` the same with the map through ``smooth_top_map`` (7 × 7 mean where half the
-                 window has a top)
+* ``channel_only`` the set's radar height channel (``radar_height1.npy`` through ``radar_height_input``,
+                 ÷ 16 cm) in place of the magnitude
+* ``radar+channel`` the magnitude *and* the height channel (``NetConfig.radar_height``): what the
+                 ``fused`` recipe now trains
+
+Result files of earlier variants (``radar_top``, ``radar_top_gated``, ``radar+top``, ``radar+top_smooth``:
+top maps made with a 4-σ noise floor instead of today's −60 dB, docs/depth-model.md) are reported too.
 
     .venv/bin/python scripts/radar_content_probe.py --s1 out/models_v2/seed0/s1_cvae.pt \
         --stage2 datasets/stage2q --test datasets/testn --out out/radar_probe --variants radar,zeros
@@ -37,15 +35,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fusegrasp.radar.imaging import smooth_top_map
 from fusegrasp_models.data import DepthSet, load_set
 from fusegrasp_models.evaluate import evaluate_predictions, predict
 from fusegrasp_models.train import load_model, recipe_runs, train_run
 
-VARIANTS = ("radar", "zeros", "footprint", "height", "radar_top", "radar_top_gated", "radar+top", "radar+top_smooth")
-TWO_CHANNEL = ("radar+top", "radar+top_smooth")
+VARIANTS = ("radar", "zeros", "footprint", "height", "channel_only", "radar+channel")
+EARLIER = ("radar_top", "radar_top_gated", "radar+top", "radar+top_smooth")
 HEIGHT_SCALE_M = 0.16
-TOP_GATE = 0.2
 
 
 def _to_radar_grid(a: np.ndarray) -> np.ndarray:
@@ -54,33 +50,18 @@ def _to_radar_grid(a: np.ndarray) -> np.ndarray:
     return a.reshape(n, h // 2, 2, w // 2, 2).mean(axis=(2, 4))
 
 
-def load_top_maps(path, ds: DepthSet) -> np.ndarray:
-    """(N, 120, 160) top heights (m, NaN = none) of ``ds``'s views, checked to be in ``ds``'s order."""
-    z = np.load(path)
-    views = [str(v) for v in z["views"]]
-    if views != [m["path"] for m in ds.meta]:
-        raise ValueError(f"{path}: its views are not the data set's views in the same order")
-    return z["top_m"]
-
-
-def with_variant(ds: DepthSet, variant: str, top_m: np.ndarray | None = None) -> DepthSet:
-    """A copy of ``ds`` whose radar image is replaced by ``variant`` (see the module docstring)."""
+def with_variant(ds: DepthSet, variant: str) -> DepthSet:
+    """A copy of ``ds`` whose radar input is replaced by ``variant`` (see the module docstring)."""
+    if variant in ("radar+channel", "channel_only") and ds.radar_height is None:
+        raise ValueError(f"variant {variant} needs a set with the height channel (fusegrasp dataset add-height)")
     if variant == "radar":
+        return replace(ds, radar_height=None)
+    if variant == "radar+channel":
         return ds
     radar_mask = ds.radar_mask
-    if variant in TWO_CHANNEL:
-        if top_m is None:
-            raise ValueError(f"variant {variant} needs the top-height maps (--top-train / --top-test)")
-        if variant == "radar+top_smooth":
-            top_m = np.stack([smooth_top_map(t) for t in top_m])
-        return replace(ds, radar_height=np.nan_to_num(top_m, nan=0.0).astype(np.float16))
-    if variant.startswith("radar_top"):
-        if top_m is None:
-            raise ValueError(f"variant {variant} needs the top-height maps (--top-train / --top-test)")
-        radar = np.clip(np.nan_to_num(top_m, nan=0.0) / HEIGHT_SCALE_M, 0, 1)
-        if variant == "radar_top_gated":
-            radar = np.where(ds.radar.astype(np.float32) >= TOP_GATE, radar, 0.0)
-        return replace(ds, radar=radar.astype(np.float16))
+    if variant == "channel_only":
+        radar = np.clip(ds.radar_height.astype(np.float32) / HEIGHT_SCALE_M, 0, 1)
+        return replace(ds, radar=radar.astype(np.float16), radar_height=None)
     if variant == "zeros":
         radar = np.zeros_like(ds.radar, np.float32)
     else:
@@ -95,7 +76,7 @@ def with_variant(ds: DepthSet, variant: str, top_m: np.ndarray | None = None) ->
             raise ValueError(f"unknown variant {variant!r}; known: {VARIANTS}")
         radar = _to_radar_grid(img)
         radar_mask = np.ones_like(ds.radar_mask)
-    return replace(ds, radar=radar.astype(np.float16), radar_mask=radar_mask)
+    return replace(ds, radar=radar.astype(np.float16), radar_mask=radar_mask, radar_height=None)
 
 
 def metrics(model, ds: DepthSet) -> dict:
@@ -128,7 +109,7 @@ def report(outs: list[Path]) -> None:
         print(f"| {name} | {len(recs)} | " + " | ".join(cells) + f" | {seeds} |")
 
     row("(stage-1 model, no stage 2)", [next(iter(r.values()))["stage1"] for r in per])
-    for v in VARIANTS:
+    for v in VARIANTS + EARLIER:
         recs = [r[v] for r in per if v in r]
         if recs:
             row(v, recs)
@@ -143,8 +124,6 @@ def main() -> None:
     ap.add_argument("--variants", default=",".join(VARIANTS))
     ap.add_argument("--budget2", type=float, default=240.0, help="stage-2 CPU seconds per variant")
     ap.add_argument("--report", action="store_true", help="only print the table of finished variants")
-    ap.add_argument("--top-train", help="top-height maps of the stage-2 set (variant radar_top)")
-    ap.add_argument("--top-test", help="top-height maps of the test set (variant radar_top)")
     a = ap.parse_args()
     if a.report:
         report([Path(o) for o in a.out])
@@ -162,18 +141,15 @@ def main() -> None:
     test = load_set(a.test, "test")
     eval_idx = np.arange(0, len(stage2), 3)
     train_eval = stage2.subset(eval_idx)
-    top_train = load_top_maps(a.top_train, stage2) if a.top_train else None
-    top_test = load_top_maps(a.top_test, test) if a.top_test else None
     s1_model = load_model(s1)[0]
     stage1_row = {"train": metrics(s1_model, train_eval), "test": metrics(s1_model, test)}
     spec = recipe_runs("fused", seed=seed, budget1_s=None, budget2_s=a.budget2, radar_height=False)[-1]
     for v in a.variants.split(","):
-        run = replace(spec, name=f"fused_{v}", net={**spec.net, **({"radar_height": True} if v in TWO_CHANNEL else {})})
-        train_run(run, with_variant(stage2, v, top_train), out)
+        run = replace(spec, name=f"fused_{v}", net={**spec.net, **({"radar_height": True} if v == "radar+channel" else {})})
+        train_run(run, with_variant(stage2, v), out)
         model = load_model(out / f"{run.name}.pt")[0]
         res = {"variant": v, "stage1": stage1_row,
-               "train": metrics(model, with_variant(train_eval, v, None if top_train is None else top_train[eval_idx])),
-               "test": metrics(model, with_variant(test, v, top_test))}
+               "train": metrics(model, with_variant(train_eval, v)), "test": metrics(model, with_variant(test, v))}
         (out / f"result_{v}.json").write_text(json.dumps(res, indent=1))
         print(f"{v}: test RMSE {res['test']['all']['rmse']:.4f} m (stage 1 {stage1_row['test']['all']['rmse']:.4f})")
     report([out])

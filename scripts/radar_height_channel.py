@@ -1,30 +1,18 @@
-"""Experiment: a radar *height* channel for the depth network, from a fast-path RMA z-stack.
+"""The radar *height* channel: how it compares with the full path, what it looks like, how good it is.
 
-The table-plane radar image carries where transparent objects stand, not how tall they are
-(``scripts/radar_content_probe.py``); a full-path z-stack measures their tops to ≈ 1–2 cm
-(``scripts/radar_height_study.py``). This script makes that channel for existing dataset views with
-the fast path, one PSF bank per focus plane (``make_psf_bank(focus_m=...)``), so that a stage-2 run
-can be trained on it (``radar_content_probe.py --variants radar_top``):
+The channel itself is made by the dataset generator (``radar_height1.npy`` next to ``radar1.npy``;
+``fusegrasp_tools.radar_image.zstack``) or added to an existing set with
+``fusegrasp dataset add-height <set>``. This script checks it:
 
-    # PSF banks, one per plane (≈ 2.3 min a plane on 2 cores; the table plane's bank is the dataset's)
-    .venv/bin/python scripts/radar_height_channel.py banks --out out/zstack --planes 0.03,0.06,0.09,0.12,0.15
-    # fast vs full z-stack on a few held-out scenes (per-object median top height)
-    .venv/bin/python scripts/radar_height_channel.py compare --banks out/zstack --table-bank datasets/stage2q/_cache/psf_bank.npz
-    # the channel for every view of a set: (N, 120, 160) top height (m, NaN = none) in the camera view;
-    # --shard k/n runs in n processes, `merge` joins the shards in the set's order
-    .venv/bin/python scripts/radar_height_channel.py maps --banks out/zstack \
-        --table-bank datasets/stage2q/_cache/psf_bank.npz --set datasets/stage2q --out out/zstack/top_stage2q.npz
-    .venv/bin/python scripts/radar_height_channel.py merge --set datasets/stage2q --out out/zstack/top_stage2q.npz \
-        out/zstack/top_stage2q_0.npz out/zstack/top_stage2q_1.npz
-    .venv/bin/python scripts/radar_height_channel.py figure --set datasets/testn --maps out/zstack/top_testn.npz \
-        --out docs/figures/radar_top_channel.png
+    # fast vs full z-stack on a few held-out scenes (per-object median top height, table grid)
+    .venv/bin/python scripts/radar_height_channel.py compare --cache datasets/stage2q/_cache
+    # RGB, true height, table-plane radar and the channel as the network sees it, a few test views
+    .venv/bin/python scripts/radar_height_channel.py figure --set datasets/testn --out docs/figures/radar_top_channel.png
     # coverage and accuracy of the channel, and how the table-plane magnitude goes with height
-    .venv/bin/python scripts/radar_height_channel.py stats --set datasets/testn --maps out/zstack/top_testn.npz
+    .venv/bin/python scripts/radar_height_channel.py stats --set datasets/testn
 
-Each focus plane's image is resampled into the camera view through *its own* plane's homography, so a
-top at height h lands on the pixel where the camera sees it, and ``top_height_map`` runs per camera
-pixel. Noise: independent per plane at the bank's level (the full path's planes share one noise
-draw; a simplification).
+The figure and stats read the set through ``fusegrasp_models.data.load_set``, i.e. after
+``radar_height_input`` (7 × 7 smoothing), as training and the host see it.
 """
 from __future__ import annotations
 
@@ -38,51 +26,8 @@ from tqdm import tqdm
 
 from fusegrasp.config import default_config
 from fusegrasp.radar.imaging import top_height_map
-from fusegrasp_tools.radar_image.fast import PSFBank, fast_radar_image, make_psf_bank, reflectivity_points
-from fusegrasp_tools.radar_image.view import RADAR_VIEW_SIZE, to_camera_view
-from fusegrasp_tools.rgbd import D435_COLOR_640
-from fusegrasp_tools.rgbd.camera import CameraPose
-
-BANK_HEIGHTS_M = np.arange(0.0, 0.1601, 0.01)
-NOISE_FLOOR = 4.0          # a top must reach this many noise std (bank.noise_std) to count
-
-
-def load_banks(folder: Path, table_bank: Path) -> list[PSFBank]:
-    banks = [PSFBank.load(table_bank)] + [PSFBank.load(p) for p in sorted(folder.glob("psf_bank_f*.npz"))]
-    if len(banks) < 3:
-        raise SystemExit(f"{folder}: need at least two focus-plane banks (run `banks` first)")
-    return sorted(banks, key=lambda b: b.focus_m)
-
-
-def fast_stack(scene, cfg, banks, rng) -> np.ndarray:
-    """Complex z-stack (nz, ny, nx), one fast image per bank's focus plane."""
-    pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), cfg)
-    return np.stack([fast_radar_image(pos, amp, b, rng, lobes=lobes) for b in banks])
-
-
-def camera_top_map(table_view: np.ndarray, stack: np.ndarray, banks, intr, pose) -> np.ndarray:
-    """Top-height map (m, NaN = none) in the camera view from the view's table-plane radar image (as
-    the dataset stores it, camera view) and a table-grid complex z-stack at the banks' planes above."""
-    views = [np.abs(table_view)]
-    for img, b in zip(stack, banks):
-        v, valid = to_camera_view(img, b.x_m, b.y_m, intr, pose, z_plane_m=b.focus_m)
-        views.append(np.where(valid, np.abs(v), 0.0))
-    planes = np.array([0.0] + [b.focus_m for b in banks])
-    return top_height_map(np.stack(views), planes, min_magnitude=NOISE_FLOOR * banks[0].noise_std)
-
-
-def cmd_banks(a) -> None:
-    cfg = default_config()
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    for f in tqdm([float(x) for x in a.planes.split(",")], desc="focus planes"):
-        path = out / f"psf_bank_f{f:.3f}.npz"
-        if path.is_file():
-            continue
-        bank = make_psf_bank(cfg, BANK_HEIGHTS_M, np.random.default_rng(7), workers=a.workers, focus_m=f)
-        tmp = out / f"psf_bank_f{f:.3f}.tmp.npz"
-        bank.save(tmp)
-        tmp.replace(path)
+from fusegrasp_tools.radar_image.fast import PSFBank, radar_full_scale
+from fusegrasp_tools.radar_image.zstack import TOP_FLOOR_DB, fast_stack, focus_banks
 
 
 def cmd_compare(a) -> None:
@@ -91,8 +36,10 @@ def cmd_compare(a) -> None:
     from fusegrasp_tools.sim import Scene
 
     cfg = default_config()
-    banks = load_banks(Path(a.banks), Path(a.table_bank))
-    planes = np.array([b.focus_m for b in banks])
+    table_bank = PSFBank.load(Path(a.cache) / "psf_bank.npz")
+    banks = focus_banks(cfg, a.cache, workers=a.workers)
+    planes = np.array([0.0] + [b.focus_m for b in banks])
+    floor = radar_full_scale(table_bank) * 10 ** (TOP_FLOOR_DB / 20)
     rng = np.random.default_rng(a.seed)
     rows = []
     with tempfile.TemporaryDirectory(prefix="fg_zcmp_") as tmp:
@@ -101,9 +48,12 @@ def cmd_compare(a) -> None:
             scene = random_scene(rng, split="test")
             full, _ = image_scan(cfg, scene.to_radar_scene(table=True), rng, background_path=bg, workers=a.workers,
                                  workdir=tmp, name=f"s{s}", heights_m=planes)
-            fast = np.abs(fast_stack(scene, cfg, banks, rng))
+            from fusegrasp_tools.radar_image.fast import fast_radar_image, reflectivity_points
+
+            pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), cfg)
+            table = fast_radar_image(pos, amp, table_bank, rng, lobes=lobes)
+            fast = np.abs(np.stack([table] + [p[0] for p in fast_stack(scene, cfg, banks, rng)]))
             x, y = full.x_m, full.y_m
-            floor = NOISE_FLOOR * banks[0].noise_std
             tops = {"full": top_height_map(full.stack_magnitude, planes, min_magnitude=floor),
                     "fast": top_height_map(fast, planes, min_magnitude=floor)}
             for po in scene.objects:
@@ -131,57 +81,6 @@ def cmd_compare(a) -> None:
         Path(a.out).write_text(json.dumps(rows, indent=1))
 
 
-def cmd_maps(a) -> None:
-    from fusegrasp_tools.scenes import TabletopScene
-
-    cfg = default_config()
-    banks = load_banks(Path(a.banks), Path(a.table_bank))[1:]      # the table plane is the stored image
-    root = Path(a.set)
-    views = _set_views(root, a.split)
-    k, n = map(int, a.shard.split("/"))
-    views = views[k::n]
-    rw, rh = RADAR_VIEW_SIZE
-    intr = D435_COLOR_640.scaled(rw, rh)
-    tops = np.full((len(views), rh, rw), np.nan, np.float32)
-    cache: dict = {}
-    rng = np.random.default_rng(a.seed)
-    for i, v in enumerate(tqdm(views, desc=f"top maps {root.name}")):
-        lab = json.loads((Path(v) / "labels1.json").read_text()) if (Path(v) / "labels1.json").is_file() else None
-        if lab is None:
-            lab = json.loads(next(Path(v).glob("labels*.json")).read_text())
-        key = json.dumps(lab["scene"], sort_keys=True)
-        if key not in cache:              # views of one scene share its scan
-            cache = {key: fast_stack(TabletopScene.from_dict(lab["scene"]), cfg, banks, rng)}
-        pose = CameraPose(np.array(lab["camera_pose"]["R_wc"]), np.array(lab["camera_pose"]["position_m"]))
-        tops[i] = camera_top_map(np.load(Path(v) / "radar1.npy"), cache[key], banks, intr, pose)
-    np.savez_compressed(a.out, top_m=tops, views=np.array([str(v) for v in views]),
-                        planes_m=np.array([0.0] + [b.focus_m for b in banks]))
-    print(f"wrote {a.out}: {len(views)} views, top defined on {np.isfinite(tops).mean() * 100:.1f} % of pixels")
-
-
-def _set_views(root: Path, split: str | None) -> list[str]:
-    from fusegrasp_tools.dataset import scan_dataset
-
-    meta = json.loads((root / "metadata.json").read_text())
-    split = split or ("test" if meta.get("test") and not meta.get("train") else "train")
-    views, _, problems = scan_dataset(root, split)
-    if problems:
-        raise SystemExit(f"{root}: {problems[0]}")
-    return [str(v) for v in views]
-
-
-def cmd_merge(a) -> None:
-    parts = [np.load(p) for p in a.parts]
-    got = {str(v): t for p in parts for v, t in zip(p["views"], p["top_m"])}
-    views = _set_views(Path(a.set), a.split)
-    missing = [v for v in views if v not in got]
-    if missing:
-        raise SystemExit(f"{len(missing)} views of {a.set} are in none of the parts, first {missing[0]}")
-    np.savez_compressed(a.out, top_m=np.stack([got[v] for v in views]), views=np.array(views),
-                        planes_m=parts[0]["planes_m"])
-    print(f"wrote {a.out}: {len(views)} views")
-
-
 def cmd_figure(a) -> None:
     """RGB, true height above the table, table-plane radar image and the top-height channel."""
     import matplotlib
@@ -191,7 +90,9 @@ def cmd_figure(a) -> None:
     from fusegrasp_models.data import load_set
 
     ds = load_set(a.set, a.split)
-    top = np.load(a.maps)["top_m"]
+    if ds.radar_height is None:
+        raise SystemExit(f"{a.set}: no height channel (fusegrasp dataset add-height {a.set})")
+    top = np.where(ds.radar_height > 0, ds.radar_height.astype(float), np.nan)
     idx = np.linspace(0, len(ds) - 1, a.rows).round().astype(int)
     fig, axs = plt.subplots(len(idx), 4, figsize=(10, 1.9 * len(idx)), squeeze=False)
     for r, i in enumerate(idx):
@@ -201,7 +102,7 @@ def cmd_figure(a) -> None:
                   ("true height above table (cm)", np.where(gt > 0, (table - gt) * 100, np.nan),
                    dict(vmin=0, vmax=16, cmap="viridis")),
                   ("radar, table plane (norm. dB)", ds.radar[i].astype(float), dict(vmin=0, vmax=1, cmap="magma")),
-                  ("radar top height (cm)", top[i] * 100, dict(vmin=0, vmax=16, cmap="viridis"))]
+                  ("radar height channel (cm)", top[i] * 100, dict(vmin=0, vmax=16, cmap="viridis"))]
         for c, (title, im, kw) in enumerate(panels):
             h = axs[r, c].imshow(im, **kw)
             axs[r, c].set_title(title, fontsize=7)
@@ -218,7 +119,7 @@ def cmd_stats(a) -> None:
     from fusegrasp_models.data import load_set
 
     ds = load_set(a.set, a.split)
-    top = np.load(a.maps)["top_m"] if a.maps else None
+    top = None if ds.radar_height is None else np.where(ds.radar_height > 0, ds.radar_height.astype(float), np.nan)
     gt = ds.gt_mm.astype(float) / 1000
     hs, mags = [], []                                 # per transparent object: true height, mean magnitude
     for i, meta in enumerate(ds.meta):
@@ -250,44 +151,23 @@ def cmd_stats(a) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
-    b = sub.add_parser("banks")
-    b.add_argument("--out", required=True)
-    b.add_argument("--planes", default="0.03,0.06,0.09,0.12,0.15")
-    b.add_argument("--workers", type=int, default=2)
     c = sub.add_parser("compare")
-    c.add_argument("--banks", required=True)
-    c.add_argument("--table-bank", required=True)
+    c.add_argument("--cache", required=True, help="a fast-path set's _cache (table and focus-plane PSF banks)")
     c.add_argument("--scenes", type=int, default=4)
     c.add_argument("--seed", type=int, default=11)
     c.add_argument("--workers", type=int, default=2)
     c.add_argument("--out")
-    m = sub.add_parser("maps")
-    m.add_argument("--banks", required=True)
-    m.add_argument("--table-bank", required=True)
-    m.add_argument("--set", required=True)
-    m.add_argument("--split")
-    m.add_argument("--seed", type=int, default=5)
-    m.add_argument("--shard", default="0/1", help="k/n: every n-th view from the k-th (parallel processes)")
-    m.add_argument("--out", required=True)
-    g = sub.add_parser("merge")
-    g.add_argument("--set", required=True)
-    g.add_argument("--split")
-    g.add_argument("--out", required=True)
-    g.add_argument("parts", nargs="+")
     f = sub.add_parser("figure")
     f.add_argument("--set", required=True)
     f.add_argument("--split")
-    f.add_argument("--maps", required=True)
     f.add_argument("--rows", type=int, default=4)
     f.add_argument("--out", required=True)
     t = sub.add_parser("stats")
     t.add_argument("--set", required=True)
     t.add_argument("--split")
-    t.add_argument("--maps", help="top-height maps of the set (else only the table-plane statistics)")
     t.add_argument("--gate", type=float, default=0.2, help="table-plane level of radar_content_probe's gated variant")
     a = ap.parse_args()
-    {"banks": cmd_banks, "compare": cmd_compare, "maps": cmd_maps, "merge": cmd_merge, "figure": cmd_figure,
-     "stats": cmd_stats}[a.cmd](a)
+    {"compare": cmd_compare, "figure": cmd_figure, "stats": cmd_stats}[a.cmd](a)
 
 
 if __name__ == "__main__":

@@ -157,10 +157,11 @@ def test_height_channel_reads_a_top_where_the_camera_sees_it(small):
                bank.x_m, bank.y_m, z) for z in hs]
     table, _ = to_camera_view((1.0 + 0.25 * np.exp(-(h_top / 0.025) ** 2)) * blob + 1e-3 + 0j, bank.x_m, bank.y_m,
                               intr, pose)
-    top = camera_top_map(table, planes, intr, pose, noise_std=1e-3)
+    top = camera_top_map(table, planes, intr, pose, full_scale=1.0)
     (u, v), _ = project(np.array([bank.x_m[ix], bank.y_m[iy], h_top]), intr, pose)
     r, c = int(round(v)), int(round(u))
     assert abs(top[r, c] - h_top) < 0.01
-    assert np.isnan(top[5, 5])                       # far from the blob: nothing over the noise floor
+    assert np.isnan(top[5, 5])                       # far from the blob: nothing over the floor (−60 dB)
+    assert np.isnan(camera_top_map(table, planes, intr, pose, full_scale=1.0, floor_db=-3)[r, c])
     with pytest.raises(ValueError, match="ascend"):
-        camera_top_map(table, planes[::-1], intr, pose, noise_std=1e-3)
+        camera_top_map(table, planes[::-1], intr, pose, full_scale=1.0)

@@ -145,8 +145,9 @@ class _Radar:
             tmp = cache / "psf_bank.tmp.npz"
             self.bank.save(tmp)
             tmp.replace(bf)
-        # full scale of the radar PNG: a 0.01 m² reflector on the table at the aperture centre is −6 dB
-        self.full_scale = float(np.abs(self.bank.centre_psf(0)).max() * np.sqrt(1e-2 / (4 * np.pi)) * 2)
+        from ..radar_image.fast import radar_full_scale
+
+        self.full_scale = radar_full_scale(self.bank)
         self.banks = None
         if height and mode == "fast":
             from ..radar_image.zstack import focus_banks
@@ -188,7 +189,7 @@ class _Radar:
         from ..radar_image.zstack import camera_top_map
 
         return camera_top_map(table_view, planes, D435_COLOR_640.scaled(*RADAR_VIEW_SIZE), pose,
-                              noise_std=self.bank.noise_std)
+                              full_scale=self.full_scale)
 
 
 def height_rng(set_seed: int, sid: int) -> np.random.Generator:

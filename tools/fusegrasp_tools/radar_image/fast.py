@@ -100,6 +100,12 @@ class PSFBank:
                    float(z["fc_hz"]), float(z["noise_std"]), int(z["half"]), *nodes, focus)
 
 
+def radar_full_scale(bank: PSFBank) -> float:
+    """The dataset's fixed radar full scale: a 0.01 m² reflector on the table at the aperture centre
+    reads −6 dB (``labels1.json`` ``radar.full_scale``; the PNG and the network input map dB to it)."""
+    return float(np.abs(bank.centre_psf(0)).max() * np.sqrt(1e-2 / (4 * np.pi)) * 2)
+
+
 def _nearest(grid, v):
     return int(np.argmin(np.abs(grid - v)))
 

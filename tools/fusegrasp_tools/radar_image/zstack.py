@@ -23,14 +23,18 @@ from fusegrasp.radar.imaging import top_height_map
 from .fast import PSFBank, fast_radar_image, make_psf_bank, reflectivity_points
 from .view import to_camera_view
 
-__all__ = ["HEIGHT_PLANES_M", "NOISE_FLOOR", "focus_banks", "fast_stack", "camera_top_map"]
+__all__ = ["HEIGHT_PLANES_M", "TOP_FLOOR_DB", "focus_banks", "fast_stack", "camera_top_map"]
 
 #: focus planes above the table (m) of the height channel; the table plane (0) is the stored image
 HEIGHT_PLANES_M = (0.03, 0.06, 0.09, 0.12, 0.15)
 #: heights (m above the table) each focus-plane bank tabulates its PSFs at
 BANK_HEIGHTS_M = np.arange(0.0, 0.1601, 0.01)
-#: a top must reach this many image-noise standard deviations to count
-NOISE_FLOOR = 4.0
+#: a top must lie within this many dB of the radar's full scale to count: the span of the magnitude
+#: channel (``fusegrasp.infer.preprocess.RADAR_DB_RANGE``). Why not a few noise std: the table's own
+#: texture and the sidelobes of its strong returns make "tops" far above the noise (4 σ: tops on 37 %
+#: of the table's pixels in the camera view; at −60 dB, 7–9 %, while a transparent object's top is
+#: typically 60–80 dB over the noise), and a floor tied to the full scale means the same on the rig
+TOP_FLOOR_DB = -60.0
 
 
 def focus_banks(cfg: Config, cache_dir, planes_m=HEIGHT_PLANES_M, *, workers: int = 2, heights_m=BANK_HEIGHTS_M,
@@ -64,14 +68,16 @@ def fast_stack(scene, cfg: Config, banks: list[PSFBank], rng: np.random.Generato
     return [(fast_radar_image(pos, amp, b, rng, lobes=lobes), b.x_m, b.y_m, b.focus_m) for b in banks]
 
 
-def camera_top_map(table_view: np.ndarray, planes: list, intr, pose, *, noise_std: float) -> np.ndarray:
+def camera_top_map(table_view: np.ndarray, planes: list, intr, pose, *, full_scale: float,
+                   floor_db: float = TOP_FLOOR_DB) -> np.ndarray:
     """Top height above the table (m, NaN = none) per pixel of the camera view ``intr`` / ``pose``.
 
     Parameters
     ----------
     table_view : (H, W) complex or magnitude, the table-plane image already in the camera view
     planes : list of (image, x_m, y_m, height m) on the table's world grid, ascending heights > 0
-    noise_std : the images' noise standard deviation (tops below ``NOISE_FLOOR`` × it do not count)
+    full_scale : the radar image's full scale (``labels1.json`` ``radar.full_scale``)
+    floor_db : tops weaker than this, relative to ``full_scale``, do not count
     """
     views = [np.abs(table_view)]
     hs = [0.0]
@@ -81,4 +87,5 @@ def camera_top_map(table_view: np.ndarray, planes: list, intr, pose, *, noise_st
         hs.append(float(z))
     if np.any(np.diff(hs) <= 0):
         raise ValueError(f"plane heights must ascend from the table: {hs}")
-    return top_height_map(np.stack(views), np.array(hs), min_magnitude=NOISE_FLOOR * noise_std).astype(np.float32)
+    floor = float(full_scale) * 10 ** (floor_db / 20)
+    return top_height_map(np.stack(views), np.array(hs), min_magnitude=floor).astype(np.float32)
