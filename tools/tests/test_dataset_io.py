@@ -114,3 +114,36 @@ def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
     # the depth PNGs are millimetres
     gt = np.array(Image.open(Path(views[0]) / "depth1-gt.png"))
     assert gt.dtype == np.uint16 and 400 < np.median(gt) < 700
+
+
+def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_path, monkeypatch):
+    """A tiny stage-2 set with small PSF banks (61 × 4 scan, 3 heights, centre node only):
+    ``generate`` writes ``radar_height1.npy``; ``add_height_channel`` rewrites the same values."""
+    from dataclasses import replace as dc_replace
+
+    import fusegrasp.config
+    from fusegrasp_tools.dataset.generate import add_height_channel, generate
+    from fusegrasp_tools.radar_image import fast, zstack
+
+    small_cfg = fusegrasp.config.default_config()
+    small_cfg = dc_replace(small_cfg, scan=dc_replace(small_cfg.scan, nx=61, passes=4))
+    real_bank = fast.make_psf_bank
+
+    def small_bank(cfg, heights_m, rng, **kw):
+        kw.update(half=24, workers=1, node_step_m=None)
+        return real_bank(small_cfg, [0.0, 0.08, 0.16], rng, **kw)
+
+    monkeypatch.setattr(fusegrasp.config, "default_config", lambda: small_cfg)
+    monkeypatch.setattr(fast, "make_psf_bank", small_bank)
+    monkeypatch.setattr(zstack, "make_psf_bank", small_bank)
+    out = tmp_path / "s2"
+    generate("stage2", out, count=1, progress=False, workers=1)
+    v = out / "scene1" / "0"
+    first = np.load(v / "radar_height1.npy")
+    assert first.shape == (120, 160) and first.dtype == np.float32
+    assert sorted(p.name for p in (out / "_cache").glob("psf_bank_f*.npz")) == [
+        f"psf_bank_f{f:.3f}.npz" for f in zstack.HEIGHT_PLANES_M]
+    assert add_height_channel(out, progress=False) == {"written": 0, "skipped": 1}
+    (v / "radar_height1.npy").unlink()
+    assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}
+    np.testing.assert_array_equal(np.load(v / "radar_height1.npy"), first)
