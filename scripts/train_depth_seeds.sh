@@ -1,21 +1,34 @@
 #!/usr/bin/env bash
-# Train the depth models of docs/depth-model.md for seeds 0-2 on a 2-core machine: two training
-# processes at a time (one torch thread each), balanced so both finish together. Every run checkpoints
-# and resumes, so the script can be stopped and started again.
+# Train the depth models of docs/depth-model.md for seeds 0-2 (ablations direct, wo_rgb, wo_depth:
+# seed 0) on a 2-core machine: two training processes at a time (one torch thread each), balanced so
+# both finish at about the same time. Every run checkpoints and resumes, so the script can be stopped
+# and started again.
 #   scripts/train_depth_seeds.sh STAGE1 STAGE2 OUT [B1 B2]
+# REUSE=<earlier OUT>: copy from there the runs that never see the radar (stage-1 CVAEs, the camera-only
+# fine-tune, the U-Net) instead of training them again; their recipes and data are unchanged, so a
+# finished checkpoint of the same spec is the same model (train.py refuses one of another spec).
 set -euo pipefail
 s1=${1:?stage-1 set}; s2=${2:?stage-2 set}; out=${3:?output folder}; b1=${4:-360}; b2=${5:-240}
 py=${PYTHON:-.venv/bin/python}
 mkdir -p "$out"
+if [ -n "${REUSE:-}" ]; then
+  for s in 0 1 2; do
+    mkdir -p "$out/seed$s"
+    for f in s1_cvae camera s1_unet unet s1_cvae_norgb s1_cvae_nodepth; do
+      if [ -f "$REUSE/seed$s/$f.pt" ] && [ ! -f "$out/seed$s/$f.pt" ]; then cp "$REUSE/seed$s/$f.pt" "$out/seed$s/"; fi
+    done
+  done
+fi
 train() {  # seed models
   "$py" -m fusegrasp_models.train --models "$2" --stage1 "$s1" --stage2 "$s2" --out "$out/seed$1" --seed "$1" \
     --budget1 "$b1" --budget2 "$b2" >> "$out/seed$1-${2//,/+}.log" 2>&1
 }
-# process A: the CVAE family (stage 1, FuseGrasp stage 2, camera-only fine-tune) of every seed, then
-# one "w/o fine-tune"; process B: the U-Net of every seed and the other two "w/o fine-tune" runs.
-( for s in 0 1 2; do train $s fused,camera,wo_radar; done; train 2 wo_finetune ) &
+# process A: the CVAE family (stage 1, FuseGrasp stage 2, camera-only fine-tune) of every seed, one
+# "w/o fine-tune" and the direct-fusion baseline; process B: the U-Net of every seed, the other two
+# "w/o fine-tune" runs and the w/o RGB / w/o depth ablations.
+( for s in 0 1 2; do train $s fused,camera,wo_radar; done; train 2 wo_finetune; train 0 direct ) &
 a=$!
-( for s in 0 1 2; do train $s unet; done; train 0 wo_finetune; train 1 wo_finetune ) &
+( for s in 0 1 2; do train $s unet; done; train 0 wo_finetune; train 1 wo_finetune; train 0 wo_rgb,wo_depth ) &
 b=$!
 wait $a; wait $b
 echo "done: $out (logs $out/seed*-*.log)"

@@ -170,6 +170,7 @@ class _Radar:
         the channel to an existing set (``add_height_channel``) reproduces what ``generate`` writes."""
         if self.mode == "fast":
             from ..radar_image.fast import fast_radar_image, reflectivity_points
+
             pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), self.cfg)
             img = fast_radar_image(pos, amp, self.bank, rng, lobes=lobes)
             planes = fast_stack_of(self, scene, height_rng) if self.height else None
