@@ -10,6 +10,9 @@ set with the same variant in place of the radar image:
                  outline, the most a table-plane image could say about where the objects are
 * ``height``     the footprint times the true height above the table (÷ 16 cm): an oracle for a
                  radar that also measured how tall each point is (a 3-D image's height of the peak)
+* ``object_top`` each transparent object's footprint at its top height (÷ 16 cm): an oracle for a
+                 radar that measured every object's top exactly, but not the shape below it (a cup's
+                 interior reads as its rim)
 * ``channel_only`` the set's radar height channel (``radar_height1.npy`` through ``radar_height_input``,
                  ÷ 16 cm) in place of the magnitude
 * ``radar+channel`` the magnitude *and* the height channel (``NetConfig.radar_height``): what the
@@ -39,7 +42,7 @@ from fusegrasp_models.data import DepthSet, load_set
 from fusegrasp_models.evaluate import evaluate_predictions, predict
 from fusegrasp_models.train import load_model, recipe_runs, train_run
 
-VARIANTS = ("radar", "zeros", "footprint", "height", "channel_only", "radar+channel")
+VARIANTS = ("radar", "zeros", "footprint", "height", "object_top", "channel_only", "radar+channel")
 EARLIER = ("radar_top", "radar_top_gated", "radar+top", "radar+top_smooth")
 HEIGHT_SCALE_M = 0.16
 
@@ -68,6 +71,13 @@ def with_variant(ds: DepthSet, variant: str) -> DepthSet:
         m = ds.mask.astype(np.float32)
         if variant == "footprint":
             img = m
+        elif variant == "object_top":
+            img = np.zeros_like(m)
+            for i, meta in enumerate(ds.meta):
+                for o in meta["objects"]:
+                    if o.get("transparent"):
+                        px = (ds.instance[i] == o["mask_id"] - 1) & ds.mask[i]
+                        img[i][px] = min(o["height_m"] / HEIGHT_SCALE_M, 1.0)
         elif variant == "height":
             gt = ds.gt_mm.astype(np.float32) / 1000
             table = np.array([np.median(g[(~t) & (g > 0)]) for g, t in zip(gt, ds.mask)], np.float32)

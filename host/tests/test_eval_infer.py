@@ -91,11 +91,15 @@ def test_preprocess_radar_height_channel():
 @pytest.mark.skipif(not (MODELS / "fusegrasp.onnx").is_file(), reason="no committed model")
 def test_committed_model_loads_and_bad_files_are_refused(tmp_path):
     dm = load_depth_model(MODELS / "fusegrasp.onnx")
-    assert dm.input_names == ["rgb", "depth", "radar", "radar_mask"]
+    assert dm.input_names == ["rgb", "depth", "radar", "radar_mask", "radar_height"]
+    top = np.full((120, 160), np.nan)
+    top[50:70, 70:90] = 0.10
     z = prepare_inputs(np.full((240, 320, 3), 100, np.uint8), np.full((240, 320), 0.6, np.float32),
-                       np.zeros((120, 160), np.float32))
+                       np.full((120, 160), 0.5, np.float32), None, radar_height_input(top))
     out = dm.predict_inputs({k: v[None] for k, v in z.items()})
     assert out.shape == (1, 240, 320) and np.isfinite(out).all()
+    flat = dm.predict_inputs({k: v[None] for k, v in dict(z, radar_height=np.zeros_like(z["radar_height"])).items()})
+    assert np.abs(out - flat).max() > 1e-3          # the shipped model uses the height channel (> 1 mm)
     shutil.copy(MODELS / "fusegrasp.onnx", tmp_path / "fusegrasp.onnx")
     shutil.copy(MODELS / "fusegrasp.json", tmp_path / "fusegrasp.json")
     raw = bytearray((tmp_path / "fusegrasp.onnx").read_bytes())
