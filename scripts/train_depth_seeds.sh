@@ -1,6 +1,5 @@
 #!/usr/bin/env bash
-# Train the depth models of docs/depth-model.md for seeds 0-2 (ablations direct, wo_rgb, wo_depth:
-# seed 0) on a 2-core machine: two training processes at a time (one torch thread each), balanced so
+# Train the depth models of docs/depth-model.md for seeds 0-2 (ablations wo_rgb, wo_depth: seed 0) on a 2-core machine: two training processes at a time (one torch thread each), balanced so
 # both finish at about the same time. Every run checkpoints and resumes, so the script can be stopped
 # and started again.
 #   scripts/train_depth_seeds.sh STAGE1 STAGE2 OUT [B1 B2]
@@ -24,11 +23,12 @@ train() {  # seed models
     --budget1 "$b1" --budget2 "$b2" >> "$out/seed$1-${2//,/+}.log" 2>&1
 }
 # process A: the CVAE family (stage 1, FuseGrasp stage 2, camera-only fine-tune) of every seed, one
-# "w/o fine-tune" and the direct-fusion baseline; process B: the U-Net of every seed, the other two
-# "w/o fine-tune" runs and the w/o RGB / w/o depth ablations.
-( for s in 0 1 2; do train $s fused,camera,wo_radar; done; train 2 wo_finetune; train 0 direct ) &
+# "w/o fine-tune" and two direct-fusion seeds; process B: the U-Net of every seed, the other two
+# "w/o fine-tune" runs, the w/o RGB / w/o depth ablations and the third direct-fusion seed.
+( for s in 0 1 2; do train $s fused,camera,wo_radar; done; train 2 wo_finetune; train 0 direct; train 1 direct ) &
 a=$!
-( for s in 0 1 2; do train $s unet; done; train 0 wo_finetune; train 1 wo_finetune; train 0 wo_rgb,wo_depth ) &
+( for s in 0 1 2; do train $s unet; done; train 0 wo_finetune; train 1 wo_finetune; train 0 wo_rgb,wo_depth
+  train 2 direct ) &
 b=$!
 wait $a; wait $b
 echo "done: $out (logs $out/seed*-*.log)"
