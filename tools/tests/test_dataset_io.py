@@ -145,5 +145,7 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
         f"psf_bank_f{f:.3f}.npz" for f in zstack.HEIGHT_PLANES_M]
     assert add_height_channel(out, progress=False) == {"written": 0, "skipped": 1}
     (v / "radar_height1.npy").unlink()
+    (out / "_cache" / "depthset-train-1-h.npz").write_bytes(b"stale")
     assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}
+    assert not list((out / "_cache").glob("depthset-*.npz"))        # the loader's stale cache is gone
     np.testing.assert_array_equal(np.load(v / "radar_height1.npy"), first)

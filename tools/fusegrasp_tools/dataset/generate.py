@@ -361,6 +361,9 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
         pose = CameraPose(np.array(lab["camera_pose"]["R_wc"]), np.array(lab["camera_pose"]["position_m"]))
         write_radar_height(v, rad.height_view(planes_of[sid], np.load(v / "radar1.npy"), pose))
         counts["written"] += 1
+        if counts["written"] == 1:       # the training loader's in-memory caches of this set are stale now
+            for c in (root / "_cache").glob("depthset-*.npz"):
+                c.unlink()
     return counts
 
 
