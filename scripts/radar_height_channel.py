@@ -26,7 +26,7 @@ from tqdm import tqdm
 
 from fusegrasp.config import default_config
 from fusegrasp.radar.imaging import top_height_map
-from fusegrasp_tools.radar_image.fast import PSFBank, radar_full_scale
+from fusegrasp_tools.radar_image.fast import PSFBank, fast_radar_image, radar_full_scale, reflectivity_points
 from fusegrasp_tools.radar_image.zstack import TOP_FLOOR_DB, fast_stack, focus_banks
 
 
@@ -48,11 +48,10 @@ def cmd_compare(a) -> None:
             scene = random_scene(rng, split="test")
             full, _ = image_scan(cfg, scene.to_radar_scene(table=True), rng, background_path=bg, workers=a.workers,
                                  workdir=tmp, name=f"s{s}", heights_m=planes)
-            from fusegrasp_tools.radar_image.fast import fast_radar_image, reflectivity_points
-
             pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), cfg)
             table = fast_radar_image(pos, amp, table_bank, rng, lobes=lobes)
-            fast = np.abs(np.stack([table] + [p[0] for p in fast_stack(scene, cfg, banks, rng)]))
+            stack = fast_stack(scene, cfg, banks, rng, (pos, amp, lobes))
+            fast = np.abs(np.stack([table] + [p[0] for p in stack]))
             x, y = full.x_m, full.y_m
             tops = {"full": top_height_map(full.stack_magnitude, planes, min_magnitude=floor),
                     "fast": top_height_map(fast, planes, min_magnitude=floor)}

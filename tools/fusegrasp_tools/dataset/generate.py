@@ -170,10 +170,11 @@ class _Radar:
         the channel to an existing set (``add_height_channel``) reproduces what ``generate`` writes."""
         if self.mode == "fast":
             from ..radar_image.fast import fast_radar_image, reflectivity_points
+            from ..radar_image.zstack import fast_stack
 
             pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), self.cfg)
             img = fast_radar_image(pos, amp, self.bank, rng, lobes=lobes)
-            planes = fast_stack_of(self, scene, height_rng) if self.height else None
+            planes = fast_stack(scene, self.cfg, self.banks, height_rng, (pos, amp, lobes)) if self.height else None
             return img, self.bank.x_m, self.bank.y_m, planes
         from ..radar_image.full import image_scan
         from ..radar_image.zstack import HEIGHT_PLANES_M
@@ -323,6 +324,7 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
     ``force``. Returns counts (``written``, ``skipped``)."""
     from tqdm import tqdm
 
+    from ..radar_image.zstack import fast_stack
     from ..rgbd.camera import CameraPose
     from ..scenes import TabletopScene
     from .io import scan_dataset, write_radar_height
@@ -357,7 +359,7 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
             rad = _Radar("fast", root, workers)
         if sid not in planes_of:       # the views of one scene share its scan
             scene = TabletopScene.from_dict(lab["scene"])
-            planes_of = {sid: fast_stack_of(rad, scene, height_rng(SET_SEEDS[set_name], sid))}
+            planes_of = {sid: fast_stack(scene, rad.cfg, rad.banks, height_rng(SET_SEEDS[set_name], sid))}
         pose = CameraPose(np.array(lab["camera_pose"]["R_wc"]), np.array(lab["camera_pose"]["position_m"]))
         write_radar_height(v, rad.height_view(planes_of[sid], np.load(v / "radar1.npy"), pose))
         counts["written"] += 1
@@ -365,9 +367,3 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
             for c in (root / "_cache").glob("depthset-*.npz"):
                 c.unlink()
     return counts
-
-
-def fast_stack_of(rad: _Radar, scene, rng):
-    from ..radar_image.zstack import fast_stack
-
-    return fast_stack(scene, rad.cfg, rad.banks, rng)

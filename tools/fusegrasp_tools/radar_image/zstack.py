@@ -61,10 +61,11 @@ def focus_banks(cfg: Config, cache_dir, planes_m=HEIGHT_PLANES_M, *, workers: in
     return banks
 
 
-def fast_stack(scene, cfg: Config, banks: list[PSFBank], rng: np.random.Generator) -> list:
+def fast_stack(scene, cfg: Config, banks: list[PSFBank], rng: np.random.Generator, points=None) -> list:
     """Fast-path images of a :class:`~fusegrasp_tools.scenes.TabletopScene` at the banks' planes:
-    a list of (complex image, x_m, y_m, plane height m)."""
-    pos, amp, lobes = reflectivity_points(scene.to_radar_scene(table=True), cfg)
+    a list of (complex image, x_m, y_m, plane height m). ``points``: the scene's
+    ``reflectivity_points`` (with the table) if the caller has them already."""
+    pos, amp, lobes = points if points is not None else reflectivity_points(scene.to_radar_scene(table=True), cfg)
     return [(fast_radar_image(pos, amp, b, rng, lobes=lobes), b.x_m, b.y_m, b.focus_m) for b in banks]
 
 
