@@ -31,9 +31,10 @@ HEIGHT_PLANES_M = (0.03, 0.06, 0.09, 0.12, 0.15)
 BANK_HEIGHTS_M = np.arange(0.0, 0.1601, 0.01)
 #: a top must lie within this many dB of the radar's full scale to count: the span of the magnitude
 #: channel (``fusegrasp.infer.preprocess.RADAR_DB_RANGE``). Why not a few noise std: the table's own
-#: texture and the sidelobes of its strong returns make "tops" far above the noise (4 σ: tops on 37 %
-#: of the table's pixels in the camera view; at −60 dB, 7–9 %, while a transparent object's top is
-#: typically 60–80 dB over the noise), and a floor tied to the full scale means the same on the rig
+#: texture and the sidelobes of its strong returns stand far above the noise (a 4-σ floor gave tops on
+#: 37 % of the test views' non-transparent pixels; −60 dB, after smoothing, 10 %, with 65 % of the
+#: transparent ones kept: ``scripts/radar_height_channel.py stats``), and a floor tied to the full
+#: scale means the same on the rig
 TOP_FLOOR_DB = -60.0
 
 
