@@ -140,6 +140,7 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     generate("stage2", out, count=1, progress=False, workers=1)
     v = out / "scene1" / "0"
     first = np.load(v / "radar_height1.npy")
+    assert 0.01 < np.isfinite(first).mean() < 0.9      # tops found, not everywhere: the equality below is not vacuous
     assert first.shape == (120, 160) and first.dtype == np.float32
     assert sorted(p.name for p in (out / "_cache").glob("psf_bank_f*.npz")) == [
         f"psf_bank_f{f:.3f}.npz" for f in zstack.HEIGHT_PLANES_M]
