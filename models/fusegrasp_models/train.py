@@ -33,7 +33,7 @@ import torch
 
 from .data import DepthSet, batch_tensors
 from .losses import LossConfig, kl_warmup_scale, total_loss
-from .nets import CameraCVAE, FuseGraspNet, NetConfig, build_model
+from .nets import MODEL_KINDS, CameraCVAE, FuseGraspNet, NetConfig, build_model
 
 __all__ = ["RunSpec", "train_run", "load_model", "make_model", "RECIPES", "recipe_runs", "flip_batch", "main"]
 
@@ -296,7 +296,7 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
         ep = epochs1 if s1 else (epochs2 if b != "B12" else epochs1 + epochs2)
         out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init, budget_s=budgets[b], epochs=ep,
                            batch=batch1 if s1 else batch2, seed=seed,
-                           net={**net, **({"radar_height": True} if radar_height and kind in ("fused", "direct") else {})},
+                           net={**net, **({"radar_height": True} if radar_height and MODEL_KINDS[kind][1] else {})},
                            loss=dict(loss or {}),
                            kl_warmup_steps=kl_warmup_steps, augment=augment))
     return out
