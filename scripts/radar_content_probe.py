@@ -153,7 +153,9 @@ def main() -> None:
     train_eval = stage2.subset(eval_idx)
     s1_model = load_model(s1)[0]
     stage1_row = {"train": metrics(s1_model, train_eval), "test": metrics(s1_model, test)}
-    spec = recipe_runs("fused", seed=seed, budget1_s=None, budget2_s=a.budget2, radar_height=False)[-1]
+    # the paper's unweighted L_d: the probe table in docs/depth-model.md was made before the weighting
+    spec = recipe_runs("fused", seed=seed, budget1_s=None, budget2_s=a.budget2, radar_height=False,
+                       transparent_weight=1.0)[-1]
     for v in a.variants.split(","):
         run = replace(spec, name=f"fused_{v}", net={**spec.net, **({"radar_height": True} if v == "radar+channel" else {})})
         train_run(run, with_variant(stage2, v), out)

@@ -6,6 +6,8 @@
 # REUSE=<earlier OUT>: copy from there the runs that never see the radar (stage-1 CVAEs, the camera-only
 # fine-tune, the U-Net) instead of training them again; their recipes and data are unchanged, so a
 # finished checkpoint of the same spec is the same model (train.py refuses one of another spec).
+# REUSE_RUNS: which runs REUSE copies (default below; name only the stage-1 runs when TRAIN_ARGS changes
+# stage 2). TRAIN_ARGS: extra arguments for every fusegrasp_models.train call (e.g. --transparent-weight 5).
 set -euo pipefail
 s1=${1:?stage-1 set}; s2=${2:?stage-2 set}; out=${3:?output folder}; b1=${4:-360}; b2=${5:-240}
 py=${PYTHON:-.venv/bin/python}
@@ -13,14 +15,14 @@ mkdir -p "$out"
 if [ -n "${REUSE:-}" ]; then
   for s in 0 1 2; do
     mkdir -p "$out/seed$s"
-    for f in s1_cvae camera s1_unet unet s1_cvae_norgb s1_cvae_nodepth; do
+    for f in ${REUSE_RUNS:-s1_cvae camera s1_unet unet s1_cvae_norgb s1_cvae_nodepth}; do
       if [ -f "$REUSE/seed$s/$f.pt" ] && [ ! -f "$out/seed$s/$f.pt" ]; then cp "$REUSE/seed$s/$f.pt" "$out/seed$s/"; fi
     done
   done
 fi
 train() {  # seed models
   "$py" -m fusegrasp_models.train --models "$2" --stage1 "$s1" --stage2 "$s2" --out "$out/seed$1" --seed "$1" \
-    --budget1 "$b1" --budget2 "$b2" >> "$out/seed$1-${2//,/+}.log" 2>&1
+    --budget1 "$b1" --budget2 "$b2" ${TRAIN_ARGS:-} >> "$out/seed$1-${2//,/+}.log" 2>&1
 }
 # process A: the CVAE family (stage 1, FuseGrasp stage 2, camera-only fine-tune) of every seed, one
 # "w/o fine-tune" and two direct-fusion seeds; process B: the U-Net of every seed, the other two

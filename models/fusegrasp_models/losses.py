@@ -36,6 +36,7 @@ class LossConfig:
     alpha: float = 0.1
     beta: float = 0.01
     depth_sigma_m: float = 0.01
+    transparent_weight: float = 1.0
     depth_lo_m: float = 0.3
     depth_hi_m: float = 0.6
     fx: float = 306.0
@@ -84,8 +85,8 @@ def valid_pixels(gt: torch.Tensor, cfg: LossConfig) -> torch.Tensor:
 
 
 def depth_loss(pred, gt, valid, sigma_m: float) -> torch.Tensor:
-    """Squared depth error in units of ``sigma_m`` (dimensionless) summed over ``valid`` pixels per
-    image, mean over the batch."""
+    """Squared depth error in units of ``sigma_m`` (dimensionless) summed over ``valid`` pixels (or
+    weighted by a float ``valid``) per image, mean over the batch."""
     return (((pred - gt) / sigma_m) ** 2 * valid).sum() / pred.shape[0]
 
 
@@ -130,16 +131,23 @@ def kl_warmup_scale(step: int, warmup_steps: int) -> float:
     return min(1.0, step / warmup_steps)
 
 
-def total_loss(out: dict, gt: torch.Tensor, cfg: LossConfig, kl_scale: float = 1.0) -> tuple[torch.Tensor, dict]:
+def total_loss(out: dict, gt: torch.Tensor, cfg: LossConfig, kl_scale: float = 1.0,
+               transparent: torch.Tensor | None = None) -> tuple[torch.Tensor, dict]:
     """Eq. 13. ``out`` is a network's output dict; ``gt`` (B, 1, H, W) metres; ``kl_scale`` (0…1)
-    multiplies α during a KL warm-up (:func:`kl_warmup_scale`).
+    multiplies α during a KL warm-up (:func:`kl_warmup_scale`); ``transparent`` (B, 1, H, W) bool: where
+    ``cfg.transparent_weight`` ≠ 1, L_d counts those pixels that many times (1 = the paper's sum).
 
     Returns
     -------
     (loss, parts) with ``parts`` = floats ``depth``, ``normal``, ``kl``, ``total``.
     """
     valid = valid_pixels(gt, cfg)
-    ld = depth_loss(out["depth"], gt, valid, cfg.depth_sigma_m)
+    weight = valid.to(gt.dtype)
+    if cfg.transparent_weight != 1.0:
+        if transparent is None:
+            raise ValueError("LossConfig.transparent_weight needs the transparent mask")
+        weight = weight * (1 + (cfg.transparent_weight - 1) * transparent.to(gt.dtype))
+    ld = depth_loss(out["depth"], gt, weight, cfg.depth_sigma_m)
     ln = normal_loss(out["depth"], gt, valid, cfg)
     lk = kl_loss(out["mu"], out["logvar"]) if "mu" in out else torch.zeros((), dtype=gt.dtype)
     loss = ld + kl_scale * cfg.alpha * lk + cfg.beta * ln

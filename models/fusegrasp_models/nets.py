@@ -19,8 +19,8 @@ import torch
 from torch import nn
 import torch.nn.functional as F
 
-__all__ = ["NetConfig", "conv_block", "deconv_block", "CameraCVAE", "RadarEncoder", "FuseGraspNet",
-           "DirectFusionNet", "UNetDFNet", "build_model", "MODEL_KINDS"]
+__all__ = ["NetConfig", "conv_block", "deconv_block", "CameraCVAE", "RadarEncoder", "DecoderCorrection",
+           "FuseGraspNet", "DirectFusionNet", "UNetDFNet", "build_model", "MODEL_KINDS"]
 
 
 @dataclass
@@ -37,6 +37,10 @@ class NetConfig:
         features) or ``"radar"`` (radar features only: the correction cannot refit camera errors)
     radar_height : the radar encoders also see the radar's top-height channel (÷ ``radar_height_scale_m``,
         clipped to 0…1): the magnitude says where objects stand, this channel how tall they are
+    decoder_fusion : FuseGrasp only. 0 = the paper (the radar corrects the latent alone); k = 1…3: the
+        radar also corrects the frozen decoder's activations after its first k blocks (30 × 40,
+        60 × 80, 120 × 160), each through a zero-initialised residual, so stage 2 still starts equal
+        to stage 1. A deviation from the paper: a 15 × 20 latent cannot carry a per-pixel height.
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -48,6 +52,7 @@ class NetConfig:
     fusion_input: str = "camera+radar"
     radar_height: bool = False
     radar_height_scale_m: float = 0.16
+    decoder_fusion: int = 0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -145,24 +150,55 @@ class CameraCVAE(nn.Module):
 class RadarEncoder(nn.Module):
     """Radar encoder E_r: fewer blocks than E_c; the radar channels (:func:`radar_channels`, 120 × 160)
     down-sampled ÷8 to the latent's 15 × 20 (16-32-64 at stride 2), then a 1 × 1 projection to
-    ``latent`` channels."""
+    ``latent`` channels. With ``cfg.decoder_fusion`` ≥ 3 a stride-1 block (8 channels) keeps the
+    120 × 160 scale for the decoder's last correction."""
 
     def __init__(self, cfg: NetConfig):
         super().__init__()
         self.cfg = cfg
         self.net = nn.Sequential(conv_block(n_radar_channels(cfg), 16, 2), conv_block(16, 32, 2),
                                  conv_block(32, 64, 2), nn.Conv2d(64, cfg.latent, 1))
+        if cfg.decoder_fusion >= 3:
+            self.full = conv_block(n_radar_channels(cfg), 8, 1)
+
+    def features(self, radar, radar_mask, radar_height=None):
+        """(latent-scale features, {scale: features}) with scales 30 × 40 (32 ch), 60 × 80 (16 ch) and,
+        where built, 120 × 160 (8 ch), keyed by the feature map's height."""
+        x = radar_channels(self.cfg, radar, radar_mask, radar_height)
+        f60 = self.net[0](x)
+        f30 = self.net[1](f60)
+        skips = {f30.shape[-2]: f30, f60.shape[-2]: f60}
+        if hasattr(self, "full"):
+            skips[x.shape[-2]] = self.full(x)
+        return self.net[3](self.net[2](f30)), skips
 
     def forward(self, radar, radar_mask, radar_height=None):
-        return self.net(radar_channels(self.cfg, radar, radar_mask, radar_height))
+        return self.features(radar, radar_mask, radar_height)[0]
+
+
+class DecoderCorrection(nn.Module):
+    """``h + conv1×1(ReLU(conv3×3([h, r])))`` with the last convolution at zero: a decoder activation
+    ``h`` corrected from radar features ``r`` of the same scale, the identity before training."""
+
+    def __init__(self, ch: int, radar_ch: int):
+        super().__init__()
+        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch, ch, 3, 1, 1), nn.ReLU(inplace=True), nn.Conv2d(ch, ch, 1))
+        nn.init.zeros_(self.net[2].weight)
+        nn.init.zeros_(self.net[2].bias)
+
+    def forward(self, h, r):
+        return h + self.net(torch.cat([h, r], 1))
 
 
 class FuseGraspNet(nn.Module):
     """CVAE + radar fusion: ``[mu, logvar, E_r(radar)]`` → 3 × 3 conv – ReLU – 1 × 1 conv → (Δmu, Δlogvar).
 
-    The last fusion convolution starts at zero, so before stage 2 updates anything the model equals
-    the stage-1 CVAE exactly; its gradient is not zero (its inputs are not), so training moves it and,
-    through it, the radar encoder.
+    With ``cfg.decoder_fusion`` = k the radar's 30 × 40 / 60 × 80 / 120 × 160 features also correct the
+    output of the frozen decoder's first k blocks (:class:`DecoderCorrection`).
+
+    The last fusion convolution (and every correction's) starts at zero, so before stage 2 updates
+    anything the model equals the stage-1 CVAE exactly; its gradient is not zero (its inputs are not),
+    so training moves it and, through it, the radar encoder.
     """
 
     def __init__(self, cfg: NetConfig | None = None, cvae: CameraCVAE | None = None):
@@ -177,23 +213,34 @@ class FuseGraspNet(nn.Module):
         self.fusion = nn.Sequential(nn.Conv2d(cin, L, 3, 1, 1), nn.ReLU(inplace=True), nn.Conv2d(L, 2 * L, 1))
         nn.init.zeros_(self.fusion[2].weight)
         nn.init.zeros_(self.fusion[2].bias)
+        k = self.cfg.decoder_fusion
+        if not 0 <= k <= 3:
+            raise ValueError(f"decoder_fusion {k}: 0 (latent only) … 3")
+        # decoder block i's output channels (64, 32, 16) and the radar features of that scale (32, 16, 8)
+        self.decoder_corrections = nn.ModuleList(
+            DecoderCorrection(c, r) for c, r in list(zip((64, 32, 16), (32, 16, 8)))[:k])
 
     def camera_parameters(self):
         """The stage-1 parameters (frozen in stage 2)."""
         return self.cvae.parameters()
 
     def radar_parameters(self):
-        """The stage-2 parameters: radar encoder and fusion layer."""
-        return list(self.radar_encoder.parameters()) + list(self.fusion.parameters())
+        """The stage-2 parameters: radar encoder, fusion layer and decoder corrections."""
+        return [*self.radar_encoder.parameters(), *self.fusion.parameters(), *self.decoder_corrections.parameters()]
 
     def forward(self, rgb, depth, radar, radar_mask, radar_height=None, generator=None, sample: bool | None = None):
         mu0, lv0 = self.cvae.encode(rgb, depth)
-        r = self.radar_encoder(radar, radar_mask, radar_height)
+        r, skips = self.radar_encoder.features(radar, radar_mask, radar_height)
         f_in = torch.cat([mu0, lv0, r], 1) if self.cfg.fusion_input == "camera+radar" else r
         d_mu, d_lv = self.fusion(f_in).chunk(2, 1)
         mu, logvar = mu0 + d_mu, lv0 + d_lv
         z = self.cvae.sample(mu, logvar, generator, self.training if sample is None else sample)
-        return {"depth": self.cvae.decode(z), "mu": mu, "logvar": logvar}
+        h = z
+        for i, block in enumerate(self.cvae.decoder):
+            h = block(h)
+            if i < len(self.decoder_corrections):
+                h = self.decoder_corrections[i](h, skips[h.shape[-2]])
+        return {"depth": depth_head(h, self.cfg), "mu": mu, "logvar": logvar}
 
 
 class DirectFusionNet(nn.Module):

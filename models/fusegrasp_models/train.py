@@ -228,12 +228,13 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
         if stop:
             break
         idx = state["order"][state["pos"]][rank::world]
-        x, gt, _ = batch_tensors(data, idx)
-        if spec.augment:
-            x, gt = flip_batch(x, gt, rng.random((len(idx), 2)) < 0.5)
+        x, gt, tmask = batch_tensors(data, idx)
+        if spec.augment:      # the transparent mask rides in the input dict so that it flips with the rest
+            x, gt = flip_batch({**x, "transparent": tmask}, gt, rng.random((len(idx), 2)) < 0.5)
+            tmask = x.pop("transparent")
         o = ddp(**x, generator=gen)
         kl_scale = kl_warmup_scale(state["step"], spec.kl_warmup_steps) if spec.init is None else 1.0
-        loss, parts = total_loss(o, gt, lcfg, kl_scale)
+        loss, parts = total_loss(o, gt, lcfg, kl_scale, transparent=tmask)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
@@ -282,10 +283,14 @@ CAMERA_ONLY = ("camera", "wo_radar", "unet")
 
 def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: float | None, batch1: int = 8,
                 batch2: int = 8, epochs1: int = 100, epochs2: int = 500, loss: dict | None = None,
-                kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True) -> list[RunSpec]:
+                kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True,
+                decoder_fusion: int = 0, transparent_weight: float = 5.0) -> list[RunSpec]:
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
     ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
-    channel (``NetConfig.radar_height``)."""
+    channel (``NetConfig.radar_height``); ``decoder_fusion``: ``NetConfig.decoder_fusion`` of every
+    FuseGrasp network (``fused``, ``wo_finetune``, ``wo_rgb``, ``wo_depth``); ``transparent_weight``:
+    ``LossConfig.transparent_weight`` of every run on the stage-2 set (stage 1 keeps the paper's
+    unweighted sum; why 5: docs/depth-model.md, Loss)."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
     budgets = {"B1": budget1_s, "B2": budget2_s,
@@ -294,10 +299,12 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
     for name, kind, mode, data, init, b, net in RECIPES[model]:
         s1 = data == "stage1"
         ep = epochs1 if s1 else (epochs2 if b != "B12" else epochs1 + epochs2)
+        net = {**net, **({"radar_height": True} if radar_height and MODEL_KINDS[kind][1] else {}),
+               **({"decoder_fusion": decoder_fusion} if decoder_fusion and kind == "fused" else {})}
         out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init, budget_s=budgets[b], epochs=ep,
-                           batch=batch1 if s1 else batch2, seed=seed,
-                           net={**net, **({"radar_height": True} if radar_height and MODEL_KINDS[kind][1] else {})},
-                           loss=dict(loss or {}),
+                           batch=batch1 if s1 else batch2, seed=seed, net=net,
+                           loss={**(loss or {}), **({"transparent_weight": transparent_weight}
+                                                     if transparent_weight != 1.0 and not s1 else {})},
                            kl_warmup_steps=kl_warmup_steps, augment=augment))
     return out
 
@@ -322,6 +329,11 @@ def main(argv=None) -> int:
     ap.add_argument("--no-augment", action="store_true", help="no random flips of the training samples")
     ap.add_argument("--no-radar-height", action="store_true",
                     help="radar networks see the magnitude only (the models before the height channel)")
+    ap.add_argument("--decoder-fusion", type=int, default=0, choices=range(4),
+                    help="FuseGrasp networks: the radar also corrects the frozen decoder after its first K blocks "
+                         "(0 = the paper: latent only)")
+    ap.add_argument("--transparent-weight", type=float, default=5.0,
+                    help="stage-2 runs: L_d counts transparent pixels W times (default 5; 1 = the paper's plain sum)")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
@@ -333,7 +345,8 @@ def main(argv=None) -> int:
     if a.paper_schedule:
         kw = dict(budget1_s=None, budget2_s=None, batch1=32, batch2=16)
     kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment,
-              radar_height=not a.no_radar_height)
+              radar_height=not a.no_radar_height, decoder_fusion=a.decoder_fusion,
+              transparent_weight=a.transparent_weight)
     done = set()
     for m in models:
         for spec in recipe_runs(m, seed=a.seed, **kw):

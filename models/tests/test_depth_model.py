@@ -95,6 +95,45 @@ def test_radar_only_fusion_input(tiny):
         FuseGraspNet(NetConfig(fusion_input="rgb"))
 
 
+def test_decoder_fusion_starts_at_stage1_and_its_corrections_train(tiny):
+    from fusegrasp_models.nets import NetConfig
+
+    torch.manual_seed(0)
+    cvae = CameraCVAE().eval()
+    paper = FuseGraspNet(cvae=cvae)
+    assert not any("decoder_corrections" in k for k in paper.state_dict())   # old checkpoints still load
+    fused = FuseGraspNet(cvae=CameraCVAE(NetConfig(decoder_fusion=3)))
+    fused.cvae.load_state_dict(cvae.state_dict())
+    fused.eval()
+    x, gt, _ = _inputs(tiny)
+    with torch.no_grad():
+        assert torch.equal(fused(**x)["depth"], cvae(**x)["depth"])
+    corr = list(fused.decoder_corrections.parameters())
+    assert len(fused.decoder_corrections) == 3 and all(any(p is q for q in fused.radar_parameters()) for p in corr)
+    opt = torch.optim.Adam(fused.radar_parameters(), lr=1e-3)
+    fused.train()
+    fused.cvae.eval()
+    before = [p.detach().clone() for p in corr]
+    for _ in range(2):
+        loss, _ = total_loss(fused(**x), gt, LossConfig())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert all(not torch.equal(a, p) for a, p in zip(before, corr))
+    fused.eval()
+    with torch.no_grad():
+        x2 = dict(x, radar=torch.rand_like(x["radar"]))
+        assert float((fused(**x2)["depth"] - fused(**x)["depth"]).abs().max()) > 1e-7
+    with pytest.raises(ValueError, match="decoder_fusion"):
+        FuseGraspNet(NetConfig(decoder_fusion=4))
+    specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=2)
+    assert [s.net.get("decoder_fusion") for s in specs] == [None, 2]        # the stage-1 CVAE is unchanged
+    specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1)
+    assert [s.loss.get("transparent_weight") for s in specs] == [None, 5.0]  # stage 1 keeps the paper's loss
+    specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1, transparent_weight=1.0)
+    assert [s.loss.get("transparent_weight") for s in specs] == [None, None]   # the paper's loss throughout
+
+
 def test_losses():
     cfg = LossConfig()
     gt = torch.full((1, 1, 20, 20), 0.5)
@@ -111,6 +150,12 @@ def test_losses():
     tilted = gt + torch.linspace(0, 0.05, 20).view(1, 1, 1, 20)
     assert float(normal_loss(tilted, gt, v, cfg)) > 1.0
     assert float(kl_loss(torch.ones(1, 4, 2, 2), torch.zeros(1, 4, 2, 2))) == pytest.approx(8.0)
+    transparent = torch.zeros_like(gt, dtype=torch.bool)
+    transparent[..., 10:, :] = True                                   # 200 valid pixels of the 360
+    _, pw = total_loss(out, gt, LossConfig(transparent_weight=3.0), transparent=transparent)
+    assert pw["depth"] == pytest.approx((160 + 3 * 200) * (0.01 / cfg.depth_sigma_m) ** 2, rel=1e-4)
+    with pytest.raises(ValueError, match="transparent mask"):
+        total_loss(out, gt, LossConfig(transparent_weight=3.0))
     assert check_depth_range(cfg, 0.6)                                # table on the edge: a note
     with pytest.raises(ValueError, match="excludes object"):
         check_depth_range(LossConfig(depth_lo_m=0.5), 0.6)
