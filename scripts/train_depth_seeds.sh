@@ -25,12 +25,14 @@ train() {  # seed models
     --budget1 "$b1" --budget2 "$b2" ${TRAIN_ARGS:-} >> "$out/seed$1-${2//,/+}.log" 2>&1
 }
 # process A: the CVAE family (stage 1, FuseGrasp stage 2, camera-only fine-tune) of every seed, one
-# "w/o fine-tune" and two direct-fusion seeds; process B: the U-Net of every seed, the other two
-# "w/o fine-tune" runs, the w/o RGB / w/o depth ablations and the third direct-fusion seed.
-( for s in 0 1 2; do train $s fused,camera,wo_radar; done; train 2 wo_finetune; train 0 direct; train 1 direct ) &
+# "w/o fine-tune", two direct-fusion seeds and one unfrozen FuseGrasp; process B: the U-Net of every
+# seed, the other two "w/o fine-tune" runs, the w/o RGB / w/o depth ablations, the third direct-fusion
+# seed and the other two unfrozen FuseGrasp runs.
+( for s in 0 1 2; do train $s fused,camera,wo_radar; done; train 2 wo_finetune; train 0 direct; train 1 direct
+  train 2 fused_unfrozen ) &
 a=$!
 ( for s in 0 1 2; do train $s unet; done; train 0 wo_finetune; train 1 wo_finetune; train 0 wo_rgb,wo_depth
-  train 2 direct ) &
+  train 2 direct; train 0 fused_unfrozen; train 1 fused_unfrozen ) &
 b=$!
 wait $a; wait $b
 echo "done: $out (logs $out/seed*-*.log)"

@@ -92,10 +92,14 @@ def test_preprocess_radar_height_channel():
 def test_committed_model_loads_and_bad_files_are_refused(tmp_path):
     dm = load_depth_model(MODELS / "fusegrasp.onnx")
     assert dm.input_names == ["rgb", "depth", "radar", "radar_mask", "radar_height"]
+    # an object-like view: a 10 cm top where the radar is bright and the sensor depth has a hole
     top = np.full((120, 160), np.nan)
     top[50:70, 70:90] = 0.10
-    z = prepare_inputs(np.full((240, 320, 3), 100, np.uint8), np.full((240, 320), 0.6, np.float32),
-                       np.full((120, 160), 0.5, np.float32), None, radar_height_input(top))
+    radar = np.full((120, 160), 0.1, np.float32)
+    radar[50:70, 70:90] = 0.8
+    depth = np.full((240, 320), 0.6, np.float32)
+    depth[100:140, 140:180] = 0
+    z = prepare_inputs(np.full((240, 320, 3), 100, np.uint8), depth, radar, None, radar_height_input(top))
     out = dm.predict_inputs({k: v[None] for k, v in z.items()})
     assert out.shape == (1, 240, 320) and np.isfinite(out).all()
     flat = dm.predict_inputs({k: v[None] for k, v in dict(z, radar_height=np.zeros_like(z["radar_height"])).items()})

@@ -123,7 +123,10 @@ def model_card(name: str, ck: dict, manifest: dict, *, metrics: dict | None, par
     last = chain[-1]["spec"]
     sigma = last["loss"].get("depth_sigma_m", 1.0)
     lines += ["", f"Loss: Eq. 12–13, α = {last['loss'].get('alpha', 0.1)}, β = {last['loss'].get('beta', 0.01)}, "
-              f"depth error in units of σ = {sigma * 100:g} cm, valid depth [0.3, 0.6] m; KL warm-up "
+              f"depth error in units of σ = {sigma * 100:g} cm, valid depth [0.3, 0.6] m; "
+              + "".join(f"{c['spec']['name']}: transparent pixels ×{c['spec']['loss']['transparent_weight']:g} in L_d; "
+                        for c in chain if c["spec"]["loss"].get("transparent_weight", 1.0) != 1.0)
+              + f"KL warm-up "
               f"{chain[0]['spec'].get('kl_warmup_steps', 0)} steps from scratch; random flips "
               f"{'on' if last.get('augment') else 'off'}; seed {last['seed']}.", ""]
     if metrics:

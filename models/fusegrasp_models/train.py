@@ -265,6 +265,9 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
 #: B1/B2 = stage-1/stage-2 budgets; every final model gets B1 + B2 except ``wo_radar`` (B1).
 RECIPES = {
     "fused": [("s1_cvae", "cvae", "all", "stage1", None, "B1", {}), ("fused", "fused", "radar", "stage2", "s1_cvae", "B2", {})],
+    # not the paper: stage 2 trains the whole network (the stage-1 CVAE too) with the radar path
+    "fused_unfrozen": [("s1_cvae", "cvae", "all", "stage1", None, "B1", {}),
+                       ("fused_unfrozen", "fused", "all", "stage2", "s1_cvae", "B2", {})],
     "camera": [("s1_cvae", "cvae", "all", "stage1", None, "B1", {}), ("camera", "cvae", "all", "stage2", "s1_cvae", "B2", {})],
     "wo_radar": [("s1_cvae", "cvae", "all", "stage1", None, "B1", {})],
     "direct": [("s1_direct", "direct", "all", "stage1", None, "B1", {}), ("direct", "direct", "all", "stage2", "s1_direct", "B2", {})],
