@@ -187,6 +187,9 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
         ck = torch.load(ck_path, map_location="cpu", weights_only=False)
         if ck["spec"] != asdict(spec):
             raise ValueError(f"{ck_path}: checkpoint of a different run spec; remove it or rename the run")
+        if ck.get("train_samples", len(data)) != len(data):
+            raise ValueError(f"{ck_path}: checkpoint trained on {ck['train_samples']} samples, this set has {len(data)}; "
+                             "remove it or use another output folder")
         model.load_state_dict(ck["model"])
         if ck["done"]:
             return ck
@@ -324,6 +327,7 @@ def main(argv=None) -> int:
     ap.add_argument("--batch1", type=int, default=8)
     ap.add_argument("--batch2", type=int, default=8)
     ap.add_argument("--limit1", type=int, help="use the first N stage-1 views")
+    ap.add_argument("--limit2", type=int, help="use the first N stage-2 views (a smaller radar set)")
     ap.add_argument("--paper-schedule", action="store_true",
                     help="no CPU budget: 100 epochs / batch 32, then 500 epochs / batch 16 (paper)")
     ap.add_argument("--kl-warmup", type=int, default=300, help="steps over which α rises from 0 (runs from scratch)")
@@ -342,7 +346,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(a.threads)
     from .data import load_set
 
-    sets = {"stage1": load_set(a.stage1, limit=a.limit1), "stage2": load_set(a.stage2)}
+    sets = {"stage1": load_set(a.stage1, limit=a.limit1), "stage2": load_set(a.stage2, limit=a.limit2)}
     models = list(RECIPES) if a.models == "all" else a.models.split(",")
     kw = dict(budget1_s=a.budget1, budget2_s=a.budget2, batch1=a.batch1, batch2=a.batch2)
     if a.paper_schedule:

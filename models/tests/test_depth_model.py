@@ -200,6 +200,8 @@ def test_budgeted_training_checkpoint_resume(tmp_path, tiny):
         assert torch.equal(v, ck2["model"][k]), k                       # resume = uninterrupted run
     with pytest.raises(ValueError, match="different run spec"):
         train_run(RunSpec(**{**spec.__dict__, "lr": 1e-2}), tiny, tmp_path, max_steps=1)
+    with pytest.raises(ValueError, match="trained on 8 samples, this set has 6"):
+        train_run(spec, tiny.subset(range(6)), tmp_path, max_steps=4)
     b = train_run(RunSpec(name="b", kind="cvae", budget_s=1.0, epochs=10 ** 6, batch=2), tiny, tmp_path,
                   log=lambda s: None)
     assert 1.0 <= b["cpu_s"] < 30 and b["step"] >= 1
