@@ -3,11 +3,11 @@
 # both finish at about the same time. Every run checkpoints and resumes, so the script can be stopped
 # and started again.
 #   scripts/train_depth_seeds.sh STAGE1 STAGE2 OUT [B1 B2]
-# REUSE=<earlier OUT>: copy from there the runs that never see the radar (stage-1 CVAEs, the camera-only
-# fine-tune, the U-Net) instead of training them again; their recipes and data are unchanged, so a
-# finished checkpoint of the same spec is the same model (train.py refuses one of another spec).
-# REUSE_RUNS: which runs REUSE copies (default below; name only the stage-1 runs when TRAIN_ARGS changes
-# stage 2). TRAIN_ARGS: extra arguments for every fusegrasp_models.train call (e.g. --transparent-weight 5).
+# REUSE=<earlier OUT>: copy from there the stage-1 runs instead of training them again (REUSE_RUNS:
+# which runs; default: every stage-1 run); a finished checkpoint of the same spec and set size is the
+# same model (train.py refuses one of another spec or size, so only copy runs whose recipe is
+# unchanged). TRAIN_ARGS: extra arguments for every fusegrasp_models.train call (e.g.
+# --transparent-weight 1 for the paper's unweighted stage-2 loss).
 set -euo pipefail
 s1=${1:?stage-1 set}; s2=${2:?stage-2 set}; out=${3:?output folder}; b1=${4:-360}; b2=${5:-240}
 py=${PYTHON:-.venv/bin/python}
@@ -15,7 +15,7 @@ mkdir -p "$out"
 if [ -n "${REUSE:-}" ]; then
   for s in 0 1 2; do
     mkdir -p "$out/seed$s"
-    for f in ${REUSE_RUNS:-s1_cvae camera s1_unet unet s1_cvae_norgb s1_cvae_nodepth}; do
+    for f in ${REUSE_RUNS:-s1_cvae s1_unet s1_direct s1_cvae_norgb s1_cvae_nodepth}; do
       if [ -f "$REUSE/seed$s/$f.pt" ] && [ ! -f "$out/seed$s/$f.pt" ]; then cp "$REUSE/seed$s/$f.pt" "$out/seed$s/"; fi
     done
   done

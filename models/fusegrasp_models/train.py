@@ -294,9 +294,9 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
     ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
     channel (``NetConfig.radar_height``); ``decoder_fusion``: ``NetConfig.decoder_fusion`` of every
-    FuseGrasp network (``fused``, ``wo_finetune``, ``wo_rgb``, ``wo_depth``); ``transparent_weight``:
-    ``LossConfig.transparent_weight`` of every run on the stage-2 set (stage 1 keeps the paper's
-    unweighted sum; why 5: docs/depth-model.md, Loss)."""
+    FuseGrasp network (``fused``, ``fused_unfrozen``, ``wo_finetune``, ``wo_rgb``, ``wo_depth``);
+    ``transparent_weight``: ``LossConfig.transparent_weight`` of every run on the stage-2 set (stage 1
+    keeps the paper's unweighted sum; why 5: docs/depth-model.md, Loss)."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
     budgets = {"B1": budget1_s, "B2": budget2_s,
