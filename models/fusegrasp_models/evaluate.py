@@ -224,14 +224,15 @@ def main(argv=None) -> int:
             md.append(f"- {model}: " + ", ".join(f"{u:.4f}" for u in use if u is not None))
     md.append("")
     md.append("### Fused vs camera-only and w/o fine-tune (gain > 2 × seed std, ≥ 3 seeds)\n")
-    for a, split in ((a, split) for a in ("fused", "fused_unfrozen") for split in ("all", "dim")):
-        tab = seed_table(results, split)
-        for b in list(CAMERA_ONLY) + ["wo_finetune"]:
-            if a in tab and b in tab:
-                c = compare(tab, a, b)
-                md.append(f"- {split}: {a} vs {b}: " + ", ".join(
-                    f"{k} {_verdict(v)} (gain {v['gain']:.4f} vs 2σ {v['two_spread']:.4f})"
-                    for k, v in c.items()))
+    tabs = {split: seed_table(results, split) for split in ("all", "dim")}
+    for a in ("fused", "fused_unfrozen"):
+        for split, tab in tabs.items():
+            for b in list(CAMERA_ONLY) + ["wo_finetune"]:
+                if a in tab and b in tab:
+                    c = compare(tab, a, b)
+                    md.append(f"- {split}: {a} vs {b}: " + ", ".join(
+                        f"{k} {_verdict(v)} (gain {v['gain']:.4f} vs 2σ {v['two_spread']:.4f})"
+                        for k, v in c.items()))
     (out / "tables.md").write_text("\n".join(md) + "\n")
     if fig_preds:
         figure(ds, fig_preds, out / "depth_examples.png")
