@@ -133,6 +133,10 @@ def main() -> None:
     ap.add_argument("--out", required=True, nargs="+", help="probe folder (several with --report: one per seed)")
     ap.add_argument("--variants", default=",".join(VARIANTS))
     ap.add_argument("--budget2", type=float, default=240.0, help="stage-2 CPU seconds per variant")
+    ap.add_argument("--recipe", default="fused", choices=("fused", "fused_unfrozen"),
+                    help="stage-2 recipe: the paper's frozen stage 2 (default) or every parameter trained")
+    ap.add_argument("--transparent-weight", type=float, default=1.0,
+                    help="L_d weight of transparent pixels (default 1: the paper's sum, as the documented table)")
     ap.add_argument("--report", action="store_true", help="only print the table of finished variants")
     a = ap.parse_args()
     if a.report:
@@ -153,9 +157,9 @@ def main() -> None:
     train_eval = stage2.subset(eval_idx)
     s1_model = load_model(s1)[0]
     stage1_row = {"train": metrics(s1_model, train_eval), "test": metrics(s1_model, test)}
-    # the paper's unweighted L_d: the probe table in docs/depth-model.md was made before the weighting
-    spec = recipe_runs("fused", seed=seed, budget1_s=None, budget2_s=a.budget2, radar_height=False,
-                       transparent_weight=1.0)[-1]
+    # default: the paper's unweighted L_d (the probe table in docs/depth-model.md was made before the weighting)
+    spec = recipe_runs(a.recipe, seed=seed, budget1_s=None, budget2_s=a.budget2, radar_height=False,
+                       transparent_weight=a.transparent_weight)[-1]
     for v in a.variants.split(","):
         run = replace(spec, name=f"fused_{v}", net={**spec.net, **({"radar_height": True} if v == "radar+channel" else {})})
         train_run(run, with_variant(stage2, v), out)

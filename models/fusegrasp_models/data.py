@@ -3,7 +3,9 @@
 :func:`load_set` reads a TransCG-layout folder with ``fusegrasp_tools.dataset.scan_dataset`` /
 ``read_view`` (ours or a real TransCG download) at 320 × 240, turns every view into network inputs
 with ``fusegrasp.infer.prepare_inputs`` (radar with ``radar_db_from_complex`` and the view's stored
-full scale; the height channel, where the set has ``radar_height1.npy``, with ``radar_height_input``) and keeps them compactly in memory (:class:`DepthSet`: RGB uint8, depths uint16 mm).
+full scale; the height channel, where the set has ``radar_height1.npy``, with ``radar_height_input``;
+the focus planes, where it has ``radar_planes1.npz``, with ``radar_planes_input``) and keeps them
+compactly in memory (:class:`DepthSet`: RGB uint8, depths uint16 mm).
 :func:`synthetic_set` makes a small set of the same shapes for tests (planes with cylinders whose
 radar echo depends on their height), so tests run without a generated dataset.
 """
@@ -16,7 +18,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fusegrasp.infer.preprocess import IMAGE_SIZE, RADAR_SIZE, prepare_inputs, radar_db_from_complex, radar_height_input
+from fusegrasp.infer.preprocess import (IMAGE_SIZE, RADAR_PLANES_M, RADAR_SIZE, prepare_inputs, radar_db_from_complex,
+                                       radar_height_input, radar_planes_input)
 
 __all__ = ["DepthSet", "load_set", "synthetic_set", "batch_tensors"]
 
@@ -35,6 +38,8 @@ class DepthSet:
     meta : list of per-sample dicts (``path``, ``lighting``, ``group``, ``objects``)
     radar_height : (N, 120, 160) float16, the radar's top height above the table in metres (0 = no
         top), or None where the set has no height channel (the networks then get zeros)
+    radar_planes : (N, P, 120, 160) float16, the z-stack's focus planes (``radar_planes_input``), or
+        None where the set has none (the networks then get zeros)
     """
     rgb: np.ndarray
     depth_mm: np.ndarray
@@ -45,6 +50,7 @@ class DepthSet:
     instance: np.ndarray | None = None
     meta: list = field(default_factory=list)
     radar_height: np.ndarray | None = None
+    radar_planes: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.rgb)
@@ -57,21 +63,24 @@ class DepthSet:
         idx = np.asarray(idx)
         return DepthSet(self.rgb[idx], self.depth_mm[idx], self.gt_mm[idx], self.mask[idx], self.radar[idx],
                         self.radar_mask[idx], None if self.instance is None else self.instance[idx],
-                        [self.meta[i] for i in idx], None if self.radar_height is None else self.radar_height[idx])
+                        [self.meta[i] for i in idx], None if self.radar_height is None else self.radar_height[idx],
+                        None if self.radar_planes is None else self.radar_planes[idx])
 
     def save(self, path) -> None:
         np.savez(path, rgb=self.rgb, depth_mm=self.depth_mm, gt_mm=self.gt_mm, mask=self.mask, radar=self.radar,
                  radar_mask=self.radar_mask, instance=self.instance if self.instance is not None else np.zeros(0),
                  meta=np.array(json.dumps(self.meta)),
-                 radar_height=self.radar_height if self.radar_height is not None else np.zeros(0))
+                 radar_height=self.radar_height if self.radar_height is not None else np.zeros(0),
+                 radar_planes=self.radar_planes if self.radar_planes is not None else np.zeros(0))
 
     @classmethod
     def load(cls, path) -> "DepthSet":
         z = np.load(path)
         inst = z["instance"] if z["instance"].size else None
         rh = z["radar_height"] if "radar_height" in z and z["radar_height"].size else None
+        rp = z["radar_planes"] if "radar_planes" in z and z["radar_planes"].size else None
         return cls(z["rgb"], z["depth_mm"], z["gt_mm"], z["mask"], z["radar"], z["radar_mask"], inst,
-                   json.loads(str(z["meta"])), rh)
+                   json.loads(str(z["meta"])), rh, rp)
 
 
 def _mm(a):
@@ -104,7 +113,13 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
         raise ValueError(f"{views[with_height.index(False)]}: no radar_height1.npy, while {sum(with_height)} of the "
                          f"set's {len(views)} views have one (finish `fusegrasp dataset add-height {root}`)")
     has_height = bool(views) and all(with_height)
-    cf = root / "_cache" / f"depthset-{split}-{len(views)}{'-h' if has_height else ''}.npz"
+    with_planes = [(Path(v) / "radar_planes1.npz").is_file() for v in views]
+    if any(with_planes) and not all(with_planes):
+        raise ValueError(f"{views[with_planes.index(False)]}: no radar_planes1.npz, while {sum(with_planes)} of the "
+                         f"set's {len(views)} views have one (finish `fusegrasp dataset add-height {root}`)")
+    has_planes = bool(views) and all(with_planes)
+    tag = ("-h" if has_height else "") + ("-p" if has_planes else "")
+    cf = root / "_cache" / f"depthset-{split}-{len(views)}{tag}.npz"
     if cache and cf.is_file():
         return DepthSet.load(cf)
     W, H = IMAGE_SIZE
@@ -112,7 +127,8 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
     n = len(views)
     ds = DepthSet(np.zeros((n, 3, H, W), np.uint8), np.zeros((n, H, W), np.uint16), np.zeros((n, H, W), np.uint16),
                   np.zeros((n, H, W), bool), np.zeros((n, rh, rw), np.float16), np.zeros((n, rh, rw), bool),
-                  np.full((n, H, W), -1, np.int8), [], np.zeros((n, rh, rw), np.float16) if has_height else None)
+                  np.full((n, H, W), -1, np.int8), [], np.zeros((n, rh, rw), np.float16) if has_height else None,
+                  np.zeros((n, len(RADAR_PLANES_M), rh, rw), np.float16) if has_planes else None)
     for i, v in enumerate(views):
         s = read_view(v, intr, size=IMAGE_SIZE)
         lab = s.get("labels", {})
@@ -124,7 +140,9 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
             rv = s["radar_valid"]
             r01 = radar_db_from_complex(s["radar"], fs, rv)
         h = radar_height_input(s["radar_height"], rv) if has_height else None
-        x = prepare_inputs(s["rgb"], s["depth"], r01, rv, h)
+        zp = radar_planes_input(s["radar_planes"], s["radar_plane_heights_m"], fs, rv) if has_planes and r01 is not None \
+            else None
+        x = prepare_inputs(s["rgb"], s["depth"], r01, rv, h, zp)
         ds.rgb[i] = s["rgb"].transpose(2, 0, 1)
         ds.depth_mm[i] = _mm(x["depth"][0])
         ds.gt_mm[i] = _mm(s["depth_gt"])
@@ -133,6 +151,8 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
         ds.radar_mask[i] = x["radar_mask"][0] > 0
         if has_height:
             ds.radar_height[i] = x["radar_height"][0]
+        if has_planes:
+            ds.radar_planes[i] = x["radar_planes"]
         if "instance" in s:
             ds.instance[i] = s["instance"]
         objs = [{"name": o.get("name"), "material": o.get("material"), "class": o.get("class"),
@@ -149,13 +169,16 @@ def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_s
     """A small stand-in set with the real shapes: a table plane at 0.6 m with 1–2 upright cylinders
     (2–15 cm tall), transparent in the mask; the raw depth reads through them (the table's depth) in
     random blobs; "dim" samples have darker, noisier RGB; the radar shows a blob at each cylinder
-    whose strength grows with its height, so radar carries information the camera lacks, and its
-    height channel reads each cylinder's height (± 1 cm) over most of its footprint."""
+    whose strength grows with its height, so radar carries information the camera lacks, its
+    height channel reads each cylinder's height (± 1 cm) over most of its footprint, and its focus
+    planes show the blob brightest in the planes nearest that height."""
     W, H = IMAGE_SIZE
     rw, rh = RADAR_SIZE
     ds = DepthSet(np.zeros((n, 3, H, W), np.uint8), np.zeros((n, H, W), np.uint16), np.zeros((n, H, W), np.uint16),
                   np.zeros((n, H, W), bool), np.zeros((n, rh, rw), np.float16), np.zeros((n, rh, rw), bool),
-                  np.full((n, H, W), -1, np.int8), [], np.zeros((n, rh, rw), np.float16) if radar else None)
+                  np.full((n, H, W), -1, np.int8), [], np.zeros((n, rh, rw), np.float16) if radar else None,
+                  np.zeros((n, len(RADAR_PLANES_M), rh, rw), np.float16) if radar else None)
+    planes_m = np.array(RADAR_PLANES_M)
     vv, uu = np.mgrid[0:H, 0:W]
     rv, ru = np.mgrid[0:rh, 0:rw]
     for i in range(n):
@@ -163,6 +186,7 @@ def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_s
         gt = np.full((H, W), 0.6)
         img = np.full((H, W, 3), 150.0) + rng.normal(0, 20, (1, 1, 3))
         rad = np.zeros((rh, rw))
+        stack = np.zeros((len(planes_m), rh, rw))
         objs = []
         for k in range(int(rng.integers(1, 3))):
             cu, cv, r = rng.uniform(60, W - 60), rng.uniform(50, H - 50), rng.uniform(15, 35)
@@ -172,7 +196,9 @@ def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_s
             ds.mask[i] |= m
             ds.instance[i][m] = k
             img[m] = img[m] * 0.8 + 40
-            rad += (0.3 + 3 * h) * np.exp(-((ru - cu / 2) ** 2 + (rv - cv / 2) ** 2) / (2 * (r / 2) ** 2))
+            blob = np.exp(-((ru - cu / 2) ** 2 + (rv - cv / 2) ** 2) / (2 * (r / 2) ** 2))
+            rad += (0.3 + 3 * h) * blob
+            stack += 0.6 * np.exp(-(planes_m - h) ** 2 / (2 * 0.03 ** 2))[:, None, None] * blob
             if radar:
                 top = ((ru - cu / 2) ** 2 + (rv - cv / 2) ** 2 < (r / 2) ** 2) & (rng.random((rh, rw)) < 0.8)
                 ds.radar_height[i][top] = np.clip(h + rng.normal(0, 0.01, top.sum()), 0, None)
@@ -190,6 +216,7 @@ def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_s
         if radar:
             ds.radar[i] = np.clip(0.2 + rad + rng.normal(0, 0.02, rad.shape), 0, 1)
             ds.radar_mask[i] = True
+            ds.radar_planes[i] = np.clip(0.2 + stack + rng.normal(0, 0.02, stack.shape), 0, 1)
         ds.meta.append({"path": f"synthetic/{i}", "lighting": "dark" if dim else "indoor", "group": "dim" if dim else
                         "normal", "objects": objs})
     return ds
@@ -205,5 +232,7 @@ def batch_tensors(ds: DepthSet, idx) -> tuple[dict, torch.Tensor, torch.Tensor]:
          "radar_mask": torch.from_numpy(ds.radar_mask[idx].astype(np.float32)[:, None])}
     x["radar_height"] = torch.zeros_like(x["radar"]) if ds.radar_height is None else \
         torch.from_numpy(ds.radar_height[idx].astype(np.float32)[:, None])
+    x["radar_planes"] = torch.zeros(len(idx), len(RADAR_PLANES_M), *x["radar"].shape[-2:]) if ds.radar_planes is None \
+        else torch.from_numpy(ds.radar_planes[idx].astype(np.float32))
     gt = torch.from_numpy(ds.gt_mm[idx].astype(np.float32)[:, None] / 1000.0)
     return x, gt, torch.from_numpy(ds.mask[idx][:, None])

@@ -30,9 +30,10 @@ HEIGHT_BINS_M = ((0.0, 0.05), (0.05, 0.10), (0.10, 0.16))
 
 def predict(model: torch.nn.Module, ds: DepthSet, batch: int = 8) -> np.ndarray:
     """Depth predictions (N, 240, 320) m of ``model`` (eval mode, latent mean)."""
-    if getattr(getattr(model, "cfg", None), "radar_height", False) and ds.radar_height is None:
-        raise ValueError("the model takes the radar height channel and the set has none "
-                         "(`fusegrasp dataset add-height <set>`)")
+    cfg = getattr(model, "cfg", None)
+    for field in ("radar_height", "radar_planes"):
+        if getattr(cfg, field, False) and getattr(ds, field) is None:
+            raise ValueError(f"the model takes {field} and the set has none (`fusegrasp dataset add-height <set>`)")
     model.eval()
     out = []
     with torch.no_grad():

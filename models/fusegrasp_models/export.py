@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from fusegrasp.infer.preprocess import RADAR_PLANES_M
 from fusegrasp.infer.runtime import EXPECTED_INPUTS, EXPECTED_OUTPUT, MANIFEST_FORMAT, sha256_file
 
 __all__ = ["InferenceGraph", "export_onnx", "parity", "INPUT_DOCS"]
@@ -26,25 +27,29 @@ INPUT_DOCS = {
     "radar_height": {"units": "m", "normalisation": "radar top height above the table (radar_height_input: "
                      "top_height_map, 7 × 7 smoothed), 0 = no top or invalid; the graph divides by "
                      "radar_height_scale_m and clips to 0…1"},
+    "radar_planes": {"units": "normalised dB", "normalisation": "the z-stack's focus planes at RADAR_PLANES_M above "
+                     "the table (radar_planes_input), each like radar: −60…0 dB of full_scale → 0…1, 0 where invalid"},
 }
 
 
 class InferenceGraph(torch.nn.Module):
-    """(rgb, depth, radar, radar_mask, radar_height) → depth (N, 1, 240, 320), eval mode, latent mean."""
+    """(rgb, depth, radar, radar_mask, radar_height, radar_planes) → depth (N, 1, 240, 320), eval mode,
+    latent mean."""
 
     def __init__(self, model: torch.nn.Module):
         super().__init__()
         self.model = model.eval()
 
-    def forward(self, rgb, depth, radar, radar_mask, radar_height):
-        return self.model(rgb, depth, radar, radar_mask, radar_height, sample=False)["depth"]
+    def forward(self, rgb, depth, radar, radar_mask, radar_height, radar_planes):
+        return self.model(rgb, depth, radar, radar_mask, radar_height, radar_planes, sample=False)["depth"]
 
 
 def _example(batch=1, seed=0):
     g = torch.Generator().manual_seed(seed)
     return (torch.rand(batch, 3, 240, 320, generator=g), 0.3 + 0.3 * torch.rand(batch, 1, 240, 320, generator=g),
             torch.rand(batch, 1, 120, 160, generator=g), torch.ones(batch, 1, 120, 160),
-            0.16 * torch.rand(batch, 1, 120, 160, generator=g))
+            0.16 * torch.rand(batch, 1, 120, 160, generator=g),
+            torch.rand(batch, len(RADAR_PLANES_M), 120, 160, generator=g))
 
 
 def export_onnx(model: torch.nn.Module, path, *, name: str, card: dict | None = None, opset: int = 17) -> dict:

@@ -4,7 +4,9 @@ baselines of issue 7 (direct fusion, a DFNet-style U-Net).
 Every network takes the host's inputs (``fusegrasp.infer.preprocess``), all float32:
 ``rgb`` (B, 3, 240, 320) in [0, 1], ``depth`` (B, 1, 240, 320) metres (0 = none), ``radar``
 (B, 1, 120, 160) in [0, 1], ``radar_mask`` (B, 1, 120, 160) in {0, 1}, ``radar_height`` (B, 1, 120, 160)
-metres above the table of the radar's top echo (0 = none; used where ``NetConfig.radar_height``); and returns a dict with
+metres above the table of the radar's top echo (0 = none; used where ``NetConfig.radar_height``),
+``radar_planes`` (B, P, 120, 160) the z-stack's focus planes in [0, 1] (used where
+``NetConfig.radar_planes`` = P); and returns a dict with
 ``depth`` (B, 1, 240, 320) in metres and, for the CVAE, ``mu`` / ``logvar`` (B, 128, 15, 20).
 
 Depth normalisation inside the graph: the raw depth enters as ``(d − centre) / scale`` where it is
@@ -41,6 +43,9 @@ class NetConfig:
         radar also corrects the frozen decoder's activations after its first k blocks (30 × 40,
         60 × 80, 120 × 160), each through a zero-initialised residual, so stage 2 still starts equal
         to stage 1. A deviation from the paper: a 15 × 20 latent cannot carry a per-pixel height.
+    radar_planes : the radar encoders also see this many focus planes of the radar's z-stack (the
+        ``radar_planes`` input: each plane's magnitude, normalised like ``radar``), so they can learn
+        the height themselves instead of reading the hand-made top map; 0 = none
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -53,6 +58,7 @@ class NetConfig:
     radar_height: bool = False
     radar_height_scale_m: float = 0.16
     decoder_fusion: int = 0
+    radar_planes: int = 0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -86,18 +92,24 @@ def n_camera_channels(cfg: NetConfig) -> int:
     return 3 * cfg.use_rgb + 2 * cfg.use_depth
 
 
-def radar_channels(cfg: NetConfig, radar, radar_mask, radar_height=None) -> torch.Tensor:
-    """Radar encoder input: magnitude, (if ``cfg.radar_height``) normalised top height, validity."""
+def radar_channels(cfg: NetConfig, radar, radar_mask, radar_height=None, radar_planes=None) -> torch.Tensor:
+    """Radar encoder input: magnitude, (if ``cfg.radar_height``) normalised top height, (if
+    ``cfg.radar_planes``) the focus planes' magnitudes, validity."""
     parts = [radar * radar_mask]
     if cfg.radar_height:
         if radar_height is None:
             raise ValueError("this network takes a radar_height input (NetConfig.radar_height)")
         parts.append((radar_height / cfg.radar_height_scale_m).clamp(0, 1) * radar_mask)
+    if cfg.radar_planes:
+        if radar_planes is None or radar_planes.shape[1] != cfg.radar_planes:
+            got = None if radar_planes is None else tuple(radar_planes.shape)
+            raise ValueError(f"this network takes a radar_planes input of {cfg.radar_planes} planes, got {got}")
+        parts.append(radar_planes * radar_mask)
     return torch.cat(parts + [radar_mask], 1)
 
 
 def n_radar_channels(cfg: NetConfig) -> int:
-    return 2 + cfg.radar_height
+    return 2 + cfg.radar_height + cfg.radar_planes
 
 
 def depth_head(x, cfg: NetConfig):
@@ -140,7 +152,7 @@ class CameraCVAE(nn.Module):
         eps = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
         return mu + torch.exp(0.5 * logvar.clamp(-20, 10)) * eps
 
-    def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, generator=None,
+    def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, radar_planes=None, generator=None,
                 sample: bool | None = None):
         mu, logvar = self.encode(rgb, depth)
         z = self.sample(mu, logvar, generator, self.training if sample is None else sample)
@@ -161,10 +173,10 @@ class RadarEncoder(nn.Module):
         if cfg.decoder_fusion >= 3:
             self.full = conv_block(n_radar_channels(cfg), 8, 1)
 
-    def features(self, radar, radar_mask, radar_height=None):
+    def features(self, radar, radar_mask, radar_height=None, radar_planes=None):
         """(latent-scale features, {scale: features}) with scales 30 × 40 (32 ch), 60 × 80 (16 ch) and,
         where built, 120 × 160 (8 ch), keyed by the feature map's height."""
-        x = radar_channels(self.cfg, radar, radar_mask, radar_height)
+        x = radar_channels(self.cfg, radar, radar_mask, radar_height, radar_planes)
         f60 = self.net[0](x)
         f30 = self.net[1](f60)
         skips = {f30.shape[-2]: f30, f60.shape[-2]: f60}
@@ -172,8 +184,8 @@ class RadarEncoder(nn.Module):
             skips[x.shape[-2]] = self.full(x)
         return self.net[3](self.net[2](f30)), skips
 
-    def forward(self, radar, radar_mask, radar_height=None):
-        return self.features(radar, radar_mask, radar_height)[0]
+    def forward(self, radar, radar_mask, radar_height=None, radar_planes=None):
+        return self.features(radar, radar_mask, radar_height, radar_planes)[0]
 
 
 class DecoderCorrection(nn.Module):
@@ -228,9 +240,10 @@ class FuseGraspNet(nn.Module):
         """The stage-2 parameters: radar encoder, fusion layer and decoder corrections."""
         return [*self.radar_encoder.parameters(), *self.fusion.parameters(), *self.decoder_corrections.parameters()]
 
-    def forward(self, rgb, depth, radar, radar_mask, radar_height=None, generator=None, sample: bool | None = None):
+    def forward(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None, generator=None,
+                sample: bool | None = None):
         mu0, lv0 = self.cvae.encode(rgb, depth)
-        r, skips = self.radar_encoder.features(radar, radar_mask, radar_height)
+        r, skips = self.radar_encoder.features(radar, radar_mask, radar_height, radar_planes)
         f_in = torch.cat([mu0, lv0, r], 1) if self.cfg.fusion_input == "camera+radar" else r
         d_mu, d_lv = self.fusion(f_in).chunk(2, 1)
         mu, logvar = mu0 + d_mu, lv0 + d_lv
@@ -257,9 +270,9 @@ class DirectFusionNet(nn.Module):
         self.decoder = nn.Sequential(deconv_block(c.latent, 64), deconv_block(64, 32), deconv_block(32, 16),
                                      deconv_block(16, 4), nn.Conv2d(4, 1, 3, 1, 1))
 
-    def forward(self, rgb, depth, radar, radar_mask, radar_height=None, generator=None, sample=None):
+    def forward(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None, generator=None, sample=None):
         H, W = rgb.shape[-2:]
-        rad = F.interpolate(radar_channels(self.cfg, radar, radar_mask, radar_height), size=(H, W), mode="nearest")
+        rad = F.interpolate(radar_channels(self.cfg, radar, radar_mask, radar_height, radar_planes), size=(H, W), mode="nearest")
         x = torch.cat([camera_channels(self.cfg, rgb, depth), rad], 1)
         return {"depth": depth_head(self.decoder(self.encoder(x)), self.cfg)}
 
@@ -282,7 +295,8 @@ class UNetDFNet(nn.Module):
         self.u0, self.d0 = deconv_block(2 * w, w), conv_block(2 * w, w, 1)
         self.head = nn.Conv2d(w, 1, 3, 1, 1)
 
-    def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, generator=None, sample=None):
+    def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, radar_planes=None, generator=None,
+                sample=None):
         x0 = self.e0(camera_channels(self.cfg, rgb, depth))
         x1 = self.e1(x0)
         x2 = self.e2(x1)

@@ -243,6 +243,34 @@ def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
     assert json.loads((tmp_path / "fused.json").read_text())["sha256"] == man["sha256"]
 
 
+def test_focus_plane_input_trains_exports_and_changes_the_output(tmp_path, tiny):
+    """``--radar-planes``: the radar encoder also sees the z-stack's planes, end to end."""
+    from fusegrasp.infer import RADAR_PLANES_M
+    from fusegrasp_models.export import export_onnx, parity
+
+    runs = recipe_runs("fused_unfrozen", seed=0, budget1_s=None, budget2_s=None, batch1=4, batch2=4, radar_planes=True)
+    assert runs[1].net["radar_planes"] == len(RADAR_PLANES_M) and "radar_planes" not in runs[0].net
+    with pytest.raises(ValueError, match="radar_planes and the training set has none"):
+        train_run(runs[1], replace(tiny, radar_planes=None), tmp_path / "x", max_steps=1, log=lambda s: None)
+    train_run(runs[0], tiny, tmp_path, max_steps=2, log=lambda s: None)
+    train_run(replace(runs[1], lr=1e-2), tiny, tmp_path, max_steps=3, log=lambda s: None)
+    model, _ = load_model(tmp_path / "fused_unfrozen.pt")
+    assert model.radar_encoder.net[0][0].in_channels == 3 + len(RADAR_PLANES_M)
+    man = export_onnx(model, tmp_path / "p.onnx", name="planes")
+    assert [i["name"] for i in man["inputs"]][-1] == "radar_planes"
+    err = parity(model, tmp_path / "p.onnx")
+    assert err < 1e-4
+    from fusegrasp.infer import load_depth_model
+
+    dm = load_depth_model(tmp_path / "p.onnx")
+    xn = {k: v.numpy() for k, v in _inputs(tiny)[0].items()}
+    a = dm.predict_inputs(xn)
+    b = dm.predict_inputs(dict(xn, radar_planes=np.ascontiguousarray(xn["radar_planes"][:, ::-1])))
+    assert float(np.abs(a - b).max()) > max(1e-6, 20 * err)          # the planes' order (height) matters
+    with pytest.raises(ValueError, match="radar_planes"):
+        dm.predict(xn["rgb"], xn["depth"], xn["radar"], xn["radar_mask"], xn["radar_height"])
+
+
 def test_evaluation_tables_and_figure(tmp_path, tiny):
     from fusegrasp_models.evaluate import compare, evaluate_predictions, figure, seed_table
 
@@ -286,4 +314,10 @@ def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
     assert load_set(root, "train", cache=False).radar_height is None
     write_radar_height(root / "scene1" / "0", np.full((120, 160), 0.05, np.float32))
     with pytest.raises(ValueError, match="scene1/1: no radar_height1.npy"):
+        load_set(root, "train", cache=False)
+    from fusegrasp_tools.dataset.io import write_radar_planes
+
+    (root / "scene1" / "0" / "radar_height1.npy").unlink()
+    write_radar_planes(root / "scene1" / "0", np.ones((5, 120, 160)), [0.03, 0.06, 0.09, 0.12, 0.15])
+    with pytest.raises(ValueError, match="scene1/1: no radar_planes1.npz"):
         load_set(root, "train", cache=False)

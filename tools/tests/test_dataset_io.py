@@ -79,6 +79,22 @@ def test_radar_height_channel_round_trip_and_bad_files(tmp_path):
         read_view(v, intr)
     with pytest.raises(ValueError, match="2-D"):
         write_radar_height(v, np.zeros(5))
+    from fusegrasp_tools.dataset.io import write_radar_planes
+
+    (v / "radar_height1.npy").unlink()
+    planes = np.random.default_rng(0).random((5, 120, 160)).astype(np.float32)
+    write_radar_planes(v, planes, [0.03, 0.06, 0.09, 0.12, 0.15])
+    assert not list(v.glob("*.tmp.npz"))
+    got = read_view(v, intr)
+    assert np.array_equal(got["radar_planes"], planes) and np.allclose(got["radar_plane_heights_m"][2], 0.09)
+    np.savez(v / "radar_planes1.npz", magnitude=planes, heights_m=np.zeros(3))
+    with pytest.raises(DatasetError, match="radar_planes1.npz: expected float planes"):
+        read_view(v, intr)
+    (v / "radar_planes1.npz").write_bytes(b"junk")
+    with pytest.raises(DatasetError, match="radar_planes1.npz: unreadable"):
+        read_view(v, intr)
+    with pytest.raises(ValueError, match="P heights"):
+        write_radar_planes(v, planes, [0.03])
     from fusegrasp_tools.dataset.generate import add_height_channel
 
     with pytest.raises(ValueError, match="not a generated set with radar"):
@@ -118,7 +134,8 @@ def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
 
 def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_path, monkeypatch):
     """A tiny stage-2 set with small PSF banks (61 × 4 scan, 3 heights, centre node only):
-    ``generate`` writes ``radar_height1.npy``; ``add_height_channel`` rewrites the same values."""
+    ``generate`` writes ``radar_height1.npy`` and ``radar_planes1.npz``; ``add_height_channel``
+    rewrites the same values."""
     from dataclasses import replace as dc_replace
 
     import fusegrasp.config
@@ -144,7 +161,12 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     assert first.shape == (120, 160) and first.dtype == np.float32
     assert sorted(p.name for p in (out / "_cache").glob("psf_bank_f*.npz")) == [
         f"psf_bank_f{f:.3f}.npz" for f in zstack.HEIGHT_PLANES_M]
+    planes = np.load(v / "radar_planes1.npz")["magnitude"]
+    assert planes.shape == (5, 120, 160) and planes.max() > 0
     assert add_height_channel(out, progress=False) == {"written": 0, "skipped": 1}
+    (v / "radar_planes1.npz").unlink()          # a set made before the planes: they are added, the height kept
+    assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}
+    np.testing.assert_array_equal(np.load(v / "radar_planes1.npz")["magnitude"], planes)
     (v / "radar_height1.npy").unlink()
     (out / "_cache" / "depthset-train-1-h.npz").write_bytes(b"stale")
     assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}

@@ -165,3 +165,9 @@ def test_height_channel_reads_a_top_where_the_camera_sees_it(small):
     assert np.isnan(camera_top_map(table, planes, intr, pose, full_scale=1.0, floor_db=-3)[r, c])
     with pytest.raises(ValueError, match="ascend"):
         camera_top_map(table, planes[::-1], intr, pose, full_scale=1.0)
+    # the focus planes themselves in the camera view: the 9 cm plane is brightest at the top's pixel
+    from fusegrasp_tools.radar_image.zstack import camera_plane_stack
+
+    mags, heights = camera_plane_stack(planes, intr, pose)
+    assert mags.shape == (5, 120, 160) and mags.dtype == np.float32 and np.allclose(heights, hs)
+    assert int(np.argmax(mags[1:, r, c])) + 1 == hs.index(h_top)       # above the table's own fall-off

@@ -1,9 +1,9 @@
 """Depth-model inference on the host: pure-NumPy preprocessing shared with training, and an
 onnxruntime loader that checks the model's manifest first (no torch here)."""
-from .preprocess import (IMAGE_SIZE, RADAR_DB_RANGE, RADAR_SIZE, prepare_inputs, radar_db_from_complex,
-                         radar_db_from_png, radar_height_input, stack_inputs)
+from .preprocess import (IMAGE_SIZE, RADAR_DB_RANGE, RADAR_PLANES_M, RADAR_SIZE, prepare_inputs, radar_db_from_complex,
+                         radar_db_from_png, radar_height_input, radar_planes_input, stack_inputs)
 from .runtime import MANIFEST_FORMAT, DepthModel, ModelError, load_depth_model, read_manifest, sha256_file
 
-__all__ = ["IMAGE_SIZE", "RADAR_SIZE", "RADAR_DB_RANGE", "prepare_inputs", "radar_db_from_complex",
-           "radar_db_from_png", "radar_height_input", "stack_inputs", "MANIFEST_FORMAT", "DepthModel", "ModelError", "load_depth_model",
+__all__ = ["IMAGE_SIZE", "RADAR_SIZE", "RADAR_DB_RANGE", "RADAR_PLANES_M", "prepare_inputs", "radar_db_from_complex",
+           "radar_db_from_png", "radar_height_input", "radar_planes_input", "stack_inputs", "MANIFEST_FORMAT", "DepthModel", "ModelError", "load_depth_model",
            "read_manifest", "sha256_file"]

@@ -14,6 +14,8 @@ radar_mask (1, 120, 160)    radar validity, 1 = inside the radar's field, else 0
 radar_      (1, 120, 160)   the radar's top height above the table in metres (0 = no top or
 height                      invalid), from ``fusegrasp.radar.imaging.top_height_map`` through
                             :func:`radar_height_input`
+radar_     (P, 120, 160)    the z-stack's focus planes (``RADAR_PLANES_M`` above the table), each
+planes                      magnitude normalised like ``radar`` (:func:`radar_planes_input`)
 ========== ================ ============================================================
 
 The radar's fixed full scale is the dataset's (a 0.01 m² reflector on the table at the aperture
@@ -25,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["IMAGE_SIZE", "RADAR_SIZE", "RADAR_DB_RANGE", "radar_db_from_complex", "radar_db_from_png",
-           "radar_height_input", "prepare_inputs", "stack_inputs"]
+           "radar_height_input", "RADAR_PLANES_M", "radar_planes_input", "prepare_inputs", "stack_inputs"]
 
 #: (width, height) of the camera inputs and of the predicted depth
 IMAGE_SIZE = (320, 240)
@@ -33,6 +35,9 @@ IMAGE_SIZE = (320, 240)
 RADAR_SIZE = (160, 120)
 #: dB span of the radar input below its full scale
 RADAR_DB_RANGE = 60.0
+#: heights above the table (m) of the focus planes the ``radar_planes`` input holds (the datasets'
+#: ``radar_planes1.npz``; the same planes the height channel is made from)
+RADAR_PLANES_M = (0.03, 0.06, 0.09, 0.12, 0.15)
 
 
 def radar_db_from_complex(radar: np.ndarray, full_scale: float, valid: np.ndarray | None = None) -> np.ndarray:
@@ -87,12 +92,26 @@ def radar_height_input(top_m: np.ndarray, valid: np.ndarray | None = None, *, sm
     return out
 
 
+def radar_planes_input(magnitude: np.ndarray, heights_m, full_scale: float,
+                       valid: np.ndarray | None = None) -> np.ndarray:
+    """The ``radar_planes`` input from the z-stack's planes in the radar's camera view: (P, 120, 160)
+    magnitudes (or complex) at ``heights_m`` above the table, which must be :data:`RADAR_PLANES_M`
+    (what the networks were trained on), each through :func:`radar_db_from_complex`."""
+    m = np.asarray(magnitude)
+    hs = np.asarray(heights_m, np.float64)
+    if m.ndim != 3 or hs.shape != (m.shape[0],):
+        raise ValueError(f"radar planes: expected (P, H, W) with P heights, got {m.shape} and {hs.shape}")
+    if hs.shape != (len(RADAR_PLANES_M),) or np.max(np.abs(hs - RADAR_PLANES_M)) > 1e-4:
+        raise ValueError(f"radar planes at {hs.tolist()} m; the networks take {list(RADAR_PLANES_M)} m")
+    return np.stack([radar_db_from_complex(p, full_scale, valid) for p in m])
+
+
 def _check_shape(a, shape, name):
     if a.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
 
 
-def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=None) -> dict:
+def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=None, radar_planes01=None) -> dict:
     """One sample's network inputs (see the module docstring for shapes and units).
 
     Parameters
@@ -106,11 +125,13 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=
         Radar validity; default: valid wherever ``radar01`` is given.
     radar_height_m : (120, 160) float, optional
         Output of :func:`radar_height_input` (m above the table, 0 = none); None = zeros.
+    radar_planes01 : (P, 120, 160) float in [0, 1], optional
+        Output of :func:`radar_planes_input`; None = zeros (P = ``len(RADAR_PLANES_M)``).
 
     Returns
     -------
     dict of float32 arrays ``rgb`` (3, 240, 320), ``depth`` (1, 240, 320), ``radar``, ``radar_mask``,
-    ``radar_height`` (each 1, 120, 160).
+    ``radar_height`` (each 1, 120, 160), ``radar_planes`` (P, 120, 160).
     """
     W, H = IMAGE_SIZE
     rw, rh = RADAR_SIZE
@@ -138,8 +159,15 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=
         if not np.all(np.isfinite(h)):
             raise ValueError("radar_height: not finite (pass the map through radar_height_input)")
         h = np.where(m > 0, np.clip(h, 0, None), 0).astype(np.float32)
+    P = len(RADAR_PLANES_M)
+    if radar_planes01 is None:
+        zp = np.zeros((P, rh, rw), np.float32)
+    else:
+        zp = np.asarray(radar_planes01, np.float32)
+        _check_shape(zp, (P, rh, rw), "radar_planes")
+        zp = np.clip(np.where(m[None] > 0, zp, 0), 0, 1).astype(np.float32)
     return {"rgb": np.ascontiguousarray(rgb.transpose(2, 0, 1), np.float32) / np.float32(255),
-            "depth": d[None], "radar": r[None], "radar_mask": m[None], "radar_height": h[None]}
+            "depth": d[None], "radar": r[None], "radar_mask": m[None], "radar_height": h[None], "radar_planes": zp}
 
 
 def stack_inputs(samples: list[dict]) -> dict:

@@ -4,7 +4,8 @@ The manifest (``<model>.json`` next to ``<model>.onnx``, written by ``fusegrasp_
 ``format`` (:data:`MANIFEST_FORMAT`), ``onnx`` (file name), ``sha256``, ``bytes``, ``inputs`` and
 ``outputs`` (name, shape with ``"N"`` for the batch, dtype, units, normalisation; the inputs are
 those of :data:`EXPECTED_INPUTS` the graph uses: a camera-only model has no radar inputs, a model
-without the radar height channel no ``radar_height``), ``depth_range_m``
+without the radar height channel no ``radar_height``, one without focus planes no ``radar_planes``),
+``depth_range_m``
 and training details. :func:`load_depth_model` refuses a missing, corrupt or mismatching file with a
 :class:`ModelError` that names the file and what is wrong.
 """
@@ -16,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .preprocess import IMAGE_SIZE, RADAR_SIZE
+from .preprocess import IMAGE_SIZE, RADAR_PLANES_M, RADAR_SIZE
 
 __all__ = ["MANIFEST_FORMAT", "ModelError", "DepthModel", "load_depth_model", "read_manifest", "sha256_file",
            "EXPECTED_INPUTS"]
@@ -26,7 +27,8 @@ _W, _H = IMAGE_SIZE
 _RW, _RH = RADAR_SIZE
 #: input name → shape the host feeds (batch first)
 EXPECTED_INPUTS = {"rgb": ["N", 3, _H, _W], "depth": ["N", 1, _H, _W], "radar": ["N", 1, _RH, _RW],
-                   "radar_mask": ["N", 1, _RH, _RW], "radar_height": ["N", 1, _RH, _RW]}
+                   "radar_mask": ["N", 1, _RH, _RW], "radar_height": ["N", 1, _RH, _RW],
+                   "radar_planes": ["N", len(RADAR_PLANES_M), _RH, _RW]}
 EXPECTED_OUTPUT = ("depth_out", ["N", 1, _H, _W])
 
 
@@ -84,9 +86,10 @@ class DepthModel:
         #: the inputs the graph takes (a camera-only model has no radar inputs; the host may pass them)
         self.input_names = [i.name for i in session.get_inputs()]
 
-    def predict(self, rgb, depth, radar, radar_mask, radar_height=None) -> np.ndarray:
+    def predict(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None) -> np.ndarray:
         """Depth in metres, (N, 240, 320), from batched inputs of :func:`fusegrasp.infer.stack_inputs`."""
-        given = {"rgb": rgb, "depth": depth, "radar": radar, "radar_mask": radar_mask, "radar_height": radar_height}
+        given = {"rgb": rgb, "depth": depth, "radar": radar, "radar_mask": radar_mask, "radar_height": radar_height,
+                 "radar_planes": radar_planes}
         missing = [k for k in self.input_names if given[k] is None]
         if missing:
             raise ValueError(f"{self.path}: the model needs input(s) {missing} (its manifest lists them)")
@@ -101,7 +104,7 @@ class DepthModel:
     def predict_inputs(self, batch: dict) -> np.ndarray:
         """:meth:`predict` on a dict of stacked inputs."""
         return self.predict(batch["rgb"], batch["depth"], batch["radar"], batch["radar_mask"],
-                            batch.get("radar_height"))
+                            batch.get("radar_height"), batch.get("radar_planes"))
 
 
 def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1) -> DepthModel:

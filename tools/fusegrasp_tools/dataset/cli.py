@@ -22,7 +22,8 @@ def _add_height(args) -> int:
 
     c = add_height_channel(args.root, shard=parse_shard(args.shard), workers=args.workers, force=args.force,
                            progress=not args.no_progress)
-    print(f"{args.root}: height channel written for {c['written']} views, {c['skipped']} had it already")
+    print(f"{args.root}: height channel and focus planes written for {c['written']} views, "
+          f"{c['skipped']} had them already")
     return 0
 
 
@@ -54,11 +55,11 @@ def add_subcommands(sub) -> None:
     g.add_argument("--workers", type=int, default=2, help="processes for the radar simulator")
     g.add_argument("--no-progress", action="store_true")
     g.set_defaults(func=_generate)
-    h = ds.add_parser("add-height", help="write the radar height channel into an existing fast-path set")
+    h = ds.add_parser("add-height", help="write the radar height channel and its focus planes into an existing fast-path set")
     h.add_argument("root")
     h.add_argument("--shard", help="i/n: this process's share of the scenes (default 0/1)")
     h.add_argument("--workers", type=int, default=2, help="processes for the focus-plane PSF banks")
-    h.add_argument("--force", action="store_true", help="rewrite views that have the channel already")
+    h.add_argument("--force", action="store_true", help="rewrite views that have the channel and planes already")
     h.add_argument("--no-progress", action="store_true")
     h.set_defaults(func=_add_height)
     c = ds.add_parser("check", help="read every view of a dataset (ours or real TransCG); list broken folders")

@@ -186,12 +186,14 @@ class _Radar:
             return img.image, img.x_m, img.y_m, None
         return img.stack[0], img.x_m, img.y_m, [(p, img.x_m, img.y_m, h) for p, h in zip(img.stack[1:], hs[1:])]
 
-    def height_view(self, planes, table_view, pose) -> np.ndarray:
-        """The height channel (m above the table, NaN = no top) in the radar's camera view."""
-        from ..radar_image.zstack import camera_top_map
+    def height_view(self, planes, table_view, pose) -> tuple[np.ndarray, tuple]:
+        """The height channel (m above the table, NaN = no top) and the planes (magnitudes, heights)
+        in the radar's camera view."""
+        from ..radar_image.zstack import camera_plane_stack, camera_top_map
 
-        return camera_top_map(table_view, planes, D435_COLOR_640.scaled(*RADAR_VIEW_SIZE), pose,
-                              full_scale=self.full_scale)
+        intr = D435_COLOR_640.scaled(*RADAR_VIEW_SIZE)
+        stack = camera_plane_stack(planes, intr, pose)
+        return camera_top_map(table_view, planes, intr, pose, full_scale=self.full_scale, stack=stack), stack
 
 
 def height_rng(set_seed: int, sid: int) -> np.random.Generator:
@@ -234,7 +236,7 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
             rv, valid = to_camera_view(img, xm, ym, rintr, pose)
             kw = dict(radar=rv, radar_png=radar_png(rv, radar.full_scale), radar_valid=valid)
             if planes is not None:
-                kw["radar_height"] = radar.height_view(planes, rv, pose)
+                kw["radar_height"], kw["radar_planes"] = radar.height_view(planes, rv, pose)
             labels["radar"] = {"path": radar.mode, "full_scale": radar.full_scale, "intrinsics": rintr.matrix.tolist(),
                                "valid_share": float(valid.mean())}
         write_view(sdir / str(v), rgb=rgb, depth_m=raw, depth_gt_m=view.depth_gt_m, transparent_mask=view.transparent,
@@ -318,16 +320,17 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
 
 def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 2, force: bool = False,
                        progress: bool = True) -> dict:
-    """Write the radar height channel (``radar_height1.npy``) into the views of an existing
-    fast-path set, as ``generate`` now writes it for new sets (same focus banks, same per-scene noise
-    stream, so the result is the same). Views that have the file already are skipped (resume) unless
-    ``force``. Returns counts (``written``, ``skipped``)."""
+    """Write the radar height channel (``radar_height1.npy``) and the focus planes it is made from
+    (``radar_planes1.npz``) into the views of an existing fast-path set, as ``generate`` now writes
+    them for new sets (same focus banks, same per-scene noise stream, so the result is the same).
+    Views that have both files already are skipped (resume) unless ``force``; a view with one of them
+    gets the other. Returns counts (``written``, ``skipped``)."""
     from tqdm import tqdm
 
     from ..radar_image.zstack import fast_stack
     from ..rgbd.camera import CameraPose
     from ..scenes import TabletopScene
-    from .io import scan_dataset, write_radar_height
+    from .io import scan_dataset, write_radar_height, write_radar_planes
 
     root = Path(root)
     meta = json.loads((root / "metadata.json").read_text())
@@ -348,7 +351,8 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
         sid = int(v.parent.name.removeprefix("scene"))
         if (sid - 1) % n != i:
             continue
-        if (v / "radar_height1.npy").is_file() and not force:
+        need = [f for f in ("radar_height1.npy", "radar_planes1.npz") if force or not (v / f).is_file()]
+        if not need:
             counts["skipped"] += 1
             continue
         lab = json.loads((v / "labels1.json").read_text())
@@ -361,7 +365,11 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
             scene = TabletopScene.from_dict(lab["scene"])
             planes_of = {sid: fast_stack(scene, rad.cfg, rad.banks, height_rng(SET_SEEDS[set_name], sid))}
         pose = CameraPose(np.array(lab["camera_pose"]["R_wc"]), np.array(lab["camera_pose"]["position_m"]))
-        write_radar_height(v, rad.height_view(planes_of[sid], np.load(v / "radar1.npy"), pose))
+        height, stack = rad.height_view(planes_of[sid], np.load(v / "radar1.npy"), pose)
+        if "radar_height1.npy" in need:
+            write_radar_height(v, height)
+        if "radar_planes1.npz" in need:
+            write_radar_planes(v, *stack)
         counts["written"] += 1
         if counts["written"] == 1:       # the training loader's in-memory caches of this set are stale now
             for c in (root / "_cache").glob("depthset-*.npz"):

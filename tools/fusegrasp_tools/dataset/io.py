@@ -8,7 +8,9 @@ mm), ``depth1-gt.png`` (uint16 mm), ``depth1-gt-mask.png`` (uint8, non-zero = tr
 Our extension per view: ``instance1.png`` (uint8, object index + 1), ``radar1.npy`` (complex64
 120 × 160 in the camera's view), ``radar1.png`` (uint16, dB, fixed full scale), ``radar1-mask.png``
 (uint8 0/255 validity), ``radar_height1.npy`` (float32 120 × 160, the radar's top height above
-the table in metres, NaN = no top; ``radar_image.zstack``), ``labels1.json`` (objects: material, class, height, mask id, grasps; camera
+the table in metres, NaN = no top; ``radar_image.zstack``), ``radar_planes1.npz`` (``magnitude``:
+float32 P × 120 × 160, the radar images focused at the planes ``heights_m`` above the table, in the
+camera's view, linear like ``radar1.npy``'s magnitude), ``labels1.json`` (objects: material, class, height, mask id, grasps; camera
 pose; lighting; exposure). Extra top-level keys live under ``"fusegrasp"``.
 """
 from __future__ import annotations
@@ -21,7 +23,7 @@ from PIL import Image
 
 from ..rgbd.camera import Intrinsics
 
-__all__ = ["DatasetError", "write_view", "write_radar_height", "write_scene_metadata", "write_top_metadata", "read_view", "scan_dataset",
+__all__ = ["DatasetError", "write_view", "write_radar_height", "write_radar_planes", "write_scene_metadata", "write_top_metadata", "read_view", "scan_dataset",
            "load_sample", "crop_to_aspect", "REQUIRED_FILES"]
 
 REQUIRED_FILES = ("rgb1.png", "depth1.png", "depth1-gt.png", "depth1-gt-mask.png")
@@ -37,7 +39,7 @@ def _png(path: Path, arr: np.ndarray):
 
 
 def write_view(view_dir, *, rgb, depth_m, depth_gt_m, transparent_mask, instance=None, radar=None,
-               radar_png=None, radar_valid=None, radar_height=None, labels=None):
+               radar_png=None, radar_valid=None, radar_height=None, radar_planes=None, labels=None):
     """Write one view (perspective) folder; depths in metres are stored as uint16 millimetres."""
     d = Path(view_dir)
     d.mkdir(parents=True, exist_ok=True)
@@ -55,6 +57,8 @@ def write_view(view_dir, *, rgb, depth_m, depth_gt_m, transparent_mask, instance
         _png(d / "radar1-mask.png", np.asarray(radar_valid).astype(np.uint8) * 255)
     if radar_height is not None:
         write_radar_height(d, radar_height)
+    if radar_planes is not None:
+        write_radar_planes(d, *radar_planes)
     if labels is not None:
         (d / "labels1.json").write_text(json.dumps(labels, indent=1))
 
@@ -67,6 +71,19 @@ def write_radar_height(view_dir, height_m) -> None:
     path = Path(view_dir) / "radar_height1.npy"
     tmp = path.with_name("radar_height1.tmp.npy")
     np.save(tmp, h)
+    tmp.replace(path)
+
+
+def write_radar_planes(view_dir, magnitude, heights_m) -> None:
+    """``radar_planes1.npz`` of one view (the z-stack's planes in the camera view), written whole or not
+    at all (temporary file, then rename)."""
+    m = np.asarray(magnitude, np.float32)
+    h = np.asarray(heights_m, np.float32)
+    if m.ndim != 3 or h.shape != (m.shape[0],):
+        raise ValueError(f"radar planes must be (P, H, W) with P heights, got {m.shape} and {h.shape}")
+    path = Path(view_dir) / "radar_planes1.npz"
+    tmp = path.with_name("radar_planes1.tmp.npz")
+    np.savez(tmp, magnitude=m, heights_m=h)
     tmp.replace(path)
 
 
@@ -184,6 +201,18 @@ def read_view(view_dir, intrinsics: Intrinsics | None = None, *, size: tuple[int
             raise DatasetError(f"{d / 'radar_height1.npy'}: expected a float 2-D array the radar image's size, "
                                f"found {h.dtype} {h.shape}")
         res["radar_height"] = h
+    if (d / "radar_planes1.npz").is_file():
+        f = d / "radar_planes1.npz"
+        try:
+            with np.load(f) as z:
+                m, hs = z["magnitude"], z["heights_m"]
+        except Exception as exc:     # noqa: BLE001
+            raise DatasetError(f"{f}: unreadable ({exc})") from None
+        if (m.ndim != 3 or hs.shape != (m.shape[0],) or not np.issubdtype(m.dtype, np.floating)
+                or ("radar" in res and m.shape[1:] != res["radar"].shape)):
+            raise DatasetError(f"{f}: expected float planes (P, H, W) the radar image's size and P heights, "
+                               f"found {m.dtype} {m.shape} and heights {hs.shape}")
+        res["radar_planes"], res["radar_plane_heights_m"] = m, hs
     if (d / "labels1.json").is_file():
         try:
             res["labels"] = json.loads((d / "labels1.json").read_text())

@@ -18,15 +18,17 @@ from pathlib import Path
 import numpy as np
 
 from fusegrasp.config import Config
+from fusegrasp.infer.preprocess import RADAR_PLANES_M
 from fusegrasp.radar.imaging import top_height_map
 
 from .fast import PSFBank, fast_radar_image, make_psf_bank, reflectivity_points
 from .view import to_camera_view
 
-__all__ = ["HEIGHT_PLANES_M", "TOP_FLOOR_DB", "focus_banks", "fast_stack", "camera_top_map"]
+__all__ = ["HEIGHT_PLANES_M", "TOP_FLOOR_DB", "focus_banks", "fast_stack", "camera_plane_stack", "camera_top_map"]
 
-#: focus planes above the table (m) of the height channel; the table plane (0) is the stored image
-HEIGHT_PLANES_M = (0.03, 0.06, 0.09, 0.12, 0.15)
+#: focus planes above the table (m) of the height channel and the ``radar_planes`` input; the table
+#: plane (0) is the stored image
+HEIGHT_PLANES_M = RADAR_PLANES_M
 #: heights (m above the table) each focus-plane bank tabulates its PSFs at
 BANK_HEIGHTS_M = np.arange(0.0, 0.1601, 0.01)
 #: a top must lie within this many dB of the radar's full scale to count: the span of the magnitude
@@ -70,8 +72,27 @@ def fast_stack(scene, cfg: Config, banks: list[PSFBank], rng: np.random.Generato
     return [(fast_radar_image(pos, amp, b, rng, lobes=lobes), b.x_m, b.y_m, b.focus_m) for b in banks]
 
 
+def camera_plane_stack(planes: list, intr, pose) -> tuple[np.ndarray, np.ndarray]:
+    """The focus planes in the camera view ``intr`` / ``pose``: (P, H, W) float32 magnitudes (0 where a
+    plane does not cover the pixel) and their heights above the table (P,), each plane resampled
+    through its own plane's homography.
+
+    Parameters
+    ----------
+    planes : list of (image, x_m, y_m, height m) on the table's world grid, ascending heights > 0
+    """
+    views, hs = [], []
+    for img, x_m, y_m, z in planes:
+        v, valid = to_camera_view(np.asarray(img, np.complex64), x_m, y_m, intr, pose, z_plane_m=z)
+        views.append(np.where(valid, np.abs(v), 0.0).astype(np.float32))
+        hs.append(float(z))
+    if not hs or hs[0] <= 0 or np.any(np.diff(hs) <= 0):
+        raise ValueError(f"plane heights must be > 0 and ascend from the table: {hs}")
+    return np.stack(views), np.array(hs, np.float32)
+
+
 def camera_top_map(table_view: np.ndarray, planes: list, intr, pose, *, full_scale: float,
-                   floor_db: float = TOP_FLOOR_DB) -> np.ndarray:
+                   floor_db: float = TOP_FLOOR_DB, stack=None) -> np.ndarray:
     """Top height above the table (m, NaN = none) per pixel of the camera view ``intr`` / ``pose``.
 
     Parameters
@@ -80,14 +101,9 @@ def camera_top_map(table_view: np.ndarray, planes: list, intr, pose, *, full_sca
     planes : list of (image, x_m, y_m, height m) on the table's world grid, ascending heights > 0
     full_scale : the radar image's full scale (``labels1.json`` ``radar.full_scale``)
     floor_db : tops weaker than this, relative to ``full_scale``, do not count
+    stack : ``camera_plane_stack(planes, intr, pose)`` if the caller has it already
     """
-    views = [np.abs(table_view)]
-    hs = [0.0]
-    for img, x_m, y_m, z in planes:
-        v, valid = to_camera_view(np.asarray(img, np.complex64), x_m, y_m, intr, pose, z_plane_m=z)
-        views.append(np.where(valid, np.abs(v), 0.0))
-        hs.append(float(z))
-    if np.any(np.diff(hs) <= 0):
-        raise ValueError(f"plane heights must ascend from the table: {hs}")
+    mags, hs = stack if stack is not None else camera_plane_stack(planes, intr, pose)
     floor = float(full_scale) * 10 ** (floor_db / 20)
-    return top_height_map(np.stack(views), np.array(hs), min_magnitude=floor).astype(np.float32)
+    return top_height_map(np.concatenate([np.abs(table_view)[None], mags]), np.concatenate([[0.0], hs]),
+                          min_magnitude=floor).astype(np.float32)
