@@ -8,6 +8,8 @@ The channel itself is made by the dataset generator (``radar_height1.npy`` next 
     .venv/bin/python scripts/radar_height_channel.py compare --cache datasets/stage2q/_cache
     # RGB, true height, table-plane radar and the channel as the network sees it, a few test views
     .venv/bin/python scripts/radar_height_channel.py figure --set datasets/testn --out docs/figures/radar_top_channel.png
+    # the focus planes themselves (the radar_planes input), a few test views
+    .venv/bin/python scripts/radar_height_channel.py planes --set datasets/testn --out docs/figures/radar_planes.png
     # coverage and accuracy of the channel, and how the table-plane magnitude goes with height
     .venv/bin/python scripts/radar_height_channel.py stats --set datasets/testn
 
@@ -113,6 +115,38 @@ def cmd_figure(a) -> None:
     print(f"wrote {a.out}")
 
 
+def cmd_planes(a) -> None:
+    """RGB, true height above the table and the focus planes as the network sees them (``radar_planes``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from fusegrasp.infer import RADAR_PLANES_M
+    from fusegrasp_models.data import load_set
+
+    ds = load_set(a.set, a.split)
+    if ds.radar_planes is None:
+        raise SystemExit(f"{a.set}: no focus planes (fusegrasp dataset add-height {a.set})")
+    idx = np.linspace(0, len(ds) - 1, a.rows).round().astype(int)
+    n = 2 + len(RADAR_PLANES_M)
+    fig, axs = plt.subplots(len(idx), n, figsize=(1.9 * n, 1.6 * len(idx)), squeeze=False)
+    for r, i in enumerate(idx):
+        gt = ds.gt_mm[i] / 1000
+        table = np.median(gt[(~ds.mask[i]) & (gt > 0)])
+        panels = [("RGB", ds.rgb[i].transpose(1, 2, 0), {}),
+                  ("true height (cm)", np.where(gt > 0, (table - gt) * 100, np.nan), dict(vmin=0, vmax=16, cmap="viridis"))]
+        panels += [(f"plane {z * 100:.0f} cm (norm. dB)", ds.radar_planes[i, k].astype(float),
+                    dict(vmin=0, vmax=1, cmap="magma")) for k, z in enumerate(RADAR_PLANES_M)]
+        for c, (title, im, kw) in enumerate(panels):
+            axs[r, c].imshow(im, **kw)
+            axs[r, c].contour(ds.mask[i][::2, ::2] if c >= 2 else ds.mask[i], [0.5], colors="c", linewidths=0.5)
+            axs[r, c].set_title(title, fontsize=7)
+            axs[r, c].axis("off")
+    fig.tight_layout()
+    fig.savefig(a.out, dpi=80)
+    print(f"wrote {a.out} (cyan: transparent objects)")
+
+
 def cmd_stats(a) -> None:
     """The numbers docs/depth-model.md quotes about the radar inputs of a set."""
     from fusegrasp_models.data import load_set
@@ -161,12 +195,17 @@ def main() -> None:
     f.add_argument("--split")
     f.add_argument("--rows", type=int, default=4)
     f.add_argument("--out", required=True)
+    p = sub.add_parser("planes")
+    p.add_argument("--set", required=True)
+    p.add_argument("--split")
+    p.add_argument("--rows", type=int, default=4)
+    p.add_argument("--out", required=True)
     t = sub.add_parser("stats")
     t.add_argument("--set", required=True)
     t.add_argument("--split")
     t.add_argument("--gate", type=float, default=0.2, help="table-plane level of radar_content_probe's gated variant")
     a = ap.parse_args()
-    {"compare": cmd_compare, "figure": cmd_figure, "stats": cmd_stats}[a.cmd](a)
+    {"compare": cmd_compare, "figure": cmd_figure, "planes": cmd_planes, "stats": cmd_stats}[a.cmd](a)
 
 
 if __name__ == "__main__":
