@@ -88,6 +88,28 @@ def test_preprocess_radar_height_channel():
                        np.zeros((60, 80)))
 
 
+def test_preprocess_radar_planes():
+    from fusegrasp.infer import RADAR_PLANES_M, radar_planes_input
+
+    P = len(RADAR_PLANES_M)
+    mags = np.full((P, 120, 160), 1e-6)
+    mags[2, 40:60, 50:70] = 0.5                         # a top in the 9 cm plane, 6 dB below full scale 1
+    valid = np.ones((120, 160), bool)
+    valid[:, :55] = False
+    zp = radar_planes_input(mags, RADAR_PLANES_M, 1.0, valid)
+    assert zp.shape == (P, 120, 160) and zp.dtype == np.float32
+    assert zp[2, 50, 60] == pytest.approx(1 - 6.0206 / 60, abs=1e-4) and zp[2, 50, 52] == 0 and zp[0, 50, 60] == 0
+    x = prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.full((120, 160), 0.5), valid,
+                       None, zp)
+    assert x["radar_planes"].shape == (P, 120, 160) and x["radar_planes"][2, 50, 60] == zp[2, 50, 60]
+    assert not prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)))["radar_planes"].any()
+    with pytest.raises(ValueError, match="the networks take"):
+        radar_planes_input(mags, [0.02, 0.04, 0.06, 0.08, 0.10], 1.0)
+    with pytest.raises(ValueError, match="radar_planes"):
+        prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.zeros((120, 160)), None, None,
+                       zp[:3])
+
+
 @pytest.mark.skipif(not (MODELS / "fusegrasp.onnx").is_file(), reason="no committed model")
 def test_committed_model_loads_and_bad_files_are_refused(tmp_path):
     dm = load_depth_model(MODELS / "fusegrasp.onnx")
