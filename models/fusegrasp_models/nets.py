@@ -9,13 +9,9 @@ metres above the table of the radar's top echo (0 = none; used where ``NetConfig
 ``NetConfig.radar_planes`` = P); and returns a dict with
 ``depth`` (B, 1, 240, 320) in metres and, for the CVAE, ``mu`` / ``logvar`` (B, 128, 15, 20).
 
-Depth normalisation inside the graph: the raw depth enters as ``(d − ref) / scale`` where it is
-> 0, else 0, plus a validity channel; the output is ``ref + (lo − centre) + (hi − lo) · sigmoid(x)``,
-so predictions stay inside the configured output range around the reference (default 0.25…0.70 m for
-the fixed reference ``ref = centre = 0.5 m``, wider than the loss's valid range). With
-``NetConfig.depth_reference = "view_mean"`` the reference is each view's mean valid raw depth (the
-table, mostly): the network then predicts depth relative to the view and need not carry the camera's
-absolute height through its latent.
+Depth normalisation inside the graph: the raw depth enters as ``(d − centre) / scale`` where it is
+> 0, else 0, plus a validity channel; the output is ``lo + (hi − lo) · sigmoid(x)``, so predictions
+stay inside the configured output range (default 0.25…0.70 m, wider than the loss's valid range).
 """
 from __future__ import annotations
 
@@ -47,9 +43,6 @@ class NetConfig:
         radar also corrects the frozen decoder's activations after its first k blocks (30 × 40,
         60 × 80, 120 × 160), each through a zero-initialised residual, so stage 2 still starts equal
         to stage 1. A deviation from the paper: a 15 × 20 latent cannot carry a per-pixel height.
-    depth_reference : ``"fixed"`` (``depth_centre_m`` for every view: the models up to the focus-plane
-        study) or ``"view_mean"`` (each view's mean valid raw depth; the fixed centre where a view has
-        none or the network sees no depth)
     radar_planes : the radar encoders also see this many focus planes of the radar's z-stack (the
         ``radar_planes`` input: each plane's magnitude, normalised like ``radar``), so they can learn
         the height themselves instead of reading the hand-made top map; 0 = none
@@ -66,7 +59,6 @@ class NetConfig:
     radar_height_scale_m: float = 0.16
     decoder_fusion: int = 0
     radar_planes: int = 0
-    depth_reference: str = "fixed"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -83,30 +75,14 @@ def deconv_block(cin: int, cout: int) -> nn.Sequential:
                          nn.ReLU(inplace=True))
 
 
-def depth_reference(cfg: NetConfig, depth):
-    """(B, 1, 1, 1) depth (m) the network's input and output are relative to (``cfg.depth_reference``),
-    or None for the fixed ``depth_centre_m`` (the graph then stays what it was before the option)."""
-    if cfg.depth_reference == "fixed" or not cfg.use_depth:
-        return None
-    if cfg.depth_reference != "view_mean":
-        raise ValueError(f"depth_reference {cfg.depth_reference!r}: 'fixed' or 'view_mean'")
-    valid = (depth > 0).to(depth.dtype)
-    n = valid.sum((1, 2, 3), keepdim=True)
-    mean = (depth * valid).sum((1, 2, 3), keepdim=True) / n.clamp(min=1)
-    return torch.where(n > 0, mean, torch.full_like(mean, cfg.depth_centre_m))
-
-
-def camera_channels(cfg: NetConfig, rgb, depth, ref=None) -> torch.Tensor:
-    """Encoder input: RGB (3, if used), depth relative to ``ref`` (:func:`depth_reference`), normalised,
-    and its validity (2, if used)."""
+def camera_channels(cfg: NetConfig, rgb, depth) -> torch.Tensor:
+    """Encoder input: RGB (3, if used), normalised depth and its validity (2, if used)."""
     parts = []
     if cfg.use_rgb:
         parts.append(rgb)
     if cfg.use_depth:
         valid = (depth > 0).to(depth.dtype)
-        ref = depth_reference(cfg, depth) if ref is None else ref
-        ref = cfg.depth_centre_m if ref is None else ref
-        parts += [(depth - ref) / cfg.depth_scale_m * valid, valid]
+        parts += [(depth - cfg.depth_centre_m) / cfg.depth_scale_m * valid, valid]
     if not parts:
         raise ValueError("the camera encoder needs RGB or depth")
     return torch.cat(parts, 1)
@@ -136,10 +112,8 @@ def n_radar_channels(cfg: NetConfig) -> int:
     return 2 + cfg.radar_height + cfg.radar_planes
 
 
-def depth_head(x, cfg: NetConfig, ref=None):
-    """Depth (m) from the logit ``x``: ``[out_lo_m, out_hi_m]`` shifted by ``ref − depth_centre_m``."""
-    out = cfg.out_lo_m + (cfg.out_hi_m - cfg.out_lo_m) * torch.sigmoid(x)
-    return out if ref is None else out + (ref - cfg.depth_centre_m)
+def depth_head(x, cfg: NetConfig):
+    return cfg.out_lo_m + (cfg.out_hi_m - cfg.out_lo_m) * torch.sigmoid(x)
 
 
 class CameraCVAE(nn.Module):
@@ -166,9 +140,9 @@ class CameraCVAE(nn.Module):
         h = self.encoder(camera_channels(self.cfg, rgb, depth))
         return self.mu_head(h), self.logvar_head(h)
 
-    def decode(self, z, ref=None):
-        """Depth in metres (B, 1, H, W) from a latent sample, relative to ``ref`` (:func:`depth_reference`)."""
-        return depth_head(self.decoder(z), self.cfg, ref)
+    def decode(self, z):
+        """Depth in metres (B, 1, H, W) from a latent sample."""
+        return depth_head(self.decoder(z), self.cfg)
 
     @staticmethod
     def sample(mu, logvar, generator: torch.Generator | None, training: bool):
@@ -182,7 +156,7 @@ class CameraCVAE(nn.Module):
                 sample: bool | None = None):
         mu, logvar = self.encode(rgb, depth)
         z = self.sample(mu, logvar, generator, self.training if sample is None else sample)
-        return {"depth": self.decode(z, depth_reference(self.cfg, depth)), "mu": mu, "logvar": logvar}
+        return {"depth": self.decode(z), "mu": mu, "logvar": logvar}
 
 
 class RadarEncoder(nn.Module):
@@ -279,7 +253,7 @@ class FuseGraspNet(nn.Module):
             h = block(h)
             if i < len(self.decoder_corrections):
                 h = self.decoder_corrections[i](h, skips[h.shape[-2]])
-        return {"depth": depth_head(h, self.cfg, depth_reference(self.cfg, depth)), "mu": mu, "logvar": logvar}
+        return {"depth": depth_head(h, self.cfg), "mu": mu, "logvar": logvar}
 
 
 class DirectFusionNet(nn.Module):
@@ -299,9 +273,8 @@ class DirectFusionNet(nn.Module):
     def forward(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None, generator=None, sample=None):
         H, W = rgb.shape[-2:]
         rad = F.interpolate(radar_channels(self.cfg, radar, radar_mask, radar_height, radar_planes), size=(H, W), mode="nearest")
-        ref = depth_reference(self.cfg, depth)
-        x = torch.cat([camera_channels(self.cfg, rgb, depth, ref), rad], 1)
-        return {"depth": depth_head(self.decoder(self.encoder(x)), self.cfg, ref)}
+        x = torch.cat([camera_channels(self.cfg, rgb, depth), rad], 1)
+        return {"depth": depth_head(self.decoder(self.encoder(x)), self.cfg)}
 
 
 class UNetDFNet(nn.Module):
@@ -324,15 +297,14 @@ class UNetDFNet(nn.Module):
 
     def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, radar_planes=None, generator=None,
                 sample=None):
-        ref = depth_reference(self.cfg, depth)
-        x0 = self.e0(camera_channels(self.cfg, rgb, depth, ref))
+        x0 = self.e0(camera_channels(self.cfg, rgb, depth))
         x1 = self.e1(x0)
         x2 = self.e2(x1)
         x3 = self.e3(x2)
         y = self.d2(torch.cat([self.u2(x3), x2], 1))
         y = self.d1(torch.cat([self.u1(y), x1], 1))
         y = self.d0(torch.cat([self.u0(y), x0], 1))
-        return {"depth": depth_head(self.head(y), self.cfg, ref)}
+        return {"depth": depth_head(self.head(y), self.cfg)}
 
 
 #: model kind → (class, uses radar)

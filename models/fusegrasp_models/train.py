@@ -297,13 +297,11 @@ CAMERA_ONLY = ("camera", "wo_radar", "unet")
 def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: float | None, batch1: int = 8,
                 batch2: int = 8, epochs1: int = 100, epochs2: int = 500, loss: dict | None = None,
                 kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True,
-                decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False,
-                depth_reference: str = "fixed") -> list[RunSpec]:
+                decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False) -> list[RunSpec]:
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
     ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
     channel (``NetConfig.radar_height``); ``radar_planes``: they also take the z-stack's focus planes
-    (``NetConfig.radar_planes``); ``depth_reference``: ``NetConfig.depth_reference`` of every run (all
-    models, both stages); ``decoder_fusion``: ``NetConfig.decoder_fusion`` of every
+    (``NetConfig.radar_planes``); ``decoder_fusion``: ``NetConfig.decoder_fusion`` of every
     FuseGrasp network (``fused``, ``fused_unfrozen``, ``wo_finetune``, ``wo_rgb``, ``wo_depth``);
     ``transparent_weight``: ``LossConfig.transparent_weight`` of every run on the stage-2 set (stage 1
     keeps the paper's unweighted sum; why 5: docs/depth-model.md, Loss)."""
@@ -317,7 +315,6 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
         ep = epochs1 if s1 else (epochs2 if b != "B12" else epochs1 + epochs2)
         net = {**net, **({"radar_height": True} if radar_height and MODEL_KINDS[kind][1] else {}),
                **({"radar_planes": len(RADAR_PLANES_M)} if radar_planes and MODEL_KINDS[kind][1] else {}),
-               **({"depth_reference": depth_reference} if depth_reference != "fixed" else {}),
                **({"decoder_fusion": decoder_fusion} if decoder_fusion and kind == "fused" else {})}
         out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init, budget_s=budgets[b], epochs=ep,
                            batch=batch1 if s1 else batch2, seed=seed, net=net,
@@ -355,8 +352,6 @@ def main(argv=None) -> int:
                     help="stage-2 runs: L_d counts transparent pixels W times (default 5; 1 = the paper's plain sum)")
     ap.add_argument("--radar-planes", action="store_true",
                     help="radar networks also see the z-stack's focus planes (sets with radar_planes1.npz)")
-    ap.add_argument("--depth-reference", default="fixed", choices=("fixed", "view_mean"),
-                    help="every network's depth is relative to a fixed 0.5 m or to each view's mean raw depth")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
@@ -369,8 +364,7 @@ def main(argv=None) -> int:
         kw = dict(budget1_s=None, budget2_s=None, batch1=32, batch2=16)
     kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment,
               radar_height=not a.no_radar_height, decoder_fusion=a.decoder_fusion,
-              transparent_weight=a.transparent_weight, radar_planes=a.radar_planes,
-              depth_reference=a.depth_reference)
+              transparent_weight=a.transparent_weight, radar_planes=a.radar_planes)
     done = set()
     for m in models:
         for spec in recipe_runs(m, seed=a.seed, **kw):

@@ -271,28 +271,6 @@ def test_focus_plane_input_trains_exports_and_changes_the_output(tmp_path, tiny)
         dm.predict(xn["rgb"], xn["depth"], xn["radar"], xn["radar_mask"], xn["radar_height"])
 
 
-def test_view_mean_depth_reference_follows_a_shifted_view(tmp_path, tiny):
-    """``depth_reference="view_mean"``: moving the whole view 4 cm further moves the prediction 4 cm
-    (the fixed reference does not), and the graph exports with onnxruntime parity."""
-    from fusegrasp_models.export import export_onnx, parity
-    from fusegrasp_models.nets import NetConfig
-
-    x, _, _ = _inputs(tiny)
-    far = dict(x, depth=torch.where(x["depth"] > 0, x["depth"] + 0.04, x["depth"]))
-    for kind in ("cvae", "fused", "direct", "unet"):
-        torch.manual_seed(0)
-        m = build_model(kind, NetConfig(depth_reference="view_mean")).eval()
-        with torch.no_grad():
-            shift = m(**far)["depth"] - m(**x)["depth"]
-        assert torch.allclose(shift, torch.full_like(shift, 0.04), atol=1e-5), kind
-    torch.manual_seed(0)
-    fixed = build_model("cvae").eval()
-    with torch.no_grad():
-        assert not torch.allclose(fixed(**far)["depth"] - fixed(**x)["depth"], torch.tensor(0.04), atol=1e-3)
-    export_onnx(m, tmp_path / "v.onnx", name="view_mean")
-    assert parity(m, tmp_path / "v.onnx") < 1e-4
-
-
 def test_evaluation_tables_and_figure(tmp_path, tiny):
     from fusegrasp_models.evaluate import compare, evaluate_predictions, figure, seed_table
 
