@@ -1,10 +1,10 @@
 """Numbers docs/depth-model.md quotes about the depth models' errors, printed from the data:
 the transparent share of the valid pixels of a training set (why the stage-2 loss weights them),
 and per checkpoint the mean error on transparent pixels (bias, + = too far) and the test RMSE with
-the radar height channel zeroed (how much the model leans on it).
+the radar height channel, or the focus planes, zeroed (how much the model leans on them).
 
     .venv/bin/python scripts/depth_error_stats.py --train datasets/stage2q --test datasets/testn \
-        out/models_v3/seed0/fused.pt out/models_v5/seed0/fused_unfrozen.pt
+        out/models_v3/seed0/fused.pt out/models_v5/seed0/fused_unfrozen.pt out/models_v7/seed0/fused_unfrozen.pt
 """
 from __future__ import annotations
 
@@ -38,12 +38,13 @@ def main() -> None:
         p = predict(model, ds)
         line = f"{ck}: RMSE {100 * evaluate_predictions(p, ds)['all']['rmse']:.2f} cm, mean error on transparent " \
                f"pixels {100 * (p - ds.gt_mm / 1000.0)[t].mean():+.2f} cm"
-        if ds.radar_height is not None and getattr(model.cfg, "radar_height", False):
-            keep = ds.radar_height.copy()
-            ds.radar_height[:] = 0
-            p0 = predict(model, ds)
-            ds.radar_height[:] = keep
-            line += f"; height channel zeroed: RMSE {100 * evaluate_predictions(p0, ds)['all']['rmse']:.2f} cm"
+        for field, what in (("radar_height", "height channel"), ("radar_planes", "focus planes")):
+            if getattr(ds, field) is not None and getattr(model.cfg, field, False):
+                keep = getattr(ds, field).copy()
+                getattr(ds, field)[:] = 0
+                p0 = predict(model, ds)
+                getattr(ds, field)[:] = keep
+                line += f"; {what} zeroed: RMSE {100 * evaluate_predictions(p0, ds)['all']['rmse']:.2f} cm"
         print(line)
 
 

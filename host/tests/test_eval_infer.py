@@ -112,20 +112,28 @@ def test_preprocess_radar_planes():
 
 @pytest.mark.skipif(not (MODELS / "fusegrasp.onnx").is_file(), reason="no committed model")
 def test_committed_model_loads_and_bad_files_are_refused(tmp_path):
+    from fusegrasp.infer import RADAR_PLANES_M, radar_planes_input
+
     dm = load_depth_model(MODELS / "fusegrasp.onnx")
-    assert dm.input_names == ["rgb", "depth", "radar", "radar_mask", "radar_height"]
-    # an object-like view: a 10 cm top where the radar is bright and the sensor depth has a hole
+    assert dm.input_names == ["rgb", "depth", "radar", "radar_mask", "radar_height", "radar_planes"]
+    # an object-like view: a 10 cm top where the radar is bright in the planes up to 10 cm and the
+    # sensor depth has a hole
     top = np.full((120, 160), np.nan)
     top[50:70, 70:90] = 0.10
     radar = np.full((120, 160), 0.1, np.float32)
     radar[50:70, 70:90] = 0.8
+    mags = np.full((len(RADAR_PLANES_M), 120, 160), 1e-3)
+    for k, z in enumerate(RADAR_PLANES_M):
+        mags[k, 50:70, 70:90] = 0.3 if z <= 0.10 else 0.01
     depth = np.full((240, 320), 0.6, np.float32)
     depth[100:140, 140:180] = 0
-    z = prepare_inputs(np.full((240, 320, 3), 100, np.uint8), depth, radar, None, radar_height_input(top))
+    z = prepare_inputs(np.full((240, 320, 3), 100, np.uint8), depth, radar, None, radar_height_input(top),
+                       radar_planes_input(mags, RADAR_PLANES_M, 1.0))
     out = dm.predict_inputs({k: v[None] for k, v in z.items()})
     assert out.shape == (1, 240, 320) and np.isfinite(out).all()
-    flat = dm.predict_inputs({k: v[None] for k, v in dict(z, radar_height=np.zeros_like(z["radar_height"])).items()})
-    assert np.abs(out - flat).max() > 1e-3          # the shipped model uses the height channel (> 1 mm)
+    for k in ("radar_height", "radar_planes"):      # the shipped model uses both radar height inputs (> 1 mm)
+        flat = dm.predict_inputs({n: v[None] for n, v in dict(z, **{k: np.zeros_like(z[k])}).items()})
+        assert np.abs(out - flat).max() > 1e-3, k
     shutil.copy(MODELS / "fusegrasp.onnx", tmp_path / "fusegrasp.onnx")
     shutil.copy(MODELS / "fusegrasp.json", tmp_path / "fusegrasp.json")
     raw = bytearray((tmp_path / "fusegrasp.onnx").read_bytes())
