@@ -22,8 +22,8 @@ def _add_height(args) -> int:
 
     c = add_height_channel(args.root, shard=parse_shard(args.shard), workers=args.workers, force=args.force,
                            progress=not args.no_progress)
-    print(f"{args.root}: height channel and focus planes written for {c['written']} views, "
-          f"{c['skipped']} had them already")
+    print(f"{args.root}: height channel and/or focus planes written where missing for {c['written']} views, "
+          f"{c['skipped']} had both already")
     return 0
 
 
