@@ -165,8 +165,10 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     assert planes.shape == (5, 120, 160) and planes.max() > 0
     assert add_height_channel(out, progress=False) == {"written": 0, "skipped": 1}
     (v / "radar_planes1.npz").unlink()          # a set made before the planes: they are added, the height kept
+    np.save(v / "radar_height1.npy", np.zeros_like(first))          # a marker: the height file is not rewritten
     assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}
     np.testing.assert_array_equal(np.load(v / "radar_planes1.npz")["magnitude"], planes)
+    assert not np.load(v / "radar_height1.npy").any()
     (v / "radar_height1.npy").unlink()
     (out / "_cache" / "depthset-train-1-h.npz").write_bytes(b"stale")
     assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}
