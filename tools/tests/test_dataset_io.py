@@ -162,7 +162,7 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     assert sorted(p.name for p in (out / "_cache").glob("psf_bank_f*.npz")) == [
         f"psf_bank_f{f:.3f}.npz" for f in zstack.HEIGHT_PLANES_M]
     planes = np.load(v / "radar_planes1.npz")["magnitude"]
-    assert planes.shape == (5, 120, 160) and planes.max() > 0
+    assert planes.shape == (len(zstack.HEIGHT_PLANES_M), 120, 160) and planes.max() > 0
     assert add_height_channel(out, progress=False) == {"written": 0, "skipped": 1}
     (v / "radar_planes1.npz").unlink()          # a set made before the planes: they are added, the height kept
     np.save(v / "radar_height1.npy", np.zeros_like(first))          # a marker: the height file is not rewritten
@@ -173,4 +173,11 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     (out / "_cache" / "depthset-train-1-h.npz").write_bytes(b"stale")
     assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}
     assert not list((out / "_cache").glob("depthset-*.npz"))        # the loader's stale cache is gone
+    np.testing.assert_array_equal(np.load(v / "radar_height1.npy"), first)
+    # planes at other heights (a set made before the planes changed): both files are made anew
+    np.savez(v / "radar_planes1.npz", magnitude=planes[:2], heights_m=np.array([0.03, 0.06], np.float32))
+    np.save(v / "radar_height1.npy", np.zeros_like(first))
+    assert add_height_channel(out, progress=False, views_limit=0) == {"written": 0, "skipped": 0}
+    assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}
+    np.testing.assert_array_equal(np.load(v / "radar_planes1.npz")["magnitude"], planes)
     np.testing.assert_array_equal(np.load(v / "radar_height1.npy"), first)

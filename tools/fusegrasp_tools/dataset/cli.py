@@ -21,7 +21,7 @@ def _add_height(args) -> int:
     from .generate import add_height_channel, parse_shard
 
     c = add_height_channel(args.root, shard=parse_shard(args.shard), workers=args.workers, force=args.force,
-                           progress=not args.no_progress)
+                           views_limit=args.views, progress=not args.no_progress)
     print(f"{args.root}: height channel and/or focus planes written where missing for {c['written']} views, "
           f"{c['skipped']} had both already")
     return 0
@@ -60,6 +60,7 @@ def add_subcommands(sub) -> None:
     h.add_argument("--shard", help="i/n: this process's share of the scenes (default 0/1)")
     h.add_argument("--workers", type=int, default=2, help="processes for the focus-plane PSF banks")
     h.add_argument("--force", action="store_true", help="rewrite views that have the channel and planes already")
+    h.add_argument("--views", type=int, help="only the first N views (what train --limit2 N reads)")
     h.add_argument("--no-progress", action="store_true")
     h.set_defaults(func=_add_height)
     c = ds.add_parser("check", help="read every view of a dataset (ours or real TransCG); list broken folders")

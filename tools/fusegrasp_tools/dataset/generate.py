@@ -318,13 +318,24 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
                               intrinsics=D435_COLOR_640.scaled(*spec.size), extra=extra)
 
 
+def _planes_current(path: Path) -> bool:
+    """Does the ``radar_planes1.npz`` at ``path`` hold the planes of ``RADAR_PLANES_M``?"""
+    from ..radar_image.zstack import HEIGHT_PLANES_M
+
+    with np.load(path) as z:
+        hs = z["heights_m"]
+    return hs.shape == (len(HEIGHT_PLANES_M),) and bool(np.allclose(hs, HEIGHT_PLANES_M, atol=1e-4))
+
+
 def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 2, force: bool = False,
-                       progress: bool = True) -> dict:
+                       views_limit: int | None = None, progress: bool = True) -> dict:
     """Write the radar height channel (``radar_height1.npy``) and the focus planes it is made from
     (``radar_planes1.npz``) into the views of an existing fast-path set, as ``generate`` now writes
     them for new sets (same focus banks, same per-scene noise stream, so the result is the same).
     Views that have both files already are skipped (resume) unless ``force``; a view with one of them
-    gets the other. Returns counts (``written``, ``skipped``)."""
+    gets the other; a view whose planes lie at other heights than ``RADAR_PLANES_M`` (a set made before
+    they changed) gets both anew. ``views_limit``: only the first N views (as ``train --limit2 N``
+    reads them). Returns counts (``written``, ``skipped``)."""
     from tqdm import tqdm
 
     from ..radar_image.zstack import fast_stack
@@ -342,6 +353,8 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
     views, _, problems = scan_dataset(root, split)
     if problems:
         raise ValueError(f"{root}: {problems[0]}")
+    if views_limit is not None:
+        views = views[:views_limit]
     i, n = shard
     rad = None
     counts = {"written": 0, "skipped": 0}
@@ -352,6 +365,8 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
         if (sid - 1) % n != i:
             continue
         need = [f for f in ("radar_height1.npy", "radar_planes1.npz") if force or not (v / f).is_file()]
+        if not need and not _planes_current(v / "radar_planes1.npz"):
+            need = ["radar_height1.npy", "radar_planes1.npz"]     # planes at other heights: both are stale
         if not need:
             counts["skipped"] += 1
             continue

@@ -55,7 +55,7 @@ def focus_banks(cfg: Config, cache_dir, planes_m=HEIGHT_PLANES_M, *, workers: in
                 raise ValueError(f"{path}: a bank focused at {bank.focus_m} m, not {f} m")
         else:
             if progress:
-                progress(f"PSF bank for the plane {f * 100:.0f} cm above the table → {path}")
+                progress(f"PSF bank for the plane {f * 100:g} cm above the table → {path}")
             bank = make_psf_bank(cfg, heights_m, np.random.default_rng(7), workers=workers, half=half, focus_m=f)
             tmp = cache / f"psf_bank_f{f:.3f}.tmp.npz"
             bank.save(tmp)
