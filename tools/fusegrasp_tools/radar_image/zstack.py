@@ -18,11 +18,10 @@ from pathlib import Path
 import numpy as np
 
 from fusegrasp.config import Config
+from fusegrasp.infer import radar_view
 from fusegrasp.infer.preprocess import RADAR_PLANES_M
-from fusegrasp.radar.imaging import top_height_map
 
 from .fast import PSFBank, fast_radar_image, make_psf_bank, reflectivity_points
-from .view import to_camera_view
 
 __all__ = ["HEIGHT_PLANES_M", "TOP_FLOOR_DB", "focus_banks", "fast_stack", "camera_plane_stack", "camera_top_map"]
 
@@ -31,13 +30,8 @@ __all__ = ["HEIGHT_PLANES_M", "TOP_FLOOR_DB", "focus_banks", "fast_stack", "came
 HEIGHT_PLANES_M = RADAR_PLANES_M
 #: heights (m above the table) each focus-plane bank tabulates its PSFs at
 BANK_HEIGHTS_M = np.arange(0.0, 0.1601, 0.01)
-#: a top must lie within this many dB of the radar's full scale to count: the span of the magnitude
-#: channel (``fusegrasp.infer.preprocess.RADAR_DB_RANGE``). Why not a few noise std: the table's own
-#: texture and the sidelobes of its strong returns stand far above the noise (a 4-σ floor gave tops on
-#: 37 % of the test views' non-transparent pixels; −60 dB, after smoothing, 10 %, with 65 % of the
-#: transparent ones kept: ``scripts/radar_height_channel.py stats``), and a floor tied to the full
-#: scale means the same on the rig
-TOP_FLOOR_DB = -60.0
+#: the −60 dB floor of a top (why: ``fusegrasp.infer.radar_view.TOP_FLOOR_DB``)
+TOP_FLOOR_DB = radar_view.TOP_FLOOR_DB
 
 
 def focus_banks(cfg: Config, cache_dir, planes_m=HEIGHT_PLANES_M, *, workers: int = 2, heights_m=BANK_HEIGHTS_M,
@@ -75,20 +69,19 @@ def fast_stack(scene, cfg: Config, banks: list[PSFBank], rng: np.random.Generato
 def camera_plane_stack(planes: list, intr, pose) -> tuple[np.ndarray, np.ndarray]:
     """The focus planes in the camera view ``intr`` / ``pose``: (P, H, W) float32 magnitudes (0 where a
     plane does not cover the pixel) and their heights above the table (P,), each plane resampled
-    through its own plane's homography.
+    through its own plane's homography (``fusegrasp.infer.radar_view.camera_plane_stack``).
 
     Parameters
     ----------
     planes : list of (image, x_m, y_m, height m) on the table's world grid, ascending heights > 0
     """
-    views, hs = [], []
-    for img, x_m, y_m, z in planes:
-        v, valid = to_camera_view(np.asarray(img, np.complex64), x_m, y_m, intr, pose, z_plane_m=z)
-        views.append(np.where(valid, np.abs(v), 0.0).astype(np.float32))
-        hs.append(float(z))
-    if not hs or hs[0] <= 0 or np.any(np.diff(hs) <= 0):
-        raise ValueError(f"plane heights must be > 0 and ascend from the table: {hs}")
-    return np.stack(views), np.array(hs, np.float32)
+    if not planes:
+        raise ValueError("plane heights must be > 0 and ascend from the table: no planes")
+    _, x_m, y_m, _ = planes[0]
+    if any(not (np.array_equal(p[1], x_m) and np.array_equal(p[2], y_m)) for p in planes):
+        raise ValueError("the focus planes must share one world grid")
+    return radar_view.camera_plane_stack([np.asarray(p[0], np.complex64) for p in planes], [p[3] for p in planes],
+                                         x_m, y_m, intr.matrix, (intr.width, intr.height), pose.R_wc, pose.position_m)
 
 
 def camera_top_map(table_view: np.ndarray, planes: list, intr, pose, *, full_scale: float,
@@ -104,6 +97,4 @@ def camera_top_map(table_view: np.ndarray, planes: list, intr, pose, *, full_sca
     stack : ``camera_plane_stack(planes, intr, pose)`` if the caller has it already
     """
     mags, hs = stack if stack is not None else camera_plane_stack(planes, intr, pose)
-    floor = float(full_scale) * 10 ** (floor_db / 20)
-    return top_height_map(np.concatenate([np.abs(table_view)[None], mags]), np.concatenate([[0.0], hs]),
-                          min_magnitude=floor).astype(np.float32)
+    return radar_view.camera_top_map(table_view, mags, hs, full_scale=full_scale, floor_db=floor_db)

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fusegrasp.infer.radar_view import plane_homography, scale_intrinsics
+
 __all__ = ["Intrinsics", "CameraPose", "D435_COLOR_640", "D435_DEPTH_FX_640", "D435_BASELINE_M",
            "capture_pose", "pixel_rays", "table_homography", "project"]
 
@@ -38,9 +40,8 @@ class Intrinsics:
 
         Pixel centres map as u' + 0.5 = (u + 0.5)·s, so c' = (c + 0.5)·s − 0.5.
         """
-        sx, sy = width / self.width, height / self.height
-        return Intrinsics(self.fx * sx, self.fy * sy, (self.cx + 0.5) * sx - 0.5, (self.cy + 0.5) * sy - 0.5,
-                          int(width), int(height))
+        k = scale_intrinsics(self.matrix, (self.width, self.height), (width, height))
+        return Intrinsics(k[0, 0], k[1, 1], k[0, 2], k[1, 2], int(width), int(height))
 
     def cropped(self, x0: int, y0: int, width: int, height: int) -> "Intrinsics":
         """The window [x0, x0+width) × [y0, y0+height) of this image."""
@@ -121,7 +122,4 @@ def project(points_w: np.ndarray, intr: Intrinsics, pose: CameraPose):
 def table_homography(intr: Intrinsics, pose: CameraPose, z_plane_m: float = 0.0) -> np.ndarray:
     """3 × 3 homography H with (x, y, 1)ᵀ ∝ H (u, v, 1)ᵀ: pixel → world point on the plane
     z = ``z_plane_m`` (the table). Built from the known camera pose (no image matching)."""
-    R_cw = np.asarray(pose.R_wc).T
-    t = -R_cw @ (np.asarray(pose.position_m, float) - np.array([0, 0, z_plane_m]))
-    world_to_pixel = intr.matrix @ np.column_stack([R_cw[:, 0], R_cw[:, 1], t])
-    return np.linalg.inv(world_to_pixel)
+    return plane_homography(intr.matrix, pose.R_wc, pose.position_m, z_plane_m)
