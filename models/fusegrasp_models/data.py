@@ -59,28 +59,25 @@ class DepthSet:
     def has_radar(self) -> bool:
         return bool(self.radar_mask.any())
 
+    #: per-sample arrays that a set may lack (None); saved as empty arrays
+    OPTIONAL = ("instance", "radar_height", "radar_planes")
+    ARRAYS = ("rgb", "depth_mm", "gt_mm", "mask", "radar", "radar_mask") + OPTIONAL
+
     def subset(self, idx) -> "DepthSet":
         idx = np.asarray(idx)
-        return DepthSet(self.rgb[idx], self.depth_mm[idx], self.gt_mm[idx], self.mask[idx], self.radar[idx],
-                        self.radar_mask[idx], None if self.instance is None else self.instance[idx],
-                        [self.meta[i] for i in idx], None if self.radar_height is None else self.radar_height[idx],
-                        None if self.radar_planes is None else self.radar_planes[idx])
+        arrays = {k: None if getattr(self, k) is None else getattr(self, k)[idx] for k in self.ARRAYS}
+        return DepthSet(**arrays, meta=[self.meta[i] for i in idx])
 
     def save(self, path) -> None:
-        np.savez(path, rgb=self.rgb, depth_mm=self.depth_mm, gt_mm=self.gt_mm, mask=self.mask, radar=self.radar,
-                 radar_mask=self.radar_mask, instance=self.instance if self.instance is not None else np.zeros(0),
-                 meta=np.array(json.dumps(self.meta)),
-                 radar_height=self.radar_height if self.radar_height is not None else np.zeros(0),
-                 radar_planes=self.radar_planes if self.radar_planes is not None else np.zeros(0))
+        arrays = {k: np.zeros(0) if getattr(self, k) is None else getattr(self, k) for k in self.ARRAYS}
+        np.savez(path, **arrays, meta=np.array(json.dumps(self.meta)))
 
     @classmethod
     def load(cls, path) -> "DepthSet":
         z = np.load(path)
-        inst = z["instance"] if z["instance"].size else None
-        rh = z["radar_height"] if "radar_height" in z and z["radar_height"].size else None
-        rp = z["radar_planes"] if "radar_planes" in z and z["radar_planes"].size else None
-        return cls(z["rgb"], z["depth_mm"], z["gt_mm"], z["mask"], z["radar"], z["radar_mask"], inst,
-                   json.loads(str(z["meta"])), rh, rp)
+        arrays = {k: z[k] if k in z and z[k].size else None for k in cls.OPTIONAL}
+        arrays.update({k: z[k] for k in cls.ARRAYS if k not in cls.OPTIONAL})
+        return cls(**arrays, meta=json.loads(str(z["meta"])))
 
 
 def _mm(a):

@@ -140,6 +140,7 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
 
     import fusegrasp.config
     from fusegrasp_tools.dataset.generate import add_height_channel, generate
+    from fusegrasp.infer import RADAR_PLANES_M
     from fusegrasp_tools.radar_image import fast, zstack
 
     small_cfg = fusegrasp.config.default_config()
@@ -160,9 +161,9 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     assert 0.01 < np.isfinite(first).mean() < 0.9      # tops found, not everywhere: the equality below is not vacuous
     assert first.shape == (120, 160) and first.dtype == np.float32
     assert sorted(p.name for p in (out / "_cache").glob("psf_bank_f*.npz")) == [
-        f"psf_bank_f{f:.3f}.npz" for f in zstack.HEIGHT_PLANES_M]
+        f"psf_bank_f{f:.3f}.npz" for f in RADAR_PLANES_M]
     planes = np.load(v / "radar_planes1.npz")["magnitude"]
-    assert planes.shape == (len(zstack.HEIGHT_PLANES_M), 120, 160) and planes.max() > 0
+    assert planes.shape == (len(RADAR_PLANES_M), 120, 160) and planes.max() > 0
     assert add_height_channel(out, progress=False) == {"written": 0, "skipped": 1}
     (v / "radar_planes1.npz").unlink()          # a set made before the planes: they are added, the height kept
     np.save(v / "radar_height1.npy", np.zeros_like(first))          # a marker: the height file is not rewritten

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fusegrasp.infer.preprocess import RADAR_PLANES_M
+
 from ..radar_image.view import RADAR_VIEW_SIZE, radar_png, to_camera_view
 from ..rgbd.camera import D435_COLOR_640, capture_pose, project
 from ..rgbd.depth_sensor import artifact_statistics, raw_depth
@@ -177,9 +179,7 @@ class _Radar:
             planes = fast_stack(scene, self.cfg, self.banks, height_rng, (pos, amp, lobes)) if self.height else None
             return img, self.bank.x_m, self.bank.y_m, planes
         from ..radar_image.full import image_scan
-        from ..radar_image.zstack import HEIGHT_PLANES_M
-
-        hs = (0.0,) + HEIGHT_PLANES_M if self.height else None
+        hs = (0.0,) + RADAR_PLANES_M if self.height else None
         img, _ = image_scan(self.cfg, scene.to_radar_scene(table=True), rng, background_path=self.bg,
                             workers=self.workers, heights_m=hs)
         if not self.height:
@@ -320,11 +320,9 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
 
 def _planes_current(path: Path) -> bool:
     """Does the ``radar_planes1.npz`` at ``path`` hold the planes of ``RADAR_PLANES_M``?"""
-    from ..radar_image.zstack import HEIGHT_PLANES_M
-
     with np.load(path) as z:
         hs = z["heights_m"]
-    return hs.shape == (len(HEIGHT_PLANES_M),) and bool(np.allclose(hs, HEIGHT_PLANES_M, atol=1e-4))
+    return hs.shape == (len(RADAR_PLANES_M),) and bool(np.allclose(hs, RADAR_PLANES_M, atol=1e-4))
 
 
 def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 2, force: bool = False,

@@ -23,18 +23,15 @@ from fusegrasp.infer.preprocess import RADAR_PLANES_M
 
 from .fast import PSFBank, fast_radar_image, make_psf_bank, reflectivity_points
 
-__all__ = ["HEIGHT_PLANES_M", "TOP_FLOOR_DB", "focus_banks", "fast_stack", "camera_plane_stack", "camera_top_map"]
+__all__ = ["TOP_FLOOR_DB", "focus_banks", "fast_stack", "camera_plane_stack", "camera_top_map"]
 
-#: focus planes above the table (m) of the height channel and the ``radar_planes`` input; the table
-#: plane (0) is the stored image
-HEIGHT_PLANES_M = RADAR_PLANES_M
 #: heights (m above the table) each focus-plane bank tabulates its PSFs at
 BANK_HEIGHTS_M = np.arange(0.0, 0.1601, 0.01)
 #: the −60 dB floor of a top (why: ``fusegrasp.infer.radar_view.TOP_FLOOR_DB``)
 TOP_FLOOR_DB = radar_view.TOP_FLOOR_DB
 
 
-def focus_banks(cfg: Config, cache_dir, planes_m=HEIGHT_PLANES_M, *, workers: int = 2, heights_m=BANK_HEIGHTS_M,
+def focus_banks(cfg: Config, cache_dir, planes_m=RADAR_PLANES_M, *, workers: int = 2, heights_m=BANK_HEIGHTS_M,
                 half: int = 64, progress=None) -> list[PSFBank]:
     """One PSF bank per focus plane, loaded from ``cache_dir/psf_bank_f<plane>.npz`` or made there
     (≈ 2.3 min a plane on 2 cores; written atomically, so an interrupted run leaves no half file)."""
