@@ -182,3 +182,6 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     assert add_height_channel(out, progress=False) == {"written": 1, "skipped": 0}
     np.testing.assert_array_equal(np.load(v / "radar_planes1.npz")["magnitude"], planes)
     np.testing.assert_array_equal(np.load(v / "radar_height1.npy"), first)
+    (v / "radar_planes1.npz").write_bytes(b"not an npz")
+    with pytest.raises(ValueError, match=r"scene1/0/radar_planes1.npz: unreadable focus planes"):
+        add_height_channel(out, progress=False)

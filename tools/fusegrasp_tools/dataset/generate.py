@@ -320,8 +320,12 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
 
 def _planes_current(path: Path) -> bool:
     """Does the ``radar_planes1.npz`` at ``path`` hold the planes of ``RADAR_PLANES_M``?"""
-    with np.load(path) as z:
-        hs = z["heights_m"]
+    try:
+        with np.load(path) as z:
+            hs = z["heights_m"]
+    except Exception as exc:           # not an npz, or no heights in it
+        raise ValueError(f"{path}: unreadable focus planes ({type(exc).__name__}: {exc}); "
+                         "delete the file and run add-height again to remake it") from exc
     return hs.shape == (len(RADAR_PLANES_M),) and bool(np.allclose(hs, RADAR_PLANES_M, atol=1e-4))
 
 
