@@ -226,9 +226,11 @@ def main(argv=None) -> int:
     md.append("")
     md.append("### Fused vs camera-only and w/o fine-tune (gain > 2 × seed std, ≥ 3 seeds)\n")
     tabs = {split: seed_table(results, split) for split in ("all", "dim")}
-    for a in ("fused", "fused_unfrozen"):
+    # the FuseGrasp network against the camera-only baselines and against itself trained on the small
+    # set only (items 1, 2); the direct-fusion baseline against the camera-only ones
+    for a in ("fused", "fused_unfrozen", "direct"):
         for split, tab in tabs.items():
-            for b in list(CAMERA_ONLY) + ["wo_finetune"]:
+            for b in list(CAMERA_ONLY) + (["wo_finetune"] if a != "direct" else []):
                 if a in tab and b in tab:
                     c = compare(tab, a, b)
                     md.append(f"- {split}: {a} vs {b}: " + ", ".join(
