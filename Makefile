@@ -35,6 +35,7 @@ bench: setup
 	$(PY) scripts/bench_sim.py
 	$(PY) scripts/bench_firmware.py
 	$(PY) scripts/bench_dataset.py
+	$(PY) scripts/bench_radar_inputs.py
 
 clean:
 	rm -rf out .pytest_cache
