@@ -12,10 +12,9 @@ Usage: ``.venv/bin/python scripts/bench_radar_inputs.py [--repeats N]``
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
+from bench_sar import timeit  # this script's folder is on sys.path when it runs
 
 from fusegrasp.config import default_config, derive
 from fusegrasp.infer import RADAR_PLANES_M, radar_inputs
@@ -24,13 +23,9 @@ from fusegrasp.radar.imaging import DEFAULT_PAD, image_from_aperture
 
 
 def timed(fn, repeats):
-    fn()                                                   # warm: phase factors cached
-    ts = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t)
-    return min(ts), statistics.median(ts)
+    """(min, median) seconds of ``repeats`` warm calls (one call first caches the phase factors)."""
+    fn()
+    return timeit(fn, repeats)
 
 
 def main() -> int:
