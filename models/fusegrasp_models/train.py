@@ -37,7 +37,7 @@ from .data import DepthSet, batch_tensors
 from .losses import LossConfig, kl_warmup_scale, total_loss
 from .nets import MODEL_KINDS, CameraCVAE, FuseGraspNet, NetConfig, build_model
 
-__all__ = ["RunSpec", "train_run", "load_model", "make_model", "RECIPES", "recipe_runs", "flip_batch", "scheduled_lr", "main"]
+__all__ = ["RunSpec", "train_run", "load_model", "make_model", "RECIPES", "recipe_runs", "flip_batch", "main"]
 
 
 @dataclass
@@ -59,9 +59,6 @@ class RunSpec:
         truth together; the radar image lies in the camera's view, so the pair stays consistent)
     kl_warmup_steps : α rises linearly from 0 over this many steps in a run that starts from a fresh
         initialisation (``init`` None); runs that start from trained weights use α throughout
-    budget_decays : with a CPU budget, the lr also steps ×gamma at every 1/budget_decays of the budget
-        (whichever of the two step counts is larger applies), so that a run cut to a fraction of
-        the paper's epochs still ends annealed; 0 = the epoch steps only
     """
     name: str
     kind: str
@@ -80,24 +77,6 @@ class RunSpec:
     ckpt_every_s: float = 60.0
     kl_warmup_steps: int = 0
     augment: bool = False
-    budget_decays: int = 0
-
-
-def _spec_matches(saved: dict, spec: RunSpec) -> bool:
-    """A checkpoint's spec equals ``spec``; fields added to :class:`RunSpec` after the checkpoint was
-    written count as their defaults (so earlier studies still resume)."""
-    defaults = {k: v for k, v in asdict(RunSpec(name="", kind="")).items() if k not in saved}
-    return {**defaults, **saved} == asdict(spec)
-
-
-def scheduled_lr(spec: RunSpec, epoch: int, cpu_s: float) -> float:
-    """The learning rate of ``spec`` at ``epoch`` with ``cpu_s`` of its budget used: ×gamma every
-    ``step_epochs`` epochs (StepLR) or, with ``budget_decays``, every 1/budget_decays of the budget,
-    whichever has stepped more often."""
-    k = epoch // spec.step_epochs
-    if spec.budget_decays and spec.budget_s:
-        k = max(k, min(spec.budget_decays - 1, int(spec.budget_decays * cpu_s / spec.budget_s)))
-    return spec.lr * spec.gamma ** k
 
 
 def make_model(kind: str, net: dict) -> torch.nn.Module:
@@ -213,7 +192,7 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
              "order": None}
     if ck_path.is_file():
         ck = torch.load(ck_path, map_location="cpu", weights_only=False)
-        if not _spec_matches(ck["spec"], spec):
+        if ck["spec"] != asdict(spec):
             raise ValueError(f"{ck_path}: checkpoint of a different run spec; remove it or rename the run")
         if ck.get("train_samples", len(data)) != len(data):
             raise ValueError(f"{ck_path}: checkpoint trained on {ck['train_samples']} samples, this set has {len(data)}; "
@@ -268,9 +247,6 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
         loss, parts = total_loss(o, gt, lcfg, kl_scale, transparent=tmask)
         opt.zero_grad(set_to_none=True)
         loss.backward()
-        if spec.budget_decays:    # the budget's decay points depend on CPU time: set the lr each step
-            for g in opt.param_groups:
-                g["lr"] = scheduled_lr(spec, state["epoch"], state["cpu_s"])
         opt.step()
         state["pos"] += 1
         state["step"] += 1
@@ -321,16 +297,14 @@ CAMERA_ONLY = ("camera", "wo_radar", "unet")
 def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: float | None, batch1: int = 8,
                 batch2: int = 8, epochs1: int = 100, epochs2: int = 500, loss: dict | None = None,
                 kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True,
-                decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False,
-                budget_decays: int = 0) -> list[RunSpec]:
+                decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False) -> list[RunSpec]:
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
     ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
     channel (``NetConfig.radar_height``); ``radar_planes``: they also take the z-stack's focus planes
     (``NetConfig.radar_planes``); ``decoder_fusion``: ``NetConfig.decoder_fusion`` of every
     FuseGrasp network (``fused``, ``fused_unfrozen``, ``wo_finetune``, ``wo_rgb``, ``wo_depth``);
     ``transparent_weight``: ``LossConfig.transparent_weight`` of every run on the stage-2 set (stage 1
-    keeps the paper's unweighted sum; why 5: docs/depth-model.md, Loss); ``budget_decays``:
-    :attr:`RunSpec.budget_decays` of every run."""
+    keeps the paper's unweighted sum; why 5: docs/depth-model.md, Loss)."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
     budgets = {"B1": budget1_s, "B2": budget2_s,
@@ -346,7 +320,7 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
                            batch=batch1 if s1 else batch2, seed=seed, net=net,
                            loss={**(loss or {}), **({"transparent_weight": transparent_weight}
                                                      if transparent_weight != 1.0 and not s1 else {})},
-                           kl_warmup_steps=kl_warmup_steps, augment=augment, budget_decays=budget_decays))
+                           kl_warmup_steps=kl_warmup_steps, augment=augment))
     return out
 
 
@@ -378,8 +352,6 @@ def main(argv=None) -> int:
                     help="stage-2 runs: L_d counts transparent pixels W times (default 5; 1 = the paper's plain sum)")
     ap.add_argument("--radar-planes", action="store_true",
                     help="radar networks also see the z-stack's focus planes (sets with radar_planes1.npz)")
-    ap.add_argument("--budget-decays", type=int, default=0,
-                    help="also step the lr ×0.5 at every 1/N of each run's CPU budget (0 = every 5 epochs only)")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
     torch.set_num_threads(a.threads)
@@ -392,7 +364,7 @@ def main(argv=None) -> int:
         kw = dict(budget1_s=None, budget2_s=None, batch1=32, batch2=16)
     kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment,
               radar_height=not a.no_radar_height, decoder_fusion=a.decoder_fusion,
-              transparent_weight=a.transparent_weight, radar_planes=a.radar_planes, budget_decays=a.budget_decays)
+              transparent_weight=a.transparent_weight, radar_planes=a.radar_planes)
     done = set()
     for m in models:
         for spec in recipe_runs(m, seed=a.seed, **kw):

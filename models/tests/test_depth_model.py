@@ -16,8 +16,7 @@ from fusegrasp_models.data import batch_tensors, synthetic_set  # noqa: E402
 from fusegrasp_models.losses import (LossConfig, check_depth_range, kl_loss, kl_warmup_scale, normal_loss,  # noqa: E402
                                      total_loss, valid_pixels)
 from fusegrasp_models.nets import CameraCVAE, FuseGraspNet, build_model  # noqa: E402
-from fusegrasp_models.train import (RunSpec, flip_batch, load_model, recipe_runs, scheduled_lr,  # noqa: E402
-                                    train_run)
+from fusegrasp_models.train import RunSpec, flip_batch, load_model, recipe_runs, train_run  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -206,28 +205,6 @@ def test_budgeted_training_checkpoint_resume(tmp_path, tiny):
     b = train_run(RunSpec(name="b", kind="cvae", budget_s=1.0, epochs=10 ** 6, batch=2), tiny, tmp_path,
                   log=lambda s: None)
     assert 1.0 <= b["cpu_s"] < 30 and b["step"] >= 1
-
-
-def test_budget_decays_anneal_a_budgeted_run_and_old_specs_still_resume(tmp_path, tiny):
-    spec = RunSpec(name="d", kind="cvae", budget_s=100.0, budget_decays=4, lr=1e-3, gamma=0.5, step_epochs=5)
-    lrs = [scheduled_lr(spec, 0, t) for t in (0.0, 24.9, 25.0, 60.0, 99.0, 140.0)]
-    assert lrs == pytest.approx([1e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 1.25e-4])    # 4 levels, never past the last
-    assert scheduled_lr(spec, 12, 10.0) == pytest.approx(2.5e-4)                  # the epoch steps win when ahead
-    assert scheduled_lr(replace(spec, budget_decays=0), 4, 99.0) == pytest.approx(1e-3)   # epochs only
-    # a budgeted run with decays ends at its last level
-    ck = train_run(RunSpec(name="a", kind="cvae", budget_s=1.0, budget_decays=2, epochs=10 ** 6, batch=2),
-                   tiny, tmp_path, log=lambda s: None)
-    assert ck["opt"]["param_groups"][0]["lr"] == pytest.approx(5e-4)
-    # a checkpoint written before the field existed resumes under the default (0) and no other value
-    old = RunSpec(name="o", kind="cvae", budget_s=None, epochs=100, batch=4, ckpt_every_s=0.0)
-    train_run(old, tiny, tmp_path, max_steps=1, log=lambda s: None)
-    c = torch.load(tmp_path / "o.pt", weights_only=False)
-    del c["spec"]["budget_decays"]
-    c["done"] = False
-    torch.save(c, tmp_path / "o.pt")
-    assert train_run(old, tiny, tmp_path, max_steps=2, log=lambda s: None)["step"] == 2
-    with pytest.raises(ValueError, match="different run spec"):
-        train_run(replace(old, budget_decays=3), tiny, tmp_path, max_steps=3)
 
 
 def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
