@@ -174,10 +174,11 @@ def render_view(scene, intr: Intrinsics, pose: CameraPose, *, texture: np.ndarra
     def background(P, d, idx, thr):
         """Rays ending on the table/floor or leaving upwards."""
         down = d[:, 2] < -1e-9
-        t_tab = np.where(down, -P[:, 2] / np.where(down, d[:, 2], -1), np.inf)
+        # rays going up never meet table or floor: t = 0 keeps their (unused) Q finite, not inf·0
+        t_tab = np.where(down, -P[:, 2] / np.where(down, d[:, 2], -1), 0.0)
         Q = P + t_tab[:, None] * d
         on_tab = down & (np.abs(Q[:, 0]) <= size[0] / 2) & (np.abs(Q[:, 1]) <= size[1] / 2)
-        t_fl = np.where(down, (FLOOR_Z_M - P[:, 2]) / np.where(down, d[:, 2], -1), np.inf)
+        t_fl = np.where(down, (FLOOR_Z_M - P[:, 2]) / np.where(down, d[:, 2], -1), 0.0)
         Q = np.where(on_tab[:, None], Q, P + t_fl[:, None] * d)
         col = np.zeros((len(P), 3))
         if on_tab.any():
