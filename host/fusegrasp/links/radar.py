@@ -160,10 +160,10 @@ class RadarLink:
         return bytes(buf)
 
     def sync_prompt(self, timeout_s: float = 3.0) -> None:
-        """Drain stray bytes, then send a numbered comment line (``%sync N``: the CLI echoes it and says
-        "Skipped") and read up to the prompt after it. A prompt that was already on its way (a boot
-        banner's, a reply half-read) comes before the echo, so it cannot be taken for the next reply,
-        however slow the board or the host."""
+        """Drain stray bytes, then send a line end and a numbered comment line (``%sync N``: the CLI
+        echoes it and says "Skipped") and read up to the prompt after it. A prompt that was already on
+        its way (a boot banner's, a reply half-read) comes before the echo, so it cannot be taken for
+        the next reply, however slow the board or the host."""
         self.cli.reset_input_buffer()
         stray = _read_available(self.cli, 0.05)
         while stray:
@@ -171,7 +171,10 @@ class RadarLink:
             stray = _read_available(self.cli, 0.02)
         self._syncs += 1
         token = f"%sync {self._syncs}".encode()
-        self.cli.write(token + b"\r\n")
+        # a line end first: a UART that comes up while the line is on its way drops its first byte
+        # (QEMU's PL011 resets its FIFO when the firmware enables it; a board still booting): losing
+        # the CR costs an empty line, losing the '%' would turn the comment into an unknown command
+        self.cli.write(b"\r\n" + token + b"\r\n")
         self.cli.flush()
         # done once the prompt follows the echo of this very token
         self._cli_read_until_prompt(timeout_s, repr(token.decode()),
