@@ -130,6 +130,27 @@ def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
     # the depth PNGs are millimetres
     gt = np.array(Image.open(Path(views[0]) / "depth1-gt.png"))
     assert gt.dtype == np.uint16 and 400 < np.median(gt) < 700
+    # --first N: the first N scenes of the larger set's plan, the same views
+    c = tmp_path / "c"
+    meta = generate("stage1", c, count=8, first=1, progress=False)
+    assert meta["fusegrasp"]["scenes"] == 1 and not (c / "scene2").exists()
+    ra, rc = (np.array(Image.open(r / "scene1" / "3" / "rgb1.png")) for r in (a, c))
+    assert np.array_equal(ra, rc)
+    with pytest.raises(ValueError, match="first"):
+        generate("stage1", tmp_path / "d", count=8, first=0, progress=False)
+
+
+def test_single_lighting_keeps_the_scenes_and_changes_only_the_light():
+    mix = scene_plan(SETS["test"], 300)
+    dark = scene_plan(SETS["test"], 300, lighting="dark")
+    assert [p[1] for p in dark] == [["dark"]] * 300
+    assert [(p[0], p[2]) for p in dark] == [(p[0], p[2]) for p in mix]
+    # a prefix of the 300-pair plan is not the 100-pair plan (the lighting mix depends on the count)
+    assert [p[1] for p in mix[:100]] != [p[1] for p in scene_plan(SETS["test"], 100)]
+    with pytest.raises(ValueError, match="one-view sets"):
+        scene_plan(SETS["stage1"], 8, lighting="dark")
+    with pytest.raises(ValueError, match="unknown lighting 'dusk'"):
+        scene_plan(SETS["test"], 8, lighting="dusk")
 
 
 def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_path, monkeypatch):

@@ -81,13 +81,19 @@ def _lighting_plan(n_pairs: int) -> list[str]:
     return out
 
 
-def scene_plan(spec: SetSpec, count: int | None = None):
-    """(scene id, lighting list per view, background) for every scene of the set."""
+def scene_plan(spec: SetSpec, count: int | None = None, lighting: str | None = None):
+    """(scene id, lighting list per view, background) for every scene of the set; ``lighting``: every
+    view under that light instead of the set's mix (one-view sets only: the same scenes, another light)."""
     count = spec.count if count is None else int(count)
+    if lighting is not None and lighting not in LIGHTING:
+        raise ValueError(f"unknown lighting {lighting!r}; known: {list(LIGHTING)}")
     if spec.views_per_scene > 1:
+        if lighting is not None:
+            raise ValueError(f"set {spec.name} takes every scene under each light; a single lighting is for "
+                             "one-view sets (stage2, test)")
         n_sc = -(-count // spec.views_per_scene)
         return [(k + 1, list(LIGHTING)[: spec.views_per_scene], None) for k in range(n_sc)]
-    lights = _lighting_plan(count)
+    lights = _lighting_plan(count) if lighting is None else [lighting] * count
     bgs = TRAIN_BACKGROUNDS if spec.split == "train" else TEST_BACKGROUNDS
     return [(k + 1, [lights[k]], bgs[k % len(bgs)]) for k in range(count)]
 
@@ -247,8 +253,13 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
 
 
 def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int | None = None,
-             radar: str = "fast", workers: int = 1, progress: bool = True) -> dict:
-    """Generate (this shard of) a set under ``out``; returns the merged manifest."""
+             radar: str = "fast", workers: int = 1, progress: bool = True, first: int | None = None,
+             lighting: str | None = None) -> dict:
+    """Generate (this shard of) a set under ``out``; returns the merged manifest.
+
+    ``first``: only the plan's first N scenes (pairs of a one-view set) — the same views as the first N
+    of the ``count``-sized set (the lighting mix depends on ``count``, so ``count=N`` would differ);
+    ``lighting``: every view under that light (:func:`scene_plan`)."""
     from tqdm import tqdm
 
     if set_name not in SETS:
@@ -258,7 +269,11 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
     spec = SETS[set_name]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    plan = scene_plan(spec, count)
+    plan = scene_plan(spec, count, lighting)
+    if first is not None:
+        if first < 1:
+            raise ValueError(f"first must be >= 1, not {first}")
+        plan = plan[:first]
     i, n = shard
     mine = [p for p in plan if (p[0] - 1) % n == i]
     rad = _Radar(radar, out, workers) if spec.radar else None
@@ -276,7 +291,8 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
                 a[k] += s[k]
     shard_manifest = {"set": set_name, "shard": [i, n], "scenes": {str(r[0]): r[1] for r in results},
                       "objects": {str(r[0]): r[3] for r in results}, "backgrounds": {str(r[0]): r[4] for r in results},
-                      "artifacts": per_light, "seconds": dt, "radar": radar if spec.radar else None}
+                      "artifacts": per_light, "seconds": dt, "radar": radar if spec.radar else None,
+                      "plan": {"count": spec.count if count is None else int(count), "first": first, "lighting": lighting}}
     (out / f"manifest-shard{i}of{n}.json").write_text(json.dumps(shard_manifest, indent=1))
     return merge_manifests(out, spec)
 
