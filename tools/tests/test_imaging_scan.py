@@ -137,6 +137,9 @@ def bowl_rig(rig):
     return Rig(rig.cfg.replace(scan={"passes": 7}), rig.errors)
 
 
+# the longest test (two bowls × 20 placements, scanned): the suite-wide 600 s timeout is a hang guard, and on a loaded 2-core
+# machine this test alone has passed it (fresh-clone CI beside two training processes)
+@pytest.mark.timeout(1800)
 def test_bowl_diameters_over_random_placements(bowl_rig, calibration, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("bowls")
     empty = open_session(bowl_rig.scan(empty_scene(), tmp / "empty.mcap", 100, workers=2))
