@@ -103,6 +103,8 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
     views, intr, problems = scan_dataset(root, split)
     if problems:
         raise ValueError(f"{root}: {len(problems)} broken entries, first: {problems[0]}")
+    if not views:
+        raise ValueError(f"{root}: no {split} views (metadata.json lists none for that split)")
     if limit:
         views = views[:limit]
     with_height = [(Path(v) / "radar_height1.npy").is_file() for v in views]

@@ -180,12 +180,14 @@ def figure(ds: DepthSet, preds: dict, path, idx=None):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m fusegrasp_models.evaluate", description=__doc__.split("\n")[0])
     ap.add_argument("--test", required=True, help="test dataset folder")
+    ap.add_argument("--split", default="test", choices=("test", "train"),
+                    help="the folder's split to read (train: e.g. stage-2 scenes held out as a validation set)")
     ap.add_argument("--runs", nargs="+", required=True, help="seed folders of checkpoints")
     ap.add_argument("--out", default="out/eval")
     ap.add_argument("--models", default=",".join(FINAL), help="comma list of final models")
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
-    ds = load_set(a.test, "test")
+    ds = load_set(a.test, a.split)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     results = {"sensor": {"-": evaluate_predictions(ds.depth_mm.astype(np.float32) / 1000, ds)}}

@@ -312,6 +312,8 @@ def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
     root = tmp_path / "tcg"
     shutil.copytree(Path(__file__).resolve().parents[2] / "tools" / "tests" / "fixtures" / "transcg_tiny", root)
     assert load_set(root, "train", cache=False).radar_height is None
+    with pytest.raises(ValueError, match="no test views"):       # e.g. evaluate --split test on a training set
+        load_set(root, "test", cache=False)
     write_radar_height(root / "scene1" / "0", np.full((120, 160), 0.05, np.float32))
     with pytest.raises(ValueError, match="scene1/1: no radar_height1.npy"):
         load_set(root, "train", cache=False)

@@ -138,6 +138,14 @@ def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
     assert np.array_equal(ra, rc)
     with pytest.raises(ValueError, match="first"):
         generate("stage1", tmp_path / "d", count=8, first=0, progress=False)
+    # --skip K: the plan's scenes after the first K, the same views as the full set's
+    e = tmp_path / "e"
+    meta = generate("stage1", e, count=8, skip=1, progress=False)
+    assert meta["fusegrasp"]["scenes"] == 1 and not (e / "scene1").exists()
+    ra, re_ = (np.array(Image.open(r / "scene2" / "1" / "rgb1.png")) for r in (a, e))
+    assert np.array_equal(ra, re_)
+    with pytest.raises(ValueError, match="skip"):
+        generate("stage1", tmp_path / "f", count=8, first=1, skip=1, progress=False)
 
 
 def test_single_lighting_keeps_the_scenes_and_changes_only_the_light():

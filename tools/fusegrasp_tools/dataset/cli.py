@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 
+from ..scenes.lighting import LIGHTING_NAMES
+
 __all__ = ["add_subcommands"]
 
 
@@ -10,7 +12,8 @@ def _generate(args) -> int:
     from .generate import generate, parse_shard
 
     meta = generate(args.set, args.out, shard=parse_shard(args.shard), count=args.count, radar=args.radar,
-                    workers=args.workers, progress=not args.no_progress, first=args.first, lighting=args.lighting)
+                    workers=args.workers, progress=not args.no_progress, first=args.first, lighting=args.lighting,
+                    skip=args.skip)
     fg = meta["fusegrasp"]
     print(f"{args.out}: {fg['scenes']} scenes, {fg['views']} views, groups {fg['groups']}, "
           f"backgrounds {fg['backgrounds']} (shards present: {len(fg['shards_present'])})")
@@ -52,7 +55,9 @@ def add_subcommands(sub) -> None:
     g.add_argument("--shard", help="i/n: this machine's share of the scenes (default 0/1)")
     g.add_argument("--count", type=int, help="views (stage1) or pairs (stage2, test); default the set's size")
     g.add_argument("--first", type=int, help="only the plan's first N scenes: the first N views of a --count set")
-    g.add_argument("--lighting", help="every view under this light (stage2, test): the same scenes, another light")
+    g.add_argument("--skip", type=int, default=0,
+                   help="leave out the plan's first K scenes (with --first N: scenes K+1 … N)")
+    g.add_argument("--lighting", choices=LIGHTING_NAMES, help="every view under this light (stage2, test): the same scenes, another light")
     g.add_argument("--radar", choices=("fast", "full"), default="fast", help="radar path (full: ~1 min a pair)")
     g.add_argument("--workers", type=int, default=2, help="processes for the radar simulator")
     g.add_argument("--no-progress", action="store_true")

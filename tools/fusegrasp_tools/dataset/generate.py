@@ -254,12 +254,13 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
 
 def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int | None = None,
              radar: str = "fast", workers: int = 1, progress: bool = True, first: int | None = None,
-             lighting: str | None = None) -> dict:
+             lighting: str | None = None, skip: int = 0) -> dict:
     """Generate (this shard of) a set under ``out``; returns the merged manifest.
 
     ``first``: only the plan's first N scenes (pairs of a one-view set) — the same views as the first N
     of the ``count``-sized set (the lighting mix depends on ``count``, so ``count=N`` would differ);
-    ``lighting``: every view under that light (:func:`scene_plan`)."""
+    ``skip``: leave out the plan's first K scenes (with ``first``: scenes K+1 … N), e.g. the scenes of a
+    set that ``train --limit2 K`` never read; ``lighting``: every view under that light (:func:`scene_plan`)."""
     from tqdm import tqdm
 
     if set_name not in SETS:
@@ -274,6 +275,9 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
         if first < 1:
             raise ValueError(f"first must be >= 1, not {first}")
         plan = plan[:first]
+    if skip < 0 or skip >= len(plan):
+        raise ValueError(f"skip must be in 0 … {len(plan) - 1} (the plan has {len(plan)} scenes), not {skip}")
+    plan = plan[skip:]
     i, n = shard
     mine = [p for p in plan if (p[0] - 1) % n == i]
     rad = _Radar(radar, out, workers) if spec.radar else None
@@ -292,7 +296,8 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
     shard_manifest = {"set": set_name, "shard": [i, n], "scenes": {str(r[0]): r[1] for r in results},
                       "objects": {str(r[0]): r[3] for r in results}, "backgrounds": {str(r[0]): r[4] for r in results},
                       "artifacts": per_light, "seconds": dt, "radar": radar if spec.radar else None,
-                      "plan": {"count": spec.count if count is None else int(count), "first": first, "lighting": lighting}}
+                      "plan": {"count": spec.count if count is None else int(count), "first": first, "skip": skip,
+                               "lighting": lighting}}
     (out / f"manifest-shard{i}of{n}.json").write_text(json.dumps(shard_manifest, indent=1))
     return merge_manifests(out, spec)
 
