@@ -6,6 +6,9 @@ normal/dim lighting, material), error against object height, seed statistics, an
 folder, predicts the test set (eval mode: latent mean) and writes ``results.json``, ``tables.md`` and
 ``depth_examples.png``. Metrics are :func:`fusegrasp.eval.depth_metrics` (transparent region, valid
 GT, per image then averaged). "sensor" is the raw depth itself (0 where the sensor gave none).
+A run given as ``LABEL@folder`` (a variant study beside the one it varies) names its models
+``LABEL:model``; each is compared with the camera-only baselines of the unlabelled runs and with the
+unlabelled model of the same name.
 Per-material: the transparent pixels of that material's objects only. Error vs height: per
 transparent object, the MAE over its pixels, averaged per height bin.
 """
@@ -177,12 +180,23 @@ def figure(ds: DepthSet, preds: dict, path, idx=None):
     plt.close(fig)
 
 
+def _labelled_run(arg: str) -> tuple[str | None, str]:
+    """``LABEL@folder`` → (LABEL, folder); a plain folder → (None, folder)."""
+    label, sep, run = arg.partition("@")
+    if not sep:
+        return None, arg
+    if not label or ":" in label:
+        raise SystemExit(f"--runs {arg!r}: LABEL@folder needs a label without ':'")
+    return label, run
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m fusegrasp_models.evaluate", description=__doc__.split("\n")[0])
     ap.add_argument("--test", required=True, help="test dataset folder")
     ap.add_argument("--split", default="test", choices=("test", "train"),
                     help="the folder's split to read (train: e.g. stage-2 scenes held out as a validation set)")
-    ap.add_argument("--runs", nargs="+", required=True, help="seed folders of checkpoints")
+    ap.add_argument("--runs", nargs="+", required=True,
+                    help="seed folders of checkpoints; LABEL@folder: a variant's, its models named LABEL:model")
     ap.add_argument("--out", default="out/eval")
     ap.add_argument("--models", default=",".join(FINAL), help="comma list of final models")
     a = ap.parse_args(argv)
@@ -193,7 +207,7 @@ def main(argv=None) -> int:
     results = {"sensor": {"-": evaluate_predictions(ds.depth_mm.astype(np.float32) / 1000, ds)}}
     fig_preds = {}
     for model in a.models.split(","):
-        for run in a.runs:
+        for label, run in map(_labelled_run, a.runs):
             ck = Path(run) / f"{FINAL[model]}.pt"
             if not ck.is_file():
                 continue
@@ -202,10 +216,11 @@ def main(argv=None) -> int:
                 print(f"skip {ck}: unfinished run")
                 continue
             p = predict(m, ds)
-            results.setdefault(model, {})[Path(run).name] = r = evaluate_predictions(p, ds)
+            name = f"{label}:{model}" if label else model
+            results.setdefault(name, {})[Path(run).name] = r = evaluate_predictions(p, ds)
             r["latent_use_m"] = latent_use_m(m, ds)
-            if model not in fig_preds:
-                fig_preds[model] = p
+            if name not in fig_preds:
+                fig_preds[name] = p
     (out / "results.json").write_text(json.dumps(results, indent=1))
     md = [f"Test set: {a.test}, {len(ds)} views ({sum(m.get('group') == 'dim' for m in ds.meta)} dim).", ""]
     splits = ["all", "normal", "dim"] + sorted({k for r in results.values() for s in r.values() for k in s
@@ -230,9 +245,12 @@ def main(argv=None) -> int:
     tabs = {split: seed_table(results, split) for split in ("all", "dim")}
     # the FuseGrasp network against the camera-only baselines and against itself trained on the small
     # set only (items 1, 2); the direct-fusion baseline against the camera-only ones
-    for a in ("fused", "fused_unfrozen", "direct"):
+    radar_models = [m for m in results if m.split(":")[-1] in ("fused", "fused_unfrozen", "direct")]
+    order = ("fused", "fused_unfrozen", "direct")
+    for a in sorted(radar_models, key=lambda m: (":" in m, order.index(m.split(":")[-1]), m)):
+        base = a.split(":")[-1]
         for split, tab in tabs.items():
-            for b in list(CAMERA_ONLY) + (["wo_finetune"] if a != "direct" else []):
+            for b in list(CAMERA_ONLY) + (["wo_finetune"] if base != "direct" else []) + ([base] if a != base else []):
                 if a in tab and b in tab:
                     c = compare(tab, a, b)
                     md.append(f"- {split}: {a} vs {b}: " + ", ".join(

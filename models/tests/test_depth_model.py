@@ -303,6 +303,28 @@ def test_evaluation_tables_and_figure(tmp_path, tiny):
     assert (tmp_path / "f.png").stat().st_size > 1000
 
 
+def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
+    import shutil
+
+    from fusegrasp_models.data import load_set
+    from fusegrasp_models.evaluate import main
+
+    root = tmp_path / "tcg"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "tools" / "tests" / "fixtures" / "transcg_tiny", root)
+    ds = load_set(root, "train", cache=False)
+    for k, folder in enumerate((tmp_path / "study" / "seed0", tmp_path / "variant" / "seed0")):
+        train_run(RunSpec(name="camera", kind="cvae", budget_s=None, epochs=1, batch=2, seed=k), ds, folder, max_steps=1)
+    out = tmp_path / "eval"
+    assert main(["--test", str(root), "--split", "train", "--models", "camera", "--out", str(out),
+                 "--runs", str(tmp_path / "study" / "seed0"), f"v2@{tmp_path / 'variant' / 'seed0'}"]) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert set(res) == {"sensor", "camera", "v2:camera"}
+    assert res["camera"]["seed0"]["all"]["rmse"] != res["v2:camera"]["seed0"]["all"]["rmse"]   # two models, not one twice
+    assert "| v2:camera | 1 |" in (out / "tables.md").read_text()
+    with pytest.raises(SystemExit, match="label"):
+        main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", f"a:b@{tmp_path}"])
+
+
 def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
     import shutil
 
