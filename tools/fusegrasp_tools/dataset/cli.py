@@ -57,7 +57,8 @@ def add_subcommands(sub) -> None:
     g.add_argument("--first", type=int, help="only the plan's first N scenes: the first N views of a --count set")
     g.add_argument("--skip", type=int, default=0,
                    help="leave out the plan's first K scenes (with --first N: scenes K+1 … N)")
-    g.add_argument("--lighting", choices=LIGHTING_NAMES, help="every view under this light (stage2, test): the same scenes, another light")
+    g.add_argument("--lighting", choices=LIGHTING_NAMES,
+                   help="every view under this light (stage2, test): the same scenes, another light")
     g.add_argument("--radar", choices=("fast", "full"), default="fast", help="radar path (full: ~1 min a pair)")
     g.add_argument("--workers", type=int, default=2, help="processes for the radar simulator")
     g.add_argument("--no-progress", action="store_true")
