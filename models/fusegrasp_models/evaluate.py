@@ -8,13 +8,15 @@ folder, predicts the test set (eval mode: latent mean) and writes ``results.json
 GT, per image then averaged). "sensor" is the raw depth itself (0 where the sensor gave none).
 A run given as ``LABEL@folder`` (a variant study beside the one it varies) names its models
 ``LABEL:model``; each is compared with the camera-only baselines of the unlabelled runs and with the
-unlabelled model of the same name.
+unlabelled model of the same name (a checkpoint byte-identical to the unlabelled run's of the same
+seed folder name, such as a copied stage-1 run, is not listed twice).
 Per-material: the transparent pixels of that material's objects only. Error vs height: per
 transparent object, the MAE over its pixels, averaged per height bin.
 """
 from __future__ import annotations
 
 import argparse
+import filecmp
 import json
 from pathlib import Path
 
@@ -206,11 +208,16 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results = {"sensor": {"-": evaluate_predictions(ds.depth_mm.astype(np.float32) / 1000, ds)}}
     fig_preds = {}
+    runs = [_labelled_run(r) for r in a.runs]
+    plain = {Path(r).name: Path(r) for lab, r in runs if lab is None}
     for model in a.models.split(","):
-        for label, run in map(_labelled_run, a.runs):
+        for label, run in runs:
             ck = Path(run) / f"{FINAL[model]}.pt"
             if not ck.is_file():
                 continue
+            twin = plain.get(Path(run).name, Path("/nonexistent")) / ck.name
+            if label and twin.is_file() and filecmp.cmp(ck, twin, shallow=False):
+                continue            # a run the variant copied from its study (e.g. the stage-1 CVAE): not a model of its own
             m, c = load_model(ck)
             if not c.get("done"):
                 print(f"skip {ck}: unfinished run")

@@ -314,11 +314,14 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
     ds = load_set(root, "train", cache=False)
     for k, folder in enumerate((tmp_path / "study" / "seed0", tmp_path / "variant" / "seed0")):
         train_run(RunSpec(name="camera", kind="cvae", budget_s=None, epochs=1, batch=2, seed=k), ds, folder, max_steps=1)
+    train_run(RunSpec(name="s1_cvae", kind="cvae", budget_s=None, epochs=1, batch=2), ds, tmp_path / "study" / "seed0",
+              max_steps=1)
+    shutil.copy(tmp_path / "study" / "seed0" / "s1_cvae.pt", tmp_path / "variant" / "seed0")   # the variant reuses it
     out = tmp_path / "eval"
-    assert main(["--test", str(root), "--split", "train", "--models", "camera", "--out", str(out),
+    assert main(["--test", str(root), "--split", "train", "--models", "camera,wo_radar", "--out", str(out),
                  "--runs", str(tmp_path / "study" / "seed0"), f"v2@{tmp_path / 'variant' / 'seed0'}"]) == 0
     res = json.loads((out / "results.json").read_text())
-    assert set(res) == {"sensor", "camera", "v2:camera"}
+    assert set(res) == {"sensor", "camera", "v2:camera", "wo_radar"}         # the copied stage-1 run once
     assert res["camera"]["seed0"]["all"]["rmse"] != res["v2:camera"]["seed0"]["all"]["rmse"]   # two models, not one twice
     assert "| v2:camera | 1 |" in (out / "tables.md").read_text()
     with pytest.raises(SystemExit, match="label"):
