@@ -174,14 +174,13 @@ class RadarEncoder(nn.Module):
             self.full = conv_block(n_radar_channels(cfg), 8, 1)
 
     def features(self, radar, radar_mask, radar_height=None, radar_planes=None):
-        """(latent-scale features, {scale: features}) with scales 30 × 40 (32 ch), 60 × 80 (16 ch) and,
-        where built, 120 × 160 (8 ch), keyed by the feature map's height."""
+        """(latent-scale features, [30 × 40 (32 ch), 60 × 80 (16 ch), and where built 120 × 160 (8 ch)]):
+        the skips in the order of the decoder blocks whose outputs they match (a list, not keyed by
+        size: under ONNX tracing a shape is a tensor)."""
         x = radar_channels(self.cfg, radar, radar_mask, radar_height, radar_planes)
         f60 = self.net[0](x)
         f30 = self.net[1](f60)
-        skips = {f30.shape[-2]: f30, f60.shape[-2]: f60}
-        if hasattr(self, "full"):
-            skips[x.shape[-2]] = self.full(x)
+        skips = [f30, f60] + ([self.full(x)] if hasattr(self, "full") else [])
         return self.net[3](self.net[2](f30)), skips
 
     def forward(self, radar, radar_mask, radar_height=None, radar_planes=None):
@@ -252,7 +251,7 @@ class FuseGraspNet(nn.Module):
         for i, block in enumerate(self.cvae.decoder):
             h = block(h)
             if i < len(self.decoder_corrections):
-                h = self.decoder_corrections[i](h, skips[h.shape[-2]])
+                h = self.decoder_corrections[i](h, skips[i])
         return {"depth": depth_head(h, self.cfg), "mu": mu, "logvar": logvar}
 
 

@@ -244,18 +244,23 @@ def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
 
 
 def test_focus_plane_input_trains_exports_and_changes_the_output(tmp_path, tiny):
-    """``--radar-planes``: the radar encoder also sees the z-stack's planes, end to end."""
+    """``--radar-planes --decoder-fusion 3`` (the shipped model's recipe): the radar encoder also sees
+    the z-stack's planes and corrects the decoder at three scales, end to end through ONNX."""
     from fusegrasp.infer import RADAR_PLANES_M
     from fusegrasp_models.export import export_onnx, parity
 
-    runs = recipe_runs("fused_unfrozen", seed=0, budget1_s=None, budget2_s=None, batch1=4, batch2=4, radar_planes=True)
+    runs = recipe_runs("fused_unfrozen", seed=0, budget1_s=None, budget2_s=None, batch1=4, batch2=4, radar_planes=True,
+                       decoder_fusion=3)
     assert runs[1].net["radar_planes"] == len(RADAR_PLANES_M) and "radar_planes" not in runs[0].net
+    assert runs[1].net["decoder_fusion"] == 3 and "decoder_fusion" not in runs[0].net
     with pytest.raises(ValueError, match="radar_planes and the training set has none"):
         train_run(runs[1], replace(tiny, radar_planes=None), tmp_path / "x", max_steps=1, log=lambda s: None)
     train_run(runs[0], tiny, tmp_path, max_steps=2, log=lambda s: None)
     train_run(replace(runs[1], lr=1e-2), tiny, tmp_path, max_steps=3, log=lambda s: None)
     model, _ = load_model(tmp_path / "fused_unfrozen.pt")
     assert model.radar_encoder.net[0][0].in_channels == 3 + len(RADAR_PLANES_M)
+    assert len(model.decoder_corrections) == 3
+    assert all(float(c.net[2].weight.abs().max()) > 0 for c in model.decoder_corrections)   # trained off their zero start
     man = export_onnx(model, tmp_path / "p.onnx", name="planes")
     assert [i["name"] for i in man["inputs"]][-1] == "radar_planes"
     err = parity(model, tmp_path / "p.onnx")
