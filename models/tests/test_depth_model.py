@@ -260,7 +260,7 @@ def test_focus_plane_input_trains_exports_and_changes_the_output(tmp_path, tiny)
     model, _ = load_model(tmp_path / "fused_unfrozen.pt")
     assert model.radar_encoder.net[0][0].in_channels == 3 + len(RADAR_PLANES_M)
     assert len(model.decoder_corrections) == 3
-    assert all(float(c.net[2].weight.abs().max()) > 0 for c in model.decoder_corrections)   # trained off their zero start
+    assert all(float(c.net[2].weight.detach().abs().max()) > 0 for c in model.decoder_corrections)   # trained off their zero start
     man = export_onnx(model, tmp_path / "p.onnx", name="planes")
     assert [i["name"] for i in man["inputs"]][-1] == "radar_planes"
     err = parity(model, tmp_path / "p.onnx")
