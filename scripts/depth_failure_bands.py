@@ -38,10 +38,14 @@ def outline_distance(ds) -> tuple[np.ndarray, np.ndarray]:
     return dist, shape
 
 
-def band_stats(pred: np.ndarray, gt: np.ndarray, valid: np.ndarray, dist: np.ndarray, shape: np.ndarray) -> dict:
+def delta_fails(pred: np.ndarray, gt: np.ndarray, threshold: float = 1.10) -> np.ndarray:
+    """Pixels whose max(p/g, g/p) reaches ``threshold`` (the complement of δ at that threshold)."""
+    return np.maximum(pred / np.maximum(gt, 1e-6), gt / np.maximum(pred, 1e-6)) >= threshold
+
+
+def band_stats(pred: np.ndarray, gt: np.ndarray, valid: np.ndarray, dist: np.ndarray, shape: np.ndarray,
+               fail: np.ndarray) -> dict:
     """{group: (failure share %, mean signed error mm, pixels)} for the distance bands and shapes."""
-    ratio = np.maximum(pred / np.maximum(gt, 1e-6), gt / np.maximum(pred, 1e-6))
-    fail = ratio >= 1.10
     err = pred - gt
     groups = {f"{lo}-{hi} px": valid & (dist > lo) & (dist <= hi) for lo, hi in BANDS}
     groups.update({s: valid & (shape == s) for s in sorted(set(shape[valid]))})
@@ -77,10 +81,14 @@ def main(argv=None) -> int:
             ck = Path(run) / f"{FINAL[model]}.pt"
             if not ck.is_file():
                 continue
-            m, _ = load_model(ck)
+            m, c = load_model(ck)
+            if not c.get("done"):
+                print(f"skip {ck}: unfinished run")
+                continue
             p = predict(m, ds)
-            stats.setdefault(model, []).append(band_stats(p, gt, valid, dist, shape))
-            fails.append((np.maximum(p / np.maximum(gt, 1e-6), gt / np.maximum(p, 1e-6)) >= 1.10) & valid)
+            fail = delta_fails(p, gt)
+            stats.setdefault(model, []).append(band_stats(p, gt, valid, dist, shape, fail))
+            fails.append(fail & valid)
             print(f"{model} {Path(run).name}: δ1.10 failures {stats[model][-1]['all'][0]:.2f} % of pixels", flush=True)
         if fails:
             freq[model] = np.mean(fails, 0)
