@@ -39,10 +39,12 @@ class NetConfig:
         features) or ``"radar"`` (radar features only: the correction cannot refit camera errors)
     radar_height : the radar encoders also see the radar's top-height channel (÷ ``radar_height_scale_m``,
         clipped to 0…1): the magnitude says where objects stand, this channel how tall they are
-    decoder_fusion : FuseGrasp only. 0 = the paper (the radar corrects the latent alone); k = 1…3: the
+    decoder_fusion : FuseGrasp only. 0 = the paper (the radar corrects the latent alone); k = 1…4: the
         radar also corrects the frozen decoder's activations after its first k blocks (30 × 40,
-        60 × 80, 120 × 160), each through a zero-initialised residual, so stage 2 still starts equal
-        to stage 1. A deviation from the paper: a 15 × 20 latent cannot carry a per-pixel height.
+        60 × 80, 120 × 160, and for k = 4 the 240 × 320 block where the outlines are drawn, from the
+        120 × 160 features up-sampled), each through a zero-initialised residual, so stage 2 still
+        starts equal to stage 1. A deviation from the paper: a 15 × 20 latent cannot carry a per-pixel
+        height.
     radar_planes : the radar encoders also see this many focus planes of the radar's z-stack (the
         ``radar_planes`` input: each plane's magnitude, normalised like ``radar``), so they can learn
         the height themselves instead of reading the hand-made top map; 0 = none
@@ -163,7 +165,7 @@ class RadarEncoder(nn.Module):
     """Radar encoder E_r: fewer blocks than E_c; the radar channels (:func:`radar_channels`, 120 × 160)
     down-sampled ÷8 to the latent's 15 × 20 (16-32-64 at stride 2), then a 1 × 1 projection to
     ``latent`` channels. With ``cfg.decoder_fusion`` ≥ 3 a stride-1 block (8 channels) keeps the
-    120 × 160 scale for the decoder's last correction."""
+    120 × 160 scale for the decoder's finer corrections (bilinearly doubled for the 240 × 320 one)."""
 
     def __init__(self, cfg: NetConfig):
         super().__init__()
@@ -174,13 +176,17 @@ class RadarEncoder(nn.Module):
             self.full = conv_block(n_radar_channels(cfg), 8, 1)
 
     def features(self, radar, radar_mask, radar_height=None, radar_planes=None):
-        """(latent-scale features, [30 × 40 (32 ch), 60 × 80 (16 ch), and where built 120 × 160 (8 ch)]):
-        the skips in the order of the decoder blocks whose outputs they match (a list, not keyed by
-        size: under ONNX tracing a shape is a tensor)."""
+        """(latent-scale features, [30 × 40 (32 ch), 60 × 80 (16 ch), and where built 120 × 160 and
+        240 × 320 (8 ch)]): the skips in the order of the decoder blocks whose outputs they match (a
+        list, not keyed by size: under ONNX tracing a shape is a tensor)."""
         x = radar_channels(self.cfg, radar, radar_mask, radar_height, radar_planes)
         f60 = self.net[0](x)
         f30 = self.net[1](f60)
-        skips = [f30, f60] + ([self.full(x)] if hasattr(self, "full") else [])
+        skips = [f30, f60]
+        if hasattr(self, "full"):
+            skips.append(self.full(x))
+            if self.cfg.decoder_fusion >= 4:
+                skips.append(F.interpolate(skips[-1], scale_factor=2.0, mode="bilinear", align_corners=False))
         return self.net[3](self.net[2](f30)), skips
 
     def forward(self, radar, radar_mask, radar_height=None, radar_planes=None):
@@ -189,11 +195,14 @@ class RadarEncoder(nn.Module):
 
 class DecoderCorrection(nn.Module):
     """``h + conv1×1(ReLU(conv3×3([h, r])))`` with the last convolution at zero: a decoder activation
-    ``h`` corrected from radar features ``r`` of the same scale, the identity before training."""
+    ``h`` corrected from radar features ``r`` of the same scale, the identity before training. The
+    hidden layer has at least 8 channels (the 240 × 320 activation has only 4)."""
 
     def __init__(self, ch: int, radar_ch: int):
         super().__init__()
-        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch, ch, 3, 1, 1), nn.ReLU(inplace=True), nn.Conv2d(ch, ch, 1))
+        hidden = max(ch, 8)
+        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch, hidden, 3, 1, 1), nn.ReLU(inplace=True),
+                                 nn.Conv2d(hidden, ch, 1))
         nn.init.zeros_(self.net[2].weight)
         nn.init.zeros_(self.net[2].bias)
 
@@ -204,8 +213,8 @@ class DecoderCorrection(nn.Module):
 class FuseGraspNet(nn.Module):
     """CVAE + radar fusion: ``[mu, logvar, E_r(radar)]`` → 3 × 3 conv – ReLU – 1 × 1 conv → (Δmu, Δlogvar).
 
-    With ``cfg.decoder_fusion`` = k the radar's 30 × 40 / 60 × 80 / 120 × 160 features also correct the
-    output of the frozen decoder's first k blocks (:class:`DecoderCorrection`).
+    With ``cfg.decoder_fusion`` = k the radar's 30 × 40 / 60 × 80 / 120 × 160 / 240 × 320 features also
+    correct the output of the frozen decoder's first k blocks (:class:`DecoderCorrection`).
 
     The last fusion convolution (and every correction's) starts at zero, so before stage 2 updates
     anything the model equals the stage-1 CVAE exactly; its gradient is not zero (its inputs are not),
@@ -225,11 +234,11 @@ class FuseGraspNet(nn.Module):
         nn.init.zeros_(self.fusion[2].weight)
         nn.init.zeros_(self.fusion[2].bias)
         k = self.cfg.decoder_fusion
-        if not 0 <= k <= 3:
-            raise ValueError(f"decoder_fusion {k}: 0 (latent only) … 3")
-        # decoder block i's output channels (64, 32, 16) and the radar features of that scale (32, 16, 8)
+        if not 0 <= k <= 4:
+            raise ValueError(f"decoder_fusion {k}: 0 (latent only) … 4")
+        # decoder block i's output channels (64, 32, 16, 4) and the radar features of that scale (32, 16, 8, 8)
         self.decoder_corrections = nn.ModuleList(
-            DecoderCorrection(c, r) for c, r in list(zip((64, 32, 16), (32, 16, 8)))[:k])
+            DecoderCorrection(c, r) for c, r in list(zip((64, 32, 16, 4), (32, 16, 8, 8)))[:k])
 
     def camera_parameters(self):
         """The stage-1 parameters (frozen in stage 2)."""

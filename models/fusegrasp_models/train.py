@@ -345,7 +345,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-augment", action="store_true", help="no random flips of the training samples")
     ap.add_argument("--no-radar-height", action="store_true",
                     help="radar networks see the magnitude only (the models before the height channel)")
-    ap.add_argument("--decoder-fusion", type=int, default=0, choices=range(4),
+    ap.add_argument("--decoder-fusion", type=int, default=0, choices=range(5),
                     help="FuseGrasp networks: the radar also corrects the frozen decoder after its first K blocks "
                          "(0 = the paper: latent only)")
     ap.add_argument("--transparent-weight", type=float, default=5.0,

@@ -95,21 +95,22 @@ def test_radar_only_fusion_input(tiny):
         FuseGraspNet(NetConfig(fusion_input="rgb"))
 
 
-def test_decoder_fusion_starts_at_stage1_and_its_corrections_train(tiny):
+@pytest.mark.parametrize("k", [3, 4])
+def test_decoder_fusion_starts_at_stage1_and_its_corrections_train(tiny, k):
     from fusegrasp_models.nets import NetConfig
 
     torch.manual_seed(0)
     cvae = CameraCVAE().eval()
     paper = FuseGraspNet(cvae=cvae)
     assert not any("decoder_corrections" in k for k in paper.state_dict())   # old checkpoints still load
-    fused = FuseGraspNet(cvae=CameraCVAE(NetConfig(decoder_fusion=3)))
+    fused = FuseGraspNet(cvae=CameraCVAE(NetConfig(decoder_fusion=k)))
     fused.cvae.load_state_dict(cvae.state_dict())
     fused.eval()
     x, gt, _ = _inputs(tiny)
     with torch.no_grad():
         assert torch.equal(fused(**x)["depth"], cvae(**x)["depth"])
     corr = list(fused.decoder_corrections.parameters())
-    assert len(fused.decoder_corrections) == 3 and all(any(p is q for q in fused.radar_parameters()) for p in corr)
+    assert len(fused.decoder_corrections) == k and all(any(p is q for q in fused.radar_parameters()) for p in corr)
     opt = torch.optim.Adam(fused.radar_parameters(), lr=1e-3)
     fused.train()
     fused.cvae.eval()
@@ -125,7 +126,7 @@ def test_decoder_fusion_starts_at_stage1_and_its_corrections_train(tiny):
         x2 = dict(x, radar=torch.rand_like(x["radar"]))
         assert float((fused(**x2)["depth"] - fused(**x)["depth"]).abs().max()) > 1e-7
     with pytest.raises(ValueError, match="decoder_fusion"):
-        FuseGraspNet(NetConfig(decoder_fusion=4))
+        FuseGraspNet(NetConfig(decoder_fusion=5))
     specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=2)
     assert [s.net.get("decoder_fusion") for s in specs] == [None, 2]        # the stage-1 CVAE is unchanged
     specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1)
