@@ -143,6 +143,24 @@ def compare(tab: dict, a: str, b: str) -> dict:
     return out
 
 
+def per_seed(results: dict, a: str, b: str, split: str = "all") -> dict:
+    """Seed by seed (the seeds both models have): ``a``'s gain over ``b`` on each metric, as
+    {metric: {"ahead": seeds where the gain is > 0, "seeds": n, "gain": mean, "std": std}}.
+
+    Not the issue's criterion (that compares each model's own seed spread): a second look for models
+    that share a seed's stage-1 run (the camera CVAE and the stage-1 CVAE share the fused model's),
+    where a seed that is good for one is good for both."""
+    seeds = [s for s in results.get(a, {}) if s in results.get(b, {}) and split in results[a][s] and split in results[b][s]]
+    out = {}
+    for k in ("rmse", "mae", "d105", "d110"):
+        g = np.array([(results[b][s][split][k] - results[a][s][split][k]) * (1 if k in ("rmse", "mae") else -1)
+                      for s in seeds])
+        if len(g):
+            out[k] = {"ahead": int((g > 0).sum()), "seeds": len(g), "gain": float(g.mean()),
+                      "std": float(g.std(ddof=1)) if len(g) > 1 else 0.0}
+    return out
+
+
 def _verdict(v: dict) -> str:
     if v.get("ceiling"):
         return "both 100 %"
@@ -263,6 +281,15 @@ def main(argv=None) -> int:
                     md.append(f"- {split}: {a} vs {b}: " + ", ".join(
                         f"{k} {_verdict(v)} (gain {v['gain']:.4f} vs 2σ {v['two_spread']:.4f})"
                         for k, v in c.items()))
+    md.append("")
+    md.append("### The same pairs seed by seed (seeds ahead / shared seeds; mean ± std of the per-seed gain)\n")
+    for a in sorted(radar_models, key=lambda m: (":" in m, order.index(m.split(":")[-1]), m)):
+        for split in ("all", "dim"):
+            for b in CAMERA_ONLY:
+                ps = per_seed(results, a, b, split)
+                if ps:
+                    md.append(f"- {split}: {a} vs {b}: " + ", ".join(
+                        f"{k} {v['ahead']}/{v['seeds']} ({v['gain']:.4f} ± {v['std']:.4f})" for k, v in ps.items()))
     (out / "tables.md").write_text("\n".join(md) + "\n")
     if fig_preds:
         figure(ds, fig_preds, out / "depth_examples.png")

@@ -278,7 +278,7 @@ def test_focus_plane_input_trains_exports_and_changes_the_output(tmp_path, tiny)
 
 
 def test_evaluation_tables_and_figure(tmp_path, tiny):
-    from fusegrasp_models.evaluate import compare, evaluate_predictions, figure, seed_table
+    from fusegrasp_models.evaluate import compare, evaluate_predictions, figure, per_seed, seed_table
 
     gt = tiny.gt_mm.astype(np.float32) / 1000
     good = evaluate_predictions(gt + 0.002, tiny)
@@ -294,6 +294,10 @@ def test_evaluation_tables_and_figure(tmp_path, tiny):
     c = compare(tab, "a", "b")
     assert c["mae"]["pass"] and c["rmse"]["gain"] > 0
     assert not compare(tab, "b", "a")["mae"]["pass"]
+    mixed = {"a": res["a"], "b": {"s0": bad, "s1": bad, "s2": evaluate_predictions(gt, tiny)}}
+    ps = per_seed(mixed, "a", "b")                                     # seed 2 of b is exact: a is behind there
+    assert ps["mae"]["ahead"] == 2 and ps["mae"]["seeds"] == 3 and ps["mae"]["std"] > 0
+    assert per_seed({"a": res["a"], "b": {"x": bad}}, "a", "b") == {}   # no shared seed
     same = {"a": res["a"], "c": res["a"]}                             # δ1.05 = 100 % for both: a ceiling, not a win
     assert compare(seed_table(same), "a", "c")["d105"] == {"gain": 0.0, "two_spread": 0.0, "pass": None, "ceiling": True}
     from fusegrasp_models.evaluate import latent_use_m
