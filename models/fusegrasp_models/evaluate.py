@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import filecmp
+import glob
 import json
 from pathlib import Path
 
@@ -200,14 +201,19 @@ def figure(ds: DepthSet, preds: dict, path, idx=None):
     plt.close(fig)
 
 
-def _labelled_run(arg: str) -> tuple[str | None, str]:
-    """``LABEL@folder`` → (LABEL, folder); a plain folder → (None, folder)."""
+def _labelled_runs(arg: str) -> list[tuple[str | None, str]]:
+    """``LABEL@folder`` → [(LABEL, folder)]; a plain folder → [(None, folder)]. A glob pattern is
+    expanded here (the shell cannot expand ``LABEL@out/x/seed*``); a folder or pattern that names no
+    folder is an error, not a run silently left out."""
     label, sep, run = arg.partition("@")
     if not sep:
-        return None, arg
-    if not label or ":" in label:
+        label, run = None, arg
+    elif not label or ":" in label:
         raise SystemExit(f"--runs {arg!r}: LABEL@folder needs a label without ':'")
-    return label, run
+    folders = sorted(p for p in glob.glob(run) if Path(p).is_dir()) if glob.has_magic(run) else [run]
+    if not folders or not all(Path(f).is_dir() for f in folders):
+        raise SystemExit(f"--runs {arg!r}: no such run folder")
+    return [(label, f) for f in folders]
 
 
 def main(argv=None) -> int:
@@ -216,7 +222,7 @@ def main(argv=None) -> int:
     ap.add_argument("--split", default="test", choices=("test", "train"),
                     help="the folder's split to read (train: e.g. stage-2 scenes held out as a validation set)")
     ap.add_argument("--runs", nargs="+", required=True,
-                    help="seed folders of checkpoints; LABEL@folder: a variant's, its models named LABEL:model")
+                    help="seed folders of checkpoints (glob patterns expanded); LABEL@folder: a variant's, its models named LABEL:model")
     ap.add_argument("--out", default="out/eval")
     ap.add_argument("--models", default=",".join(FINAL), help="comma list of final models")
     a = ap.parse_args(argv)
@@ -226,7 +232,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     results = {"sensor": {"-": evaluate_predictions(ds.depth_mm.astype(np.float32) / 1000, ds)}}
     fig_preds = {}
-    runs = [_labelled_run(r) for r in a.runs]
+    runs = [run for r in a.runs for run in _labelled_runs(r)]
     plain = {Path(r).name: Path(r) for lab, r in runs if lab is None}
     for model in a.models.split(","):
         for label, run in runs:

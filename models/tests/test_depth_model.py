@@ -329,13 +329,16 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
     shutil.copy(tmp_path / "study" / "seed0" / "s1_cvae.pt", tmp_path / "variant" / "seed0")   # the variant reuses it
     out = tmp_path / "eval"
     assert main(["--test", str(root), "--split", "train", "--models", "camera,wo_radar", "--out", str(out),
-                 "--runs", str(tmp_path / "study" / "seed0"), f"v2@{tmp_path / 'variant' / 'seed0'}"]) == 0
+                 "--runs", str(tmp_path / "study" / "seed0"), f"v2@{tmp_path / 'variant' / 'seed[0-9]'}"]) == 0
     res = json.loads((out / "results.json").read_text())
     assert set(res) == {"sensor", "camera", "v2:camera", "wo_radar"}         # the copied stage-1 run once
     assert res["camera"]["seed0"]["all"]["rmse"] != res["v2:camera"]["seed0"]["all"]["rmse"]   # two models, not one twice
     assert "| v2:camera | 1 |" in (out / "tables.md").read_text()
     with pytest.raises(SystemExit, match="label"):
         main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", f"a:b@{tmp_path}"])
+    for missing in (f"v2@{tmp_path / 'variant' / 'seed9*'}", str(tmp_path / "study" / "seed1")):   # a typo is an error
+        with pytest.raises(SystemExit, match="no such run folder"):
+            main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", missing])
 
 
 def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
