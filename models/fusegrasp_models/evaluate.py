@@ -144,7 +144,7 @@ def compare(tab: dict, a: str, b: str) -> dict:
     return out
 
 
-def per_seed(results: dict, a: str, b: str, split: str = "all") -> dict:
+def seed_by_seed(results: dict, a: str, b: str, split: str = "all") -> dict:
     """Seed by seed (the seeds both models have): ``a``'s gain over ``b`` on each metric, as
     {metric: {"ahead": seeds where the gain is > 0, "seeds": n, "gain": mean, "std": std}}.
 
@@ -292,7 +292,7 @@ def main(argv=None) -> int:
     for a in sorted(radar_models, key=lambda m: (":" in m, order.index(m.split(":")[-1]), m)):
         for split in ("all", "dim"):
             for b in CAMERA_ONLY:
-                ps = per_seed(results, a, b, split)
+                ps = seed_by_seed(results, a, b, split)
                 if ps:
                     md.append(f"- {split}: {a} vs {b}: " + ", ".join(
                         f"{k} {v['ahead']}/{v['seeds']} ({v['gain']:.4f} ± {v['std']:.4f})" for k, v in ps.items()))

@@ -4,6 +4,7 @@ export, onnxruntime parity through the host loader, radar changes the output).""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from dataclasses import replace
 
@@ -278,7 +279,7 @@ def test_focus_plane_input_trains_exports_and_changes_the_output(tmp_path, tiny)
 
 
 def test_evaluation_tables_and_figure(tmp_path, tiny):
-    from fusegrasp_models.evaluate import compare, evaluate_predictions, figure, per_seed, seed_table
+    from fusegrasp_models.evaluate import compare, evaluate_predictions, figure, seed_by_seed, seed_table
 
     gt = tiny.gt_mm.astype(np.float32) / 1000
     good = evaluate_predictions(gt + 0.002, tiny)
@@ -295,9 +296,9 @@ def test_evaluation_tables_and_figure(tmp_path, tiny):
     assert c["mae"]["pass"] and c["rmse"]["gain"] > 0
     assert not compare(tab, "b", "a")["mae"]["pass"]
     mixed = {"a": res["a"], "b": {"s0": bad, "s1": bad, "s2": evaluate_predictions(gt, tiny)}}
-    ps = per_seed(mixed, "a", "b")                                     # seed 2 of b is exact: a is behind there
+    ps = seed_by_seed(mixed, "a", "b")                                     # seed 2 of b is exact: a is behind there
     assert ps["mae"]["ahead"] == 2 and ps["mae"]["seeds"] == 3 and ps["mae"]["std"] > 0
-    assert per_seed({"a": res["a"], "b": {"x": bad}}, "a", "b") == {}   # no shared seed
+    assert seed_by_seed({"a": res["a"], "b": {"x": bad}}, "a", "b") == {}   # no shared seed
     same = {"a": res["a"], "c": res["a"]}                             # δ1.05 = 100 % for both: a ceiling, not a win
     assert compare(seed_table(same), "a", "c")["d105"] == {"gain": 0.0, "two_spread": 0.0, "pass": None, "ceiling": True}
     from fusegrasp_models.evaluate import latent_use_m
@@ -327,13 +328,18 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
     train_run(RunSpec(name="s1_cvae", kind="cvae", budget_s=None, epochs=1, batch=2), ds, tmp_path / "study" / "seed0",
               max_steps=1)
     shutil.copy(tmp_path / "study" / "seed0" / "s1_cvae.pt", tmp_path / "variant" / "seed0")   # the variant reuses it
+    train_run(RunSpec(name="direct", kind="direct", budget_s=None, epochs=1, batch=2), ds, tmp_path / "study" / "seed0",
+              max_steps=1)                                            # a radar model: the comparison sections run
     out = tmp_path / "eval"
-    assert main(["--test", str(root), "--split", "train", "--models", "camera,wo_radar", "--out", str(out),
+    assert main(["--test", str(root), "--split", "train", "--models", "camera,wo_radar,direct", "--out", str(out),
                  "--runs", str(tmp_path / "study" / "seed0"), f"v2@{tmp_path / 'variant' / 'seed[0-9]'}"]) == 0
     res = json.loads((out / "results.json").read_text())
-    assert set(res) == {"sensor", "camera", "v2:camera", "wo_radar"}         # the copied stage-1 run once
+    assert set(res) == {"sensor", "camera", "v2:camera", "wo_radar", "direct"}   # the copied stage-1 run once
     assert res["camera"]["seed0"]["all"]["rmse"] != res["v2:camera"]["seed0"]["all"]["rmse"]   # two models, not one twice
-    assert "| v2:camera | 1 |" in (out / "tables.md").read_text()
+    tables = (out / "tables.md").read_text()
+    assert "| v2:camera | 1 |" in tables
+    assert "- all: direct vs camera: rmse " in tables                   # the criterion's verdicts
+    assert re.search(r"- all: direct vs wo_radar: rmse [01]/1 \(", tables)   # and seed by seed
     with pytest.raises(SystemExit, match="label"):
         main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", f"a:b@{tmp_path}"])
     for missing in (f"v2@{tmp_path / 'variant' / 'seed9*'}", str(tmp_path / "study" / "seed1")):   # a typo is an error
