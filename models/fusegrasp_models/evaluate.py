@@ -280,8 +280,12 @@ def main(argv=None) -> int:
     order = ("fused", "fused_unfrozen", "direct")
     for a in sorted(radar_models, key=lambda m: (":" in m, order.index(m.split(":")[-1]), m)):
         base = a.split(":")[-1]
+        # a variant's FuseGrasp model also against its own "w/o fine-tune" (the same network trained on
+        # the small set only) and against the study's model it varies
+        own_wo = [f"{a.split(':')[0]}:wo_finetune"] if a != base and base != "direct" else []
         for split, tab in tabs.items():
-            for b in list(CAMERA_ONLY) + (["wo_finetune"] if base != "direct" else []) + ([base] if a != base else []):
+            for b in (list(CAMERA_ONLY) + (["wo_finetune"] if base != "direct" else []) + own_wo
+                      + ([base] if a != base else [])):
                 if a in tab and b in tab:
                     c = compare(tab, a, b)
                     md.append(f"- {split}: {a} vs {b}: " + ", ".join(

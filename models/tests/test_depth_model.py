@@ -330,16 +330,21 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
     shutil.copy(tmp_path / "study" / "seed0" / "s1_cvae.pt", tmp_path / "variant" / "seed0")   # the variant reuses it
     train_run(RunSpec(name="direct", kind="direct", budget_s=None, epochs=1, batch=2), ds, tmp_path / "study" / "seed0",
               max_steps=1)                                            # a radar model: the comparison sections run
+    for name, init in (("fused_unfrozen", "s1_cvae"), ("wo_finetune", None)):   # the variant's FuseGrasp pair
+        train_run(RunSpec(name=name, kind="fused", data="stage2", init=init, budget_s=None, epochs=1, batch=2),
+                  ds, tmp_path / "variant" / "seed0", max_steps=1)
     out = tmp_path / "eval"
-    assert main(["--test", str(root), "--split", "train", "--models", "camera,wo_radar,direct", "--out", str(out),
+    assert main(["--test", str(root), "--split", "train", "--models", "camera,wo_radar,direct,fused_unfrozen,wo_finetune", "--out", str(out),
                  "--runs", str(tmp_path / "study" / "seed0"), f"v2@{tmp_path / 'variant' / 'seed[0-9]'}"]) == 0
     res = json.loads((out / "results.json").read_text())
-    assert set(res) == {"sensor", "camera", "v2:camera", "wo_radar", "direct"}   # the copied stage-1 run once
+    assert set(res) == {"sensor", "camera", "v2:camera", "wo_radar", "direct", "v2:fused_unfrozen",
+                        "v2:wo_finetune"}                             # the copied stage-1 run once
     assert res["camera"]["seed0"]["all"]["rmse"] != res["v2:camera"]["seed0"]["all"]["rmse"]   # two models, not one twice
     tables = (out / "tables.md").read_text()
     assert "| v2:camera | 1 |" in tables
     assert "- all: direct vs camera: rmse " in tables                   # the criterion's verdicts
     assert re.search(r"- all: direct vs wo_radar: rmse [01]/1 \(", tables)   # and seed by seed
+    assert "- all: v2:fused_unfrozen vs v2:wo_finetune: rmse " in tables   # item 2 within the variant
     with pytest.raises(SystemExit, match="label"):
         main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", f"a:b@{tmp_path}"])
     for missing in (f"v2@{tmp_path / 'variant' / 'seed9*'}", str(tmp_path / "study" / "seed1")):   # a typo is an error
