@@ -2,9 +2,9 @@
 
 :func:`load_set` reads a TransCG-layout folder with ``fusegrasp_tools.dataset.scan_dataset`` /
 ``read_view`` (ours or a real TransCG download) at 320 × 240, turns every view into network inputs
-with ``fusegrasp.infer.prepare_inputs`` (radar with ``radar_db_from_complex`` and the view's stored
-full scale; the height channel, where the set has ``radar_height1.npy``, with ``radar_height_input``;
-the focus planes, where it has ``radar_planes1.npz``, with ``radar_planes_input``) and keeps them
+with ``fusegrasp.infer.view_inputs`` (the host's ``prepare_inputs`` of the radar in dB of the view's
+stored full scale, the height channel where the set has ``radar_height1.npy``, the focus planes where
+it has ``radar_planes1.npz``) and keeps them
 compactly in memory (:class:`DepthSet`: RGB uint8, depths uint16 mm).
 :func:`synthetic_set` makes a small set of the same shapes for tests (planes with cylinders whose
 radar echo depends on their height), so tests run without a generated dataset.
@@ -18,8 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fusegrasp.infer.preprocess import (IMAGE_SIZE, RADAR_PLANES_M, RADAR_SIZE, prepare_inputs, radar_db_from_complex,
-                                       radar_height_input, radar_planes_input)
+from fusegrasp.infer.preprocess import IMAGE_SIZE, RADAR_PLANES_M, RADAR_SIZE, view_inputs
 
 __all__ = ["DepthSet", "load_set", "synthetic_set", "batch_tensors"]
 
@@ -131,17 +130,7 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
     for i, v in enumerate(views):
         s = read_view(v, intr, size=IMAGE_SIZE)
         lab = s.get("labels", {})
-        r01 = rv = None
-        if "radar" in s:
-            fs = lab.get("radar", {}).get("full_scale")
-            if fs is None:
-                raise ValueError(f"{v}: radar without labels1.json radar.full_scale")
-            rv = s["radar_valid"]
-            r01 = radar_db_from_complex(s["radar"], fs, rv)
-        h = radar_height_input(s["radar_height"], rv) if has_height else None
-        zp = radar_planes_input(s["radar_planes"], s["radar_plane_heights_m"], fs, rv) if has_planes and r01 is not None \
-            else None
-        x = prepare_inputs(s["rgb"], s["depth"], r01, rv, h, zp)
+        x = view_inputs(s, str(v))
         ds.rgb[i] = s["rgb"].transpose(2, 0, 1)
         ds.depth_mm[i] = _mm(x["depth"][0])
         ds.gt_mm[i] = _mm(s["depth_gt"])

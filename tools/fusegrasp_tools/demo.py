@@ -1,5 +1,6 @@
 """``make demo``: simulate a scan of a 12 cm plastic bowl and a 10 cm glass bowl on the table and write
-its raw, calibrated and background-cancelled radar images.
+its raw, calibrated and background-cancelled radar images; then complete the depth of a simulated
+test scene with the shipped depth models (:mod:`fusegrasp_tools.depth_demo`).
 
 Three sessions are simulated with one rig (same channel errors, arm noise and clocks): the calibration
 reflector, the empty table and the bowls. The host pipeline then calibrates from the first (with the
@@ -34,6 +35,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/demo")
     ap.add_argument("--seed", type=int, default=7, help="rig seed (channel errors)")
+    ap.add_argument("--depth-scene", type=int, default=1, help="test scene whose depth the shipped models complete")
+    ap.add_argument("--no-depth", action="store_true", help="radar imaging only (no depth completion)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
     out = Path(args.out)
@@ -83,8 +86,12 @@ def main(argv=None) -> int:
     save_image_grid([imgs.raw, imgs.calibrated, imgs.cancelled], ["raw", "calibrated", "calibrated − empty table"],
                     out / "bowls_pipeline.png", extent_m=extent,
                     suptitle="12 cm PP bowl (left) and 10 cm glass bowl (right), z0 = 0.40 m")
-    (out / "results.json").write_text(json.dumps(results, indent=1))
     log.info("wrote %s", out / "bowls_pipeline.png")
+    if not args.no_depth:
+        from .depth_demo import run as depth_demo
+
+        results["depth"] = depth_demo(out, scene=args.depth_scene)
+    (out / "results.json").write_text(json.dumps(results, indent=1))
     return 0
 
 

@@ -171,6 +171,24 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=
             "depth": d[None], "radar": r[None], "radar_mask": m[None], "radar_height": h[None], "radar_planes": zp}
 
 
+def view_inputs(view: dict, where: str = "view") -> dict:
+    """:func:`prepare_inputs` of one dataset view as ``fusegrasp_tools.dataset.io.read_view`` returns
+    it (320 × 240): the radar in dB of the view's stored full scale (``labels["radar"]["full_scale"]``),
+    its height channel and focus planes where the view has them. ``where`` names the view in errors."""
+    r01 = rv = h = zp = None
+    if "radar" in view:
+        fs = view.get("labels", {}).get("radar", {}).get("full_scale")
+        if fs is None:
+            raise ValueError(f"{where}: radar without labels1.json radar.full_scale")
+        rv = view["radar_valid"]
+        r01 = radar_db_from_complex(view["radar"], fs, rv)
+        if "radar_planes" in view:
+            zp = radar_planes_input(view["radar_planes"], view["radar_plane_heights_m"], fs, rv)
+    if "radar_height" in view:
+        h = radar_height_input(view["radar_height"], rv)
+    return prepare_inputs(view["rgb"], view["depth"], r01, rv, h, zp)
+
+
 def stack_inputs(samples: list[dict]) -> dict:
     """Stack :func:`prepare_inputs` outputs into a batch (B, C, H, W) per input name."""
     if not samples:

@@ -145,12 +145,18 @@ class _Radar:
         from ..radar_image.fast import PSFBank, make_psf_bank
 
         bf = cache / "psf_bank.npz"
+        if mode == "full" and not bf.is_file():
+            # the full path needs the bank only for the full scale: one unit point at the centre (two
+            # scans, seconds) instead of the 33-height 7 × 7-node bank (minutes); its peak reads 0.06 dB
+            # above the big bank's centre node, which picks up its neighbours' sidelobes
+            bf = cache / "psf_bank_centre.npz"
         if bf.is_file():
             self.bank = PSFBank.load(bf)
         else:
-            self.bank = make_psf_bank(self.cfg, np.arange(0, 0.1601, heights_step_m), np.random.default_rng(7),
-                                      workers=workers)
-            tmp = cache / "psf_bank.tmp.npz"
+            heights, nodes = ((0.0,), None) if bf.name == "psf_bank_centre.npz" else \
+                (np.arange(0, 0.1601, heights_step_m), 0.08)
+            self.bank = make_psf_bank(self.cfg, heights, np.random.default_rng(7), workers=workers, node_step_m=nodes)
+            tmp = cache / f"{bf.stem}.tmp.npz"
             self.bank.save(tmp)
             tmp.replace(bf)
         from ..radar_image.fast import radar_full_scale
