@@ -40,3 +40,21 @@ def test_a_view_without_its_files_is_a_clear_error(tmp_path):
     (root / "scene1" / "0" / "depth1.png").unlink()
     with pytest.raises(DatasetError, match="depth1.png"):
         complete_view(root / "scene1" / "0")
+
+
+def test_demo_completes_a_full_path_test_scene(tmp_path):
+    """What ``make demo`` runs after the bowls: one held-out test scene, a full simulated radar scan
+    (not the fast path the models trained on), the shipped models on the host runtime."""
+    import json
+
+    from fusegrasp_tools.depth_demo import run
+
+    res = run(tmp_path, scene=1, workers=2)
+    labels = json.loads((tmp_path / "depth_scene" / "scene1" / "0" / "labels1.json").read_text())
+    assert labels["radar"]["path"] == "full"
+    assert not (tmp_path / "depth_scene" / "_cache" / "psf_bank.npz").exists()   # the centre-only bank sufficed
+    raw, fused, camera = res["raw sensor"], res["RGB-D + radar"], res["RGB-D only"]
+    assert fused["rmse"] < raw["rmse"] / 5 and camera["rmse"] < raw["rmse"] / 5
+    assert fused["d110"] > raw["d110"]
+    assert (tmp_path / "depth_demo.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "depth_demo.json").read_text())["metrics"]["RGB-D + radar"]["rmse"] == fused["rmse"]
