@@ -75,8 +75,8 @@ def figure(view: dict, x: dict, preds: dict, metrics: dict, path) -> None:
         axs[1, c].set_title(f"|error| 0–5 cm: RMSE {m['rmse'] * 100:.1f} cm, δ1.05 {m['d105']:.0f} %", fontsize=8)
     for ax in axs.ravel():
         ax.axis("off")
-    fig.suptitle(f"depth of transparent objects, {view['path']} (depth colour {lo:.2f}–{table + 0.01:.2f} m)",
-                 fontsize=9)
+    where = "/".join(Path(view["path"]).parts[-3:])
+    fig.suptitle(f"depth of transparent objects, {where} (depth colour {lo:.2f}–{table + 0.01:.2f} m)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
