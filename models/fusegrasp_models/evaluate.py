@@ -233,6 +233,11 @@ def main(argv=None) -> int:
     results = {"sensor": {"-": evaluate_predictions(ds.depth_mm.astype(np.float32) / 1000, ds)}}
     fig_preds = {}
     runs = [run for r in a.runs for run in _labelled_runs(r)]
+    seen: dict = {}
+    for lab, r in runs:                                  # results are keyed by (label, seed folder name)
+        if seen.setdefault((lab, Path(r).name), r) != r:
+            raise SystemExit(f"--runs: {seen[(lab, Path(r).name)]} and {r} would both be "
+                             f"{(lab + ':') if lab else ''}<model>/{Path(r).name}; give one of them a LABEL@")
     plain = {Path(r).name: Path(r) for lab, r in runs if lab is None}
     for model in a.models.split(","):
         for label, run in runs:

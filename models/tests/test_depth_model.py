@@ -347,6 +347,9 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
     assert "- all: v2:fused_unfrozen vs v2:wo_finetune: rmse " in tables   # item 2 within the variant
     with pytest.raises(SystemExit, match="label"):
         main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", f"a:b@{tmp_path}"])
+    with pytest.raises(SystemExit, match="LABEL@"):                    # two studies' seed0 would overwrite each other
+        main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", str(tmp_path / "study" / "seed0"),
+              str(tmp_path / "variant" / "seed0")])
     for missing in (f"v2@{tmp_path / 'variant' / 'seed9*'}", str(tmp_path / "study" / "seed1")):   # a typo is an error
         with pytest.raises(SystemExit, match="no such run folder"):
             main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", missing])
