@@ -38,6 +38,8 @@ def main(argv=None) -> int:
     ap.add_argument("--depth-scene", type=int, default=1, help="test scene whose depth the shipped models complete")
     ap.add_argument("--no-depth", action="store_true", help="radar imaging only (no depth completion)")
     args = ap.parse_args(argv)
+    if not 1 <= args.depth_scene <= 100:
+        ap.error(f"--depth-scene {args.depth_scene}: the test set's scenes are 1 … 100")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
