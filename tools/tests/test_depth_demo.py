@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -18,9 +19,11 @@ FIXTURE = Path(__file__).resolve().parent / "fixtures" / "transcg_tiny"
 def test_shipped_models_complete_a_view_without_torch(tmp_path):
     root = tmp_path / "tcg"
     shutil.copytree(FIXTURE, root)
-    had_torch = "torch" in sys.modules
     view, x, preds, metrics = complete_view(root / "scene1" / "0")
-    assert had_torch or "torch" not in sys.modules                    # the host runtime alone
+    probe = ("import sys; from fusegrasp_tools.depth_demo import complete_view; "
+             f"complete_view({str(root / 'scene1' / '0')!r}); print('torch' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "False"                                # the host runtime alone: no torch
     assert list(preds) == ["raw sensor", *MODELS.values()]
     for name in MODELS.values():
         p = preds[name]
