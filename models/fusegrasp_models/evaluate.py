@@ -283,7 +283,8 @@ def main(argv=None) -> int:
     # set only (items 1, 2); the direct-fusion baseline against the camera-only ones
     radar_models = [m for m in results if m.split(":")[-1] in ("fused", "fused_unfrozen", "direct")]
     order = ("fused", "fused_unfrozen", "direct")
-    for a in sorted(radar_models, key=lambda m: (":" in m, order.index(m.split(":")[-1]), m)):
+    radar_models.sort(key=lambda m: (":" in m, order.index(m.split(":")[-1]), m))
+    for a in radar_models:
         base = a.split(":")[-1]
         # a variant's FuseGrasp model also against its own "w/o fine-tune" (the same network trained on
         # the small set only) and against the study's model it varies
@@ -298,7 +299,7 @@ def main(argv=None) -> int:
                         for k, v in c.items()))
     md.append("")
     md.append("### The same pairs seed by seed (seeds ahead / shared seeds; mean ± std of the per-seed gain)\n")
-    for a in sorted(radar_models, key=lambda m: (":" in m, order.index(m.split(":")[-1]), m)):
+    for a in radar_models:
         for split in ("all", "dim"):
             for b in CAMERA_ONLY:
                 ps = seed_by_seed(results, a, b, split)

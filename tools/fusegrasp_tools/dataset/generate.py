@@ -145,7 +145,8 @@ class _Radar:
         from ..radar_image.fast import PSFBank, make_psf_bank
 
         bf = cache / "psf_bank.npz"
-        if mode == "full" and not bf.is_file():
+        centre_only = mode == "full" and not bf.is_file()
+        if centre_only:
             # the full path needs the bank only for the full scale: one unit point at the centre (two
             # scans, seconds) instead of the 33-height 7 × 7-node bank (minutes); its peak reads 0.06 dB
             # above the big bank's centre node, which picks up its neighbours' sidelobes
@@ -153,8 +154,7 @@ class _Radar:
         if bf.is_file():
             self.bank = PSFBank.load(bf)
         else:
-            heights, nodes = ((0.0,), None) if bf.name == "psf_bank_centre.npz" else \
-                (np.arange(0, 0.1601, heights_step_m), 0.08)
+            heights, nodes = ((0.0,), None) if centre_only else (np.arange(0, 0.1601, heights_step_m), 0.08)
             self.bank = make_psf_bank(self.cfg, heights, np.random.default_rng(7), workers=workers, node_step_m=nodes)
             tmp = cache / f"{bf.stem}.tmp.npz"
             self.bank.save(tmp)
