@@ -25,6 +25,7 @@ from fusegrasp.radar.imaging import image_session
 from fusegrasp.radar.metrics import image_entropy
 from fusegrasp.session import open_session
 
+from .dataset.generate import SETS
 from .scenarios import GLASS_BOWL, PLASTIC_BOWL, Rig, bowls_scene, calibration_scene, empty_scene
 from .measure import ring_diameter_m
 
@@ -38,8 +39,9 @@ def main(argv=None) -> int:
     ap.add_argument("--depth-scene", type=int, default=1, help="test scene whose depth the shipped models complete")
     ap.add_argument("--no-depth", action="store_true", help="radar imaging only (no depth completion)")
     args = ap.parse_args(argv)
-    if not 1 <= args.depth_scene <= 100:
-        ap.error(f"--depth-scene {args.depth_scene}: the test set's scenes are 1 … 100")
+    n_test = SETS["test"].count
+    if not 1 <= args.depth_scene <= n_test:
+        ap.error(f"--depth-scene {args.depth_scene}: the test set's scenes are 1 … {n_test}")
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -21,7 +21,7 @@ import numpy as np
 from fusegrasp.eval import depth_metrics
 from fusegrasp.infer import load_depth_model, stack_inputs, view_inputs
 
-from .dataset.generate import generate
+from .dataset.generate import SETS, generate
 from .dataset.io import read_view, scan_dataset
 
 log = logging.getLogger("fusegrasp.demo")
@@ -89,7 +89,8 @@ def run(out, *, scene: int = 1, lighting: str | None = None, workers: int = 2) -
     root = out / "depth_scene"
     t = time.time()
     log.info("depth: simulating test scene %d (RGB-D + a full radar scan with its z-stack) ...", scene)
-    generate("test", root, count=100, first=scene, skip=scene - 1, radar="full", workers=workers, lighting=lighting)
+    generate("test", root, count=SETS["test"].count, first=scene, skip=scene - 1, radar="full", workers=workers,
+             lighting=lighting)
     log.info("  done (%.1f s)", time.time() - t)
     view_dir = root / f"scene{scene}" / "0"
     view, x, preds, metrics = complete_view(view_dir)

@@ -61,3 +61,11 @@ def test_demo_completes_a_full_path_test_scene(tmp_path):
     assert fused["d110"] > raw["d110"]
     assert (tmp_path / "depth_demo.png").stat().st_size > 10_000
     assert json.loads((tmp_path / "depth_demo.json").read_text())["metrics"]["RGB-D + radar"]["rmse"] == fused["rmse"]
+
+
+@pytest.mark.parametrize("scene", ["0", "101"])
+def test_demo_refuses_a_scene_outside_the_test_set(scene, capsys):
+    from fusegrasp_tools.demo import main
+    with pytest.raises(SystemExit) as e:
+        main(["--depth-scene", scene, "--out", "unused"])
+    assert e.value.code == 2 and "1 … 100" in capsys.readouterr().err
