@@ -109,6 +109,13 @@ def parity(model: torch.nn.Module, onnx_path, *, batch: int = 2, seed: int = 0, 
     return float(np.abs(ref - got).max())
 
 
+def _budget(spec: dict) -> str:
+    """A run's budget as the card states it: optimiser steps, CPU seconds, or epochs only."""
+    if spec.get("budget_steps") is not None:
+        return f"{spec['budget_steps']} steps"
+    return "epochs only" if spec["budget_s"] is None else f"{spec['budget_s']} CPU-s"
+
+
 def model_card(name: str, ck: dict, manifest: dict, *, metrics: dict | None, parity_m: float, bench: dict | None,
                chain: list[dict]) -> str:
     """Markdown model card: data, schedule, budget, metrics, size, inference time."""
@@ -123,7 +130,7 @@ def model_card(name: str, ck: dict, manifest: dict, *, metrics: dict | None, par
         s = c["spec"]
         lines.append(f"| {s['name']} | {s['kind']} {s['net'] or ''} | {s['mode']} | {s['data']} ({c['train_samples']}) | "
                      f"Adam {s['lr']:g}, ×{s['gamma']} every {s['step_epochs']} ep, batch {s['batch']}, ≤ {s['epochs']} ep | "
-                     f"{s['budget_s']} CPU-s | {c['cpu_s']:.0f} CPU-s ({c.get('threads', 1)} thread, "
+                     f"{_budget(s)} | {c['cpu_s']:.0f} CPU-s ({c.get('threads', 1)} thread, "
                      f"{c.get('world_size', 1)} process) | {c['step']} | {c['epoch']} | {c['samples']} |")
     last = chain[-1]["spec"]
     sigma = last["loss"].get("depth_sigma_m", 1.0)
@@ -171,7 +178,7 @@ def main(argv=None) -> int:
         c = torch.load(Path(a.ckpt).parent / f"{c['spec']['init']}.pt", map_location="cpu", weights_only=False)
         chain.insert(0, c)
     summary = [{k: c[k] for k in ("step", "epoch", "cpu_s", "samples")} | {"run": c["spec"]["name"],
-               "budget_s": c["spec"]["budget_s"]} for c in chain]
+               "budget_s": c["spec"]["budget_s"], "budget_steps": c["spec"].get("budget_steps")} for c in chain]
     man = export_onnx(model, a.out, name=a.name, card={"runs": summary, "seed": ck["spec"]["seed"]})
     err = parity(model, a.out)
     metrics = None

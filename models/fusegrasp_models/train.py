@@ -2,7 +2,9 @@
 
 One *run* (:class:`RunSpec`) trains one network on one set until its budget of **CPU seconds of the
 training process** (``time.process_time``; with ``torch.set_num_threads(1)`` that is one core's
-wall time) or its epoch count is used up, whichever comes first. The paper's schedule (Adam 1e-3,
+wall time) or its epoch count is used up, whichever comes first. A run may instead be given a budget
+of **optimiser steps** (``budget_steps``, ``--steps``): the same compute on any machine, so that how
+fast a shared machine happens to run does not change how far a model trains. The paper's schedule (Adam 1e-3,
 step decay every 5 epochs, stage 1: 100 epochs / batch 32, stage 2: 500 epochs / batch 16) is the
 same code with ``budget_s=None`` and those epochs (``--paper-schedule``); on this 2-core VM the
 budget ends runs long before (the model card states the steps, samples and epochs a run got).
@@ -52,6 +54,8 @@ class RunSpec:
     data : dataset key (``stage1`` / ``stage2``) resolved by the caller
     init : name of the run whose weights start this one (None = fresh init)
     budget_s : CPU-second budget (None = epochs only)
+    budget_steps : optimiser-step budget; when set, ``budget_s`` must be None (CPU seconds are still
+        counted and reported)
     epochs, batch, lr, step_epochs, gamma : schedule (Adam, StepLR per epoch)
     seed : seeds the initialisation, the batch order and the latent sampling
     net : NetConfig fields; loss : LossConfig fields
@@ -77,6 +81,17 @@ class RunSpec:
     ckpt_every_s: float = 60.0
     kl_warmup_steps: int = 0
     augment: bool = False
+    budget_steps: int | None = None
+
+    def __post_init__(self):
+        if self.budget_steps is not None and (self.budget_s is not None or self.budget_steps < 1):
+            raise ValueError(f"run {self.name}: a step budget ({self.budget_steps}) must be ≥ 1 and replaces "
+                             f"the CPU budget ({self.budget_s} s)")
+
+
+#: RunSpec fields added after checkpoints were written, with the value that means "as before": a
+#: checkpoint without them resumes as that spec
+_LATER_FIELDS = {"budget_steps": None}
 
 
 def make_model(kind: str, net: dict) -> torch.nn.Module:
@@ -192,7 +207,7 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
              "order": None}
     if ck_path.is_file():
         ck = torch.load(ck_path, map_location="cpu", weights_only=False)
-        if ck["spec"] != asdict(spec):
+        if {**_LATER_FIELDS, **ck["spec"]} != asdict(spec):
             raise ValueError(f"{ck_path}: checkpoint of a different run spec; remove it or rename the run")
         if ck.get("train_samples", len(data)) != len(data):
             raise ValueError(f"{ck_path}: checkpoint trained on {ck['train_samples']} samples, this set has {len(data)}; "
@@ -230,7 +245,8 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
             state["order"] = rng.permutation(n)[: steps_per_epoch * per_step].reshape(steps_per_epoch, per_step)
             state["pos"] = 0
         stop = state["epoch"] >= spec.epochs or (spec.budget_s is not None and state["cpu_s"] >= spec.budget_s) or \
-            (max_steps is not None and state["step"] >= max_steps)
+            (max_steps is not None and state["step"] >= max_steps) or \
+            (spec.budget_steps is not None and state["step"] >= spec.budget_steps)
         if world > 1:
             flag = torch.tensor([float(stop)])
             torch.distributed.all_reduce(flag, op=torch.distributed.ReduceOp.MAX)
@@ -258,7 +274,8 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
             state["history"].append({"step": state["step"], "epoch": state["epoch"], "cpu_s": round(state["cpu_s"], 2),
                                      "lr": opt.param_groups[0]["lr"], **{k: round(v, 5) for k, v in parts.items()}})
             if rank == 0:
-                log(f"{spec.name}: step {state['step']} ep {state['epoch']} {state['cpu_s']:.0f}/{spec.budget_s} CPU-s "
+                log(f"{spec.name}: step {state['step']}{'' if spec.budget_steps is None else '/' + str(spec.budget_steps)} "
+                    f"ep {state['epoch']} {state['cpu_s']:.0f}{'' if spec.budget_s is None else '/' + str(spec.budget_s)} CPU-s "
                     f"loss {parts['total']:.3f} (d {parts['depth']:.3f} kl {parts['kl']:.2f} sn {parts['normal']:.1f})")
         if rank == 0 and state["cpu_s"] - last_ck >= spec.ckpt_every_s:
             _atomic_save(snapshot(False), ck_path)
@@ -297,30 +314,48 @@ CAMERA_ONLY = ("camera", "wo_radar", "unet")
 def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: float | None, batch1: int = 8,
                 batch2: int = 8, epochs1: int = 100, epochs2: int = 500, loss: dict | None = None,
                 kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True,
-                decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False) -> list[RunSpec]:
+                decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False,
+                steps: dict[str, int] | None = None) -> list[RunSpec]:
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
     ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
     channel (``NetConfig.radar_height``); ``radar_planes``: they also take the z-stack's focus planes
     (``NetConfig.radar_planes``); ``decoder_fusion``: ``NetConfig.decoder_fusion`` of every
     FuseGrasp network (``fused``, ``fused_unfrozen``, ``wo_finetune``, ``wo_rgb``, ``wo_depth``);
     ``transparent_weight``: ``LossConfig.transparent_weight`` of every run on the stage-2 set (stage 1
-    keeps the paper's unweighted sum; why 5: docs/depth-model.md, Loss)."""
+    keeps the paper's unweighted sum; why 5: docs/depth-model.md, Loss); ``steps``: run name → optimiser-step
+    budget, which then replaces the CPU budgets for every run of the model (each run must have one)."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
     budgets = {"B1": budget1_s, "B2": budget2_s,
                "B12": None if budget1_s is None or budget2_s is None else budget1_s + budget2_s}
     out = []
+    missing = [r[0] for r in RECIPES[model] if steps is not None and r[0] not in steps]
+    if missing:
+        raise ValueError(f"model {model}: no step budget for run(s) {', '.join(missing)} (--steps RUN=N,...)")
     for name, kind, mode, data, init, b, net in RECIPES[model]:
         s1 = data == "stage1"
         ep = epochs1 if s1 else (epochs2 if b != "B12" else epochs1 + epochs2)
         net = {**net, **({"radar_height": True} if radar_height and MODEL_KINDS[kind][1] else {}),
                **({"radar_planes": len(RADAR_PLANES_M)} if radar_planes and MODEL_KINDS[kind][1] else {}),
                **({"decoder_fusion": decoder_fusion} if decoder_fusion and kind == "fused" else {})}
-        out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init, budget_s=budgets[b], epochs=ep,
+        out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init,
+                           budget_s=budgets[b] if steps is None else None,
+                           budget_steps=None if steps is None else steps[name], epochs=ep,
                            batch=batch1 if s1 else batch2, seed=seed, net=net,
                            loss={**(loss or {}), **({"transparent_weight": transparent_weight}
                                                      if transparent_weight != 1.0 and not s1 else {})},
                            kl_warmup_steps=kl_warmup_steps, augment=augment))
+    return out
+
+
+def _step_budgets(text: str) -> dict[str, int]:
+    """``--steps`` value ``RUN=N,RUN=N`` → {run: N}."""
+    out = {}
+    for item in text.split(","):
+        name, sep, n = item.partition("=")
+        if not sep or not n.strip().isdigit() or int(n) < 1:
+            raise argparse.ArgumentTypeError(f"{item!r}: expected RUN=N with N a whole number ≥ 1")
+        out[name.strip()] = int(n)
     return out
 
 
@@ -352,16 +387,28 @@ def main(argv=None) -> int:
                     help="stage-2 runs: L_d counts transparent pixels W times (default 5; 1 = the paper's plain sum)")
     ap.add_argument("--radar-planes", action="store_true",
                     help="radar networks also see the z-stack's focus planes (sets with radar_planes1.npz)")
+    ap.add_argument("--steps", type=_step_budgets, metavar="RUN=N,...",
+                    help="optimiser-step budgets per run (e.g. s1_cvae=691,fused_unfrozen=174,camera=230), "
+                         "instead of --budget1/--budget2; every run of the chosen models needs one")
     ap.add_argument("--threads", type=int, default=1)
     a = ap.parse_args(argv)
+    models = list(RECIPES) if a.models == "all" else a.models.split(",")
+    if a.steps is not None:
+        if a.paper_schedule:
+            ap.error("--steps and --paper-schedule: choose one")
+        known = {r[0] for m in models for r in RECIPES.get(m, ())}
+        if set(a.steps) - known:
+            ap.error(f"--steps: no run named {', '.join(sorted(set(a.steps) - known))} in --models {a.models} "
+                     f"(its runs: {', '.join(sorted(known))})")
     torch.set_num_threads(a.threads)
     from .data import load_set
 
     sets = {"stage1": load_set(a.stage1, limit=a.limit1), "stage2": load_set(a.stage2, limit=a.limit2)}
-    models = list(RECIPES) if a.models == "all" else a.models.split(",")
     kw = dict(budget1_s=a.budget1, budget2_s=a.budget2, batch1=a.batch1, batch2=a.batch2)
     if a.paper_schedule:
         kw = dict(budget1_s=None, budget2_s=None, batch1=32, batch2=16)
+    if a.steps is not None:
+        kw["steps"] = a.steps
     kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment,
               radar_height=not a.no_radar_height, decoder_fusion=a.decoder_fusion,
               transparent_weight=a.transparent_weight, radar_planes=a.radar_planes)

@@ -209,6 +209,41 @@ def test_budgeted_training_checkpoint_resume(tmp_path, tiny):
     assert 1.0 <= b["cpu_s"] < 30 and b["step"] >= 1
 
 
+def test_step_budget_trains_exactly_its_steps_and_old_checkpoints_resume(tmp_path, tiny):
+    spec = RunSpec(name="n", kind="cvae", budget_s=None, budget_steps=3, epochs=100, batch=4, seed=1)
+    ck = train_run(spec, tiny, tmp_path, log=lambda s: None)
+    assert ck["step"] == 3 and ck["done"] and ck["cpu_s"] > 0
+    # a checkpoint written before the field existed (its spec has no budget_steps) still resumes
+    old = RunSpec(name="o", kind="cvae", budget_s=None, epochs=100, batch=4, seed=1)
+    train_run(old, tiny, tmp_path, max_steps=1, log=lambda s: None)
+    c = torch.load(tmp_path / "o.pt", weights_only=False)
+    del c["spec"]["budget_steps"]
+    c["done"] = False
+    torch.save(c, tmp_path / "o.pt")
+    assert train_run(old, tiny, tmp_path, max_steps=2, log=lambda s: None)["step"] == 2
+    with pytest.raises(ValueError, match="replaces the CPU budget"):
+        RunSpec(name="x", kind="cvae", budget_s=10.0, budget_steps=5)
+    with pytest.raises(ValueError, match="must be ≥ 1"):
+        RunSpec(name="x", kind="cvae", budget_s=None, budget_steps=0)
+
+
+def test_recipe_step_budgets_replace_the_cpu_budgets(tmp_path):
+    from fusegrasp_models.train import main
+
+    runs = recipe_runs("camera", seed=0, budget1_s=720, budget2_s=240, steps={"s1_cvae": 691, "camera": 230})
+    assert [(r.name, r.budget_s, r.budget_steps) for r in runs] == [("s1_cvae", None, 691), ("camera", None, 230)]
+    with pytest.raises(ValueError, match="no step budget for run.*camera"):
+        recipe_runs("camera", seed=0, budget1_s=720, budget2_s=240, steps={"s1_cvae": 691})
+    base = ["--stage1", str(tmp_path), "--stage2", str(tmp_path), "--out", str(tmp_path / "o"), "--models", "camera"]
+    for bad in ("s1_cvae=691,camera", "s1_cvae=0,camera=3", "s1_cvae=x,camera=3"):
+        with pytest.raises(SystemExit) as e:
+            main(base + ["--steps", bad])
+        assert e.value.code == 2, bad
+    with pytest.raises(SystemExit) as e:                   # a misspelt run is refused before any data is read
+        main(base + ["--steps", "s1_cvae=691,camera=230,unet=9"])
+    assert e.value.code == 2
+
+
 def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
     """Issue 7, item 3."""
     from fusegrasp.infer import load_depth_model
