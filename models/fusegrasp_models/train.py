@@ -84,9 +84,13 @@ class RunSpec:
     budget_steps: int | None = None
 
     def __post_init__(self):
-        if self.budget_steps is not None and (self.budget_s is not None or self.budget_steps < 1):
-            raise ValueError(f"run {self.name}: a step budget ({self.budget_steps}) must be ≥ 1 and replaces "
-                             f"the CPU budget ({self.budget_s} s)")
+        if self.budget_steps is None:
+            return
+        if self.budget_steps < 1:
+            raise ValueError(f"run {self.name}: a step budget must be ≥ 1, not {self.budget_steps}")
+        if self.budget_s is not None:
+            raise ValueError(f"run {self.name}: a step budget ({self.budget_steps}) replaces the CPU budget "
+                             f"({self.budget_s} s): set budget_s to None")
 
 
 #: RunSpec fields added after checkpoints were written, with the value that means "as before": a
