@@ -3,8 +3,9 @@
 One *run* (:class:`RunSpec`) trains one network on one set until its budget of **CPU seconds of the
 training process** (``time.process_time``; with ``torch.set_num_threads(1)`` that is one core's
 wall time) or its epoch count is used up, whichever comes first. A run may instead be given a budget
-of **optimiser steps** (``budget_steps``, ``--steps``): the same compute on any machine, so that how
-fast a shared machine happens to run does not change how far a model trains. The paper's schedule (Adam 1e-3,
+of **optimiser steps** (``budget_steps``, ``--steps``): at the same batch size and number of
+processes the same compute on any machine, so that how fast a shared machine happens to run does not
+change how far a model trains. The paper's schedule (Adam 1e-3,
 step decay every 5 epochs, stage 1: 100 epochs / batch 32, stage 2: 500 epochs / batch 16) is the
 same code with ``budget_s=None`` and those epochs (``--paper-schedule``); on this 2-core VM the
 budget ends runs long before (the model card states the steps, samples and epochs a run got).
@@ -284,6 +285,9 @@ def train_run(spec: RunSpec, data: DepthSet, out, *, log=print, max_steps: int |
         if rank == 0 and state["cpu_s"] - last_ck >= spec.ckpt_every_s:
             _atomic_save(snapshot(False), ck_path)
             last_ck = state["cpu_s"]
+    if rank == 0 and spec.budget_steps is not None and state["step"] < spec.budget_steps:
+        log(f"{spec.name}: the epoch cap ({spec.epochs}) ended the run at step {state['step']} of its "
+            f"{spec.budget_steps}-step budget")
     ck = snapshot(True)
     if rank == 0:
         _atomic_save(ck, ck_path)
@@ -356,10 +360,12 @@ def _step_budgets(text: str) -> dict[str, int]:
     """``--steps`` value ``RUN=N,RUN=N`` → {run: N}."""
     out = {}
     for item in text.split(","):
-        name, sep, n = item.partition("=")
-        if not sep or not n.strip().isdigit() or int(n) < 1:
+        name, sep, n = (p.strip() for p in item.partition("="))
+        if not name or not sep or not n.isdigit() or int(n) < 1:
             raise argparse.ArgumentTypeError(f"{item!r}: expected RUN=N with N a whole number ≥ 1")
-        out[name.strip()] = int(n)
+        if name in out:
+            raise argparse.ArgumentTypeError(f"run {name!r} given twice")
+        out[name] = int(n)
     return out
 
 
@@ -370,8 +376,8 @@ def main(argv=None) -> int:
     ap.add_argument("--stage2", required=True, help="stage-2 RGB-D-radar dataset folder")
     ap.add_argument("--out", required=True, help="checkpoint folder (one per seed)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--budget1", type=float, default=180.0, help="stage-1 CPU seconds per model")
-    ap.add_argument("--budget2", type=float, default=90.0, help="stage-2 CPU seconds per model")
+    ap.add_argument("--budget1", type=float, help="stage-1 CPU seconds per model (default 180)")
+    ap.add_argument("--budget2", type=float, help="stage-2 CPU seconds per model (default 90)")
     ap.add_argument("--batch1", type=int, default=8)
     ap.add_argument("--batch2", type=int, default=8)
     ap.add_argument("--limit1", type=int, help="use the first N stage-1 views")
@@ -400,15 +406,20 @@ def main(argv=None) -> int:
     if a.steps is not None:
         if a.paper_schedule:
             ap.error("--steps and --paper-schedule: choose one")
+        if a.budget1 is not None or a.budget2 is not None:
+            ap.error("--steps replaces --budget1/--budget2: give one or the other")
         known = {r[0] for m in models for r in RECIPES.get(m, ())}
         if set(a.steps) - known:
             ap.error(f"--steps: no run named {', '.join(sorted(set(a.steps) - known))} in --models {a.models} "
                      f"(its runs: {', '.join(sorted(known))})")
+        if known - set(a.steps):
+            ap.error(f"--steps: no step budget for run(s) {', '.join(sorted(known - set(a.steps)))} of --models {a.models}")
     torch.set_num_threads(a.threads)
     from .data import load_set
 
     sets = {"stage1": load_set(a.stage1, limit=a.limit1), "stage2": load_set(a.stage2, limit=a.limit2)}
-    kw = dict(budget1_s=a.budget1, budget2_s=a.budget2, batch1=a.batch1, batch2=a.batch2)
+    kw = dict(budget1_s=180.0 if a.budget1 is None else a.budget1, budget2_s=90.0 if a.budget2 is None else a.budget2,
+              batch1=a.batch1, batch2=a.batch2)
     if a.paper_schedule:
         kw = dict(budget1_s=None, budget2_s=None, batch1=32, batch2=16)
     if a.steps is not None:

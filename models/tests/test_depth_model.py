@@ -209,10 +209,22 @@ def test_budgeted_training_checkpoint_resume(tmp_path, tiny):
     assert 1.0 <= b["cpu_s"] < 30 and b["step"] >= 1
 
 
-def test_step_budget_trains_exactly_its_steps_and_old_checkpoints_resume(tmp_path, tiny):
+def test_step_budget_trains_exactly_its_steps_resumes_and_old_checkpoints_resume(tmp_path, tiny):
+    from fusegrasp_models.export import _budget
+
     spec = RunSpec(name="n", kind="cvae", budget_s=None, budget_steps=3, epochs=100, batch=4, seed=1)
     ck = train_run(spec, tiny, tmp_path, log=lambda s: None)
     assert ck["step"] == 3 and ck["done"] and ck["cpu_s"] > 0
+    # cut off at step 1, the step budget carries the resumed run to its 3 steps
+    cut = RunSpec(**{**spec.__dict__, "name": "c"})
+    train_run(cut, tiny, tmp_path, max_steps=1, log=lambda s: None)
+    c = torch.load(tmp_path / "c.pt", weights_only=False)
+    c["done"] = False
+    torch.save(c, tmp_path / "c.pt")
+    resumed = train_run(cut, tiny, tmp_path, log=lambda s: None)
+    assert resumed["step"] == 3
+    for k, v in ck["model"].items():
+        assert torch.equal(v, resumed["model"][k]), k
     # a checkpoint written before the field existed (its spec has no budget_steps) still resumes
     old = RunSpec(name="o", kind="cvae", budget_s=None, epochs=100, batch=4, seed=1)
     train_run(old, tiny, tmp_path, max_steps=1, log=lambda s: None)
@@ -221,27 +233,39 @@ def test_step_budget_trains_exactly_its_steps_and_old_checkpoints_resume(tmp_pat
     c["done"] = False
     torch.save(c, tmp_path / "o.pt")
     assert train_run(old, tiny, tmp_path, max_steps=2, log=lambda s: None)["step"] == 2
+    # the epoch cap ends a step budget early, and says so
+    lines = []
+    capped = train_run(RunSpec(name="e", kind="cvae", budget_s=None, budget_steps=50, epochs=1, batch=4),
+                       tiny, tmp_path, log=lines.append)
+    assert capped["step"] == 2 and "epoch cap (1) ended the run at step 2 of its 50-step budget" in lines[-1]
     with pytest.raises(ValueError, match="replaces the CPU budget"):
         RunSpec(name="x", kind="cvae", budget_s=10.0, budget_steps=5)
     with pytest.raises(ValueError, match="must be ≥ 1"):
         RunSpec(name="x", kind="cvae", budget_s=None, budget_steps=0)
+    assert [_budget(s) for s in ({"budget_s": 240.0}, {"budget_s": None, "budget_steps": 174},
+                                 {"budget_s": None, "budget_steps": None})] == ["240.0 CPU-s", "174 steps", "epochs only"]
 
 
-def test_recipe_step_budgets_replace_the_cpu_budgets(tmp_path):
+def test_recipe_step_budgets_replace_the_cpu_budgets(tmp_path, capsys):
     from fusegrasp_models.train import main
 
     runs = recipe_runs("camera", seed=0, budget1_s=720, budget2_s=240, steps={"s1_cvae": 691, "camera": 230})
     assert [(r.name, r.budget_s, r.budget_steps) for r in runs] == [("s1_cvae", None, 691), ("camera", None, 230)]
     with pytest.raises(ValueError, match="no step budget for run.*camera"):
         recipe_runs("camera", seed=0, budget1_s=720, budget2_s=240, steps={"s1_cvae": 691})
+    # every bad --steps is refused with its reason before any data is read (the folders are empty)
     base = ["--stage1", str(tmp_path), "--stage2", str(tmp_path), "--out", str(tmp_path / "o"), "--models", "camera"]
-    for bad in ("s1_cvae=691,camera", "s1_cvae=0,camera=3", "s1_cvae=x,camera=3"):
+    for args, why in ((["--steps", "s1_cvae=691,camera"], "expected RUN=N"),
+                      (["--steps", "s1_cvae=0,camera=3"], "expected RUN=N"),
+                      (["--steps", "=5,camera=3"], "expected RUN=N"),
+                      (["--steps", "camera=3,camera=4"], "given twice"),
+                      (["--steps", "s1_cvae=691,camera=230,unet=9"], "no run named unet"),
+                      (["--steps", "s1_cvae=691"], "no step budget for run.s. camera"),
+                      (["--steps", "s1_cvae=691,camera=230", "--budget1", "720"], "replaces --budget1"),
+                      (["--steps", "s1_cvae=691,camera=230", "--paper-schedule"], "choose one")):
         with pytest.raises(SystemExit) as e:
-            main(base + ["--steps", bad])
-        assert e.value.code == 2, bad
-    with pytest.raises(SystemExit) as e:                   # a misspelt run is refused before any data is read
-        main(base + ["--steps", "s1_cvae=691,camera=230,unet=9"])
-    assert e.value.code == 2
+            main(base + args)
+        assert e.value.code == 2 and re.search(why, capsys.readouterr().err), (args, why)
 
 
 def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
