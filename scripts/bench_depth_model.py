@@ -36,7 +36,7 @@ print(json.dumps({"model": path, "threads": threads, "load_s": t_load, "median_m
 
 
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     root = Path(__file__).resolve().parents[1]
     ap.add_argument("models", nargs="*", default=sorted(str(p) for p in (root / "models" / "onnx").glob("*.onnx")))
     ap.add_argument("--threads", type=int, default=1)

@@ -61,7 +61,7 @@ def main(argv=None) -> int:
     from fusegrasp_models.evaluate import predict
     from fusegrasp_models.train import FINAL, load_model
 
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--test", required=True)
     ap.add_argument("--split", default="test", choices=("test", "train"))
     ap.add_argument("--runs", nargs="+", required=True)

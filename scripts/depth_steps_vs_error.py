@@ -20,7 +20,7 @@ from scipy.stats import pearsonr
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--results", required=True, help="results.json of fusegrasp_models.evaluate")
     ap.add_argument("--runs", required=True, help="glob of the seed folders that evaluation read")
     ap.add_argument("--split", default="dim", help="split of results.json (all, dim, normal, ...)")

@@ -217,7 +217,7 @@ def _labelled_runs(arg: str) -> list[tuple[str | None, str]]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fusegrasp_models.evaluate", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m fusegrasp_models.evaluate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--test", required=True, help="test dataset folder")
     ap.add_argument("--split", default="test", choices=("test", "train"),
                     help="the folder's split to read (train: e.g. stage-2 scenes held out as a validation set)")

@@ -33,7 +33,7 @@ log = logging.getLogger("fusegrasp.demo")
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="out/demo")
     ap.add_argument("--seed", type=int, default=7, help="rig seed (channel errors)")
     ap.add_argument("--depth-scene", type=int, default=1, help="test scene whose depth the shipped models complete")
