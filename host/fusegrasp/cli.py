@@ -92,7 +92,11 @@ def _cmd_calibrate(args) -> int:
 
     session = open_session(args.session)
     bg = open_session(args.background) if args.background else None
-    result = calibrate_session(session, target_m=args.target, estimate_delay=not args.no_latency, background=bg)
+    try:
+        result = calibrate_session(session, target_m=args.target, estimate_delay=not args.no_latency, background=bg,
+                                   reflector_rcs_m2=args.reflector_rcs)
+    except ValueError as exc:
+        raise SystemExit(f"error: calibrating {args.session}: {exc}") from None
     Path(args.out).write_text(json.dumps(result.params.to_dict(), indent=1))
     print(result.summary())
     print(result.params.comp_line(session.config.chirp.tx_order))
@@ -135,6 +139,9 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"), help="rough target position (m)")
     k.add_argument("--no-latency", action="store_true", help="do not estimate the radar-arm offset")
     k.add_argument("--background", help="session of the same raster without the target (removes the table)")
+    k.add_argument("--reflector-rcs", type=float, metavar="M2",
+                   help="the reflector's radar cross-section (m²): also measure the radar image's full scale, "
+                        "which the depth networks' radar input needs")
     k.set_defaults(func=_cmd_calibrate)
 
     s = sub.add_parser("simulate", help="simulate a scan session (scene simulator)")

@@ -7,6 +7,7 @@ all axes) between the data and what the estimator is told.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -286,6 +287,14 @@ def test_params_to_dict_from_dict_round_trip():
     bad["delays_s"] = bad["delays_s"][:-1]
     with pytest.raises(ValueError, match="delays"):
         CalibrationParams.from_dict(bad)
+    # the radar full scale: absent (older files), measured, or refused when not a positive number
+    assert q.full_scale is None and CalibrationParams.from_dict({k: v for k, v in p.to_dict().items()
+                                                                 if k != "full_scale"}).full_scale is None
+    p = dataclasses.replace(p, full_scale=1.5e8)
+    assert CalibrationParams.from_dict(json.loads(json.dumps(p.to_dict()))).full_scale == 1.5e8
+    for v in (0, -1.0, "big", True, float("nan")):
+        with pytest.raises(ValueError, match="full_scale"):
+            CalibrationParams.from_dict({**p.to_dict(), "full_scale": v})
 
 
 # ------------------------------------------------------------------------------------ bad inputs

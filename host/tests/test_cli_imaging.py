@@ -22,10 +22,16 @@ def test_simulate_calibrate_image(tmp_path):
     common = ["--nx", "61", "--passes", "4", "--errors", "random", "--seed", "3", "--workers", "2"]
     _run("simulate", "--scene", "point", "--no-table", "--out", str(cal), *common)
     _run("simulate", "--scene", "point", "--no-table", "--out", str(scan), *common)
-    p = _run("calibrate", str(cal), "--out", str(tmp_path / "cal.json"))
+    p = _run("calibrate", str(cal), "--out", str(tmp_path / "cal.json"), "--reflector-rcs", "0.05")
     assert "compRangeBiasAndRxChanPhase" in p.stdout and "radar-arm latency" in p.stdout
+    assert "radar full scale" in p.stdout
     params = json.loads((tmp_path / "cal.json").read_text())
     assert len(params["delays_s"]) == 8
+    assert params["full_scale"] > 0 and params["diagnostics"]["full_scale"]["rcs_m2"] == 0.05
+    # the preset point (0.05 m², 3 cm up) is brighter than the 0.01 m² definition: its peak is above full scale −6 dB
+    assert params["diagnostics"]["full_scale"]["peak"] > params["full_scale"] / 2
+    p = _run("calibrate", str(cal), "--out", str(tmp_path / "bad.json"), "--reflector-rcs", "0", ok=False)
+    assert p.returncode != 0 and "RCS must be > 0" in p.stderr and not (tmp_path / "bad.json").exists()
     out = tmp_path / "img"
     p = _run("image", str(scan), "--calibration", str(tmp_path / "cal.json"), "--out", str(out))
     for name in ("raw", "calibrated"):

@@ -91,3 +91,5 @@ def test_radar_inputs_refuse_an_image_without_the_planes_the_networks_take():
         radar_inputs(_stack_image([(0, 0, 0.05)], (0.0, 0.05, 0.1), pad=None), **kw)
     with pytest.raises(ValueError, match="3 × 3"):
         radar_inputs(_stack_image([(0, 0, 0.05)], (0.0,) + RADAR_PLANES_M, pad=None), **{**kw, "K": np.eye(2)})
+    with pytest.raises(ValueError, match="no radar full scale: measure it with `fusegrasp calibrate --reflector-rcs"):
+        radar_inputs(_stack_image([(0, 0, 0.05)], (0.0,) + RADAR_PLANES_M, pad=None), **{**kw, "full_scale": None})

@@ -15,10 +15,12 @@ import pytest
 from fusegrasp.config import derive
 from fusegrasp.figures import save_cdf, save_image_grid
 from fusegrasp.radar.calibrate_scan import calibrate_session
+from fusegrasp.radar.full_scale import measure_full_scale
 from fusegrasp.radar.imaging import form_aperture, image_from_aperture, image_session
 from fusegrasp.radar.metrics import image_entropy, mainlobe_width, pslr_db
 from fusegrasp.session import SessionError, SessionWriter, open_session
 from fusegrasp.sync import radar_frames_from_session, pose_track_from_session, synchronise
+from fusegrasp_tools.sim import HardwareErrors, PointTarget, Scene, simulate_scan, write_session
 from fusegrasp_tools.scenarios import REFLECTOR, Rig, calibration_scene, empty_scene
 from fusegrasp_tools.studies import bowl_diameter_errors, median_abs
 
@@ -90,6 +92,31 @@ def test_calibration_focuses_the_reflector(reflector_session, calibration, rig):
     assert np.max(np.abs(np.angle(calibration.params.gains / g_true))) < np.radians(5)
     save_image_grid([raw, fixed], ["before calibration", "after calibration"], FIG / "calibration_reflector.png",
                     extent_m=(-0.04, 0.04, -0.04, 0.04), suptitle="corner reflector, 8 channels with sub-bin delays")
+
+
+def test_full_scale_from_the_reflector_matches_the_datasets_definition(reflector_session, calibration, rig,
+                                                                        tmp_path_factory):
+    """The rig's full scale, measured from its calibration reflector (0.01 m², 5 cm up on a stand), against
+    the training sets' definition computed directly: the same reflector on the table plane at the aperture
+    centre, ideal channels, no noise, reads −6 dB. The rig's channels carry the reference channel's gain
+    |G_0| after calibration, so its full scale is |G_0| times the ideal one."""
+    m = measure_full_scale(reflector_session, calibration.params, rcs_m2=4 * np.pi * abs(REFLECTOR.amplitude_m) ** 2,
+                           latency_s=calibration.latency.latency_s)
+    ideal = HardwareErrors()
+    on_table = Scene(points=(PointTarget.from_rcs((0.0, 0.0, 0.0), 1e-2),), table=None)
+    path = tmp_path_factory.mktemp("fs") / "table.mcap"
+    write_session(simulate_scan(rig.cfg, on_table, errors=ideal, rng=np.random.default_rng(0), workers=2,
+                                noise=False), path)
+    img = image_session(open_session(path), latency_s=ideal.clocks.radar_arm_latency_s, heights_m=[0.0]).final
+    definition = 2 * float(np.abs(img.stack[0]).max()) * abs(rig.errors.gains(8)[0])
+    err_db = 20 * np.log10(m.full_scale / definition)
+    print(f"\nfull scale measured {m.full_scale:.4g} (place correction {m.correction_db:+.2f} dB), "
+          f"definition {definition:.4g}: {err_db:+.2f} dB")
+    # measured −0.47 dB: 0.15 dB is the correction's model (no antenna pattern), ≈ 0.27 dB the rig's 0.1 mm arm
+    # noise (phase error 2k·0.1 mm ≈ 0.25 rad rms, coherent loss e^(−σ²/2))
+    assert abs(err_db) < 0.75
+    # without the place correction (−2.26 dB) the 5 cm stand would put it +1.8 dB off
+    assert abs(err_db - m.correction_db) > 1.5
 
 
 def test_latency_is_estimated_and_removed(calibration, rig, reflector_session, tmp_path_factory):

@@ -121,8 +121,12 @@ def radar_inputs(image, *, K, image_size, R_wc, position_m, full_scale: float) -
         (the RGB-D frame); scaled here to the radar inputs' 160 × 120
     R_wc, position_m : the camera's pose in the radar image's world frame (table at z = 0)
     full_scale : linear magnitude that maps to 0 dB (the datasets' ``labels1.json`` ``radar.full_scale``;
-        a 0.01 m² reflector on the table at the aperture centre reads −6 dB)
+        a 0.01 m² reflector on the table at the aperture centre reads −6 dB). On a rig: the calibration's
+        ``full_scale`` (``fusegrasp calibrate --reflector-rcs``, :mod:`fusegrasp.radar.full_scale`)
     """
+    if full_scale is None:
+        raise ValueError("no radar full scale: measure it with `fusegrasp calibrate --reflector-rcs M2` (the "
+                         "calibration file's full_scale)")
     stack = getattr(image, "stack", None)
     hs = (getattr(image, "info", None) or {}).get("heights_m")
     want = (0.0,) + tuple(RADAR_PLANES_M)

@@ -1,4 +1,5 @@
-"""Calibrate from a scan of a static point target: radar–arm latency, channel gains/delays, range bias.
+"""Calibrate from a scan of a static point target: radar–arm latency, channel gains/delays, range bias,
+and (given the reflector's radar cross-section) the radar image's full scale.
 
 Order matters: the latency is estimated first (it moves whole passes and would otherwise be absorbed
 into wrong channel phases), then the channels are calibrated on the re-synchronised data.
@@ -6,7 +7,7 @@ into wrong channel phases), then the channels are calibrated on the re-synchroni
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -17,6 +18,7 @@ from ..sync.streams import (PoseTrack, RadarFrames, frame_times, pose_track_from
                             synchronise)
 from .aperture import channel_positions, wavenumber_samples
 from .calibration import CalibrationParams, estimate_calibration
+from .full_scale import measure_full_scale
 
 log = logging.getLogger(__name__)
 
@@ -34,6 +36,10 @@ class CalibrationResult:
                          f"(coherence x{self.latency.coherence_gain:.2f}, {self.latency.n_frames_used} frames)")
         lines.append(f"target at {np.round(np.asarray(p.target_m) * 1e3, 2).tolist()} mm, common range bias "
                      f"{p.range_bias_m * 1e3:.2f} mm")
+        if p.full_scale is not None:
+            fs = p.diagnostics.get("full_scale", {})
+            lines.append(f"radar full scale {p.full_scale:.4g} (reflector {fs.get('rcs_m2', float('nan')):.3g} m², "
+                         f"place correction {fs.get('correction_db', float('nan')):+.2f} dB)")
         lines.append("channel gains (dB, deg): " + ", ".join(
             f"{20 * np.log10(abs(g)):+.1f}/{np.degrees(np.angle(g)):+.0f}" for g in p.gains))
         lines.append("channel delays (ps): " + ", ".join(f"{t * 1e12:+.1f}" for t in p.delays_s))
@@ -64,8 +70,13 @@ def subtract_background_frames(frames: RadarFrames, arm: PoseTrack, background: 
 
 
 def calibrate_session(session: Session, *, target_m=None, estimate_delay: bool = True,
-                      background: Session | None = None) -> CalibrationResult:
-    """Latency, then channel calibration, from a point-target scan (``background``: the same raster, empty)."""
+                      background: Session | None = None, reflector_rcs_m2: float | None = None) -> CalibrationResult:
+    """Latency, then channel calibration, from a point-target scan (``background``: the same raster, empty).
+
+    ``reflector_rcs_m2``: the reflector's radar cross-section (m²); given, the radar image's full scale
+    is measured too (:mod:`.full_scale`) and stored in the parameters."""
+    if reflector_rcs_m2 is not None and not (np.isfinite(reflector_rcs_m2) and reflector_rcs_m2 > 0):
+        raise ValueError(f"reflector RCS must be > 0 m², got {reflector_rcs_m2}")
     cfg = session.config
     frames, arm = radar_frames_from_session(session), pose_track_from_session(session)
     if background is not None:
@@ -80,4 +91,8 @@ def calibrate_session(session: Session, *, target_m=None, estimate_delay: bool =
     tx, rx = channel_positions(scan, cfg)
     params = estimate_calibration(s, freqs, tx, rx, initial=None if target_m is None else np.asarray(target_m))
     params.diagnostics["latency_s"] = latency
+    if reflector_rcs_m2 is not None:
+        m = measure_full_scale(session, params, rcs_m2=reflector_rcs_m2, background=background, latency_s=latency)
+        params = replace(params, full_scale=m.full_scale,
+                         diagnostics={**params.diagnostics, "full_scale": m.to_dict()})
     return CalibrationResult(params, lat)

@@ -126,6 +126,9 @@ class CalibrationParams:
         Frequency at which ``gains`` are defined.
     reference_channel : int
         Channel whose gain is 1.
+    full_scale : float or None
+        The radar image's full scale on this rig (:mod:`.full_scale`; ``calibrate --reflector-rcs``), the
+        ``full_scale`` that ``fusegrasp.infer.radar_inputs`` takes; None when not measured.
     diagnostics : dict
         JSON-friendly extras: ``coherence`` (per channel, |Σ model-corrected product| / Σ|product|, 1 for
         a perfect point target), ``residual_phase_rms_rad`` (per channel), ``n_frames``, and
@@ -138,6 +141,7 @@ class CalibrationParams:
     ref_freq_hz: float
     reference_channel: int = 0
     diagnostics: dict = field(default_factory=dict)
+    full_scale: float | None = None
 
     @property
     def n_channels(self) -> int:
@@ -170,6 +174,7 @@ class CalibrationParams:
             "target_m": [float(v) for v in self.target_m],
             "ref_freq_hz": float(self.ref_freq_hz),
             "reference_channel": int(self.reference_channel),
+            "full_scale": None if self.full_scale is None else float(self.full_scale),
             "diagnostics": _jsonable(self.diagnostics),
         }
 
@@ -192,6 +197,9 @@ class CalibrationParams:
         target = _finite_array("calibration.target_m", data["target_m"], complex_ok=False).astype(float).ravel()
         if target.size != 3:
             raise ValueError(f"calibration.target_m: expected 3 values, got {target.size}")
+        fs = data.get("full_scale")
+        if fs is not None and not (isinstance(fs, (int, float)) and not isinstance(fs, bool) and np.isfinite(fs) and fs > 0):
+            raise ValueError(f"calibration.full_scale: expected a finite number > 0 or null, got {fs!r}")
         return cls(
             gains=g[:, 0] + 1j * g[:, 1],
             delays_s=delays,
@@ -200,6 +208,7 @@ class CalibrationParams:
             ref_freq_hz=float(data["ref_freq_hz"]),
             reference_channel=int(data.get("reference_channel", 0)),
             diagnostics=dict(data.get("diagnostics") or {}),
+            full_scale=None if fs is None else float(fs),
         )
 
 
