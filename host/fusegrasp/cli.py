@@ -43,6 +43,9 @@ def _cmd_config(args) -> int:
               f"frame {d.frame_bytes} B, link load {100 * d.link_load:.1f}% of {cfg.link.data_baud} baud "
               f"(max {d.max_gate_bins()} bins)")
         print(f"scan speed {d.scan_speed_m_s * 1e3:.1f} mm/s, about {d.scan_duration_s:.1f} s")
+        cam = cfg.camera
+        note = " (the default: no hand-eye calibration given)" if cam == type(cam)() else ""
+        print(f"camera mount {[round(v * 1e3, 1) for v in cam.position_m]} mm, rpy {list(cam.rpy_deg)} deg{note}")
     return 0
 
 

@@ -51,3 +51,4 @@ def test_errors_name_the_problem(tmp_path):
     assert p.returncode == 2 and "gate.num_bins" in p.stderr and "at most 20 bins" in p.stderr
     p = _run("config", "--summary")
     assert "link load 66.0%" in p.stdout and "max 20 bins" in p.stdout
+    assert "camera mount [0.0, 0.0, 0.0] mm, rpy [180.0, 0.0, 0.0] deg (the default: no hand-eye" in p.stdout

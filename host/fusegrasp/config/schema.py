@@ -119,6 +119,18 @@ class ProcessingConfig:
 
 
 @dataclass(frozen=True)
+class CameraMountConfig:
+    """The RGB-D camera's pose in the tool frame (the frame the arm's pose stream reports: the radar's
+    antenna reference at its origin, boresight along −z when the tool's orientation is the identity).
+    A hand-eye calibration gives it (e.g. OpenCV ``calibrateHandEye``). ``position_m``: the camera's
+    optical centre; ``rpy_deg``: the camera axes (x right, y down, z forward in the image) as extrinsic
+    x-y-z rotations of the tool axes. The defaults are no measurement: a camera at the radar's reference
+    looking along its boresight, image x along tool +x."""
+    position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy_deg: tuple[float, float, float] = (180.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class LinkConfig:
     cli_baud: int = 115200
     data_baud: int = 921600
@@ -134,6 +146,7 @@ class Config:
     gate: GateConfig = field(default_factory=GateConfig)
     processing: ProcessingConfig = field(default_factory=ProcessingConfig)
     link: LinkConfig = field(default_factory=LinkConfig)
+    camera: CameraMountConfig = field(default_factory=CameraMountConfig)
 
     def replace(self, **sections: Any) -> "Config":
         """Copy with some fields changed: ``cfg.replace(scan={"nx": 33}, gate={"num_bins": 12})``."""

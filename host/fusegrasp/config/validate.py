@@ -5,9 +5,15 @@ The firmware runs the same checks from the generated header (firmware/core/radar
 """
 from __future__ import annotations
 
+import math
+
 from .derived import Derived
 from .limits import load_limits
 from .schema import Config, ConfigError
+
+
+#: A wrist-mounted camera sits within this distance of the radar (catches a mount given in millimetres).
+MAX_CAMERA_OFFSET_M = 0.3
 
 
 def _range(key: str, value: float, lo: float, hi: float, unit: str, limit_key: str) -> None:
@@ -134,3 +140,12 @@ def validate(cfg: Config) -> None:
         raise ConfigError("scan.z0_m", f"{s.z0_m:g} m is outside workspace.z_m = [{w.z_m[0]:g}, {w.z_m[1]:g}]")
     if s.z0_m <= w.max_object_height_m:
         raise ConfigError("scan.z0_m", f"{s.z0_m:g} m is not above workspace.max_object_height_m = {w.max_object_height_m:g}")
+
+    # --- camera mount ----------------------------------------------------------------------------------
+    cam = cfg.camera
+    for key in ("position_m", "rpy_deg"):
+        if not all(math.isfinite(v) for v in getattr(cam, key)):
+            raise ConfigError(f"camera.{key}", f"{list(getattr(cam, key))} must be finite")
+    if math.hypot(*cam.position_m) > MAX_CAMERA_OFFSET_M:
+        raise ConfigError("camera.position_m", f"{list(cam.position_m)} m is {math.hypot(*cam.position_m):.3f} m from "
+                          f"the radar; a wrist-mounted camera is within {MAX_CAMERA_OFFSET_M:g} m (metres, not mm?)")

@@ -1,6 +1,7 @@
 """Depth-model inference on the host: pure-NumPy preprocessing shared with training, the radar inputs
-in the camera's view from a z-stack scan, and an onnxruntime loader that checks the model's manifest
+in the camera's view from a z-stack scan (the camera's pose from the arm's and the mount's), and an onnxruntime loader that checks the model's manifest
 first (no torch here)."""
+from .camera_pose import camera_pose, mount_rotation
 from .preprocess import (IMAGE_SIZE, RADAR_DB_RANGE, RADAR_PLANES_M, RADAR_SIZE, prepare_inputs, radar_db_from_complex,
                          radar_db_from_png, radar_height_input, radar_planes_input, stack_inputs, view_inputs)
 from .radar_view import TOP_FLOOR_DB, radar_inputs
@@ -8,4 +9,5 @@ from .runtime import MANIFEST_FORMAT, DepthModel, ModelError, load_depth_model, 
 
 __all__ = ["IMAGE_SIZE", "RADAR_SIZE", "RADAR_DB_RANGE", "RADAR_PLANES_M", "prepare_inputs", "radar_db_from_complex",
            "radar_db_from_png", "radar_height_input", "radar_planes_input", "stack_inputs", "view_inputs", "MANIFEST_FORMAT", "DepthModel", "ModelError", "load_depth_model",
-           "read_manifest", "sha256_file", "TOP_FLOOR_DB", "radar_inputs"]
+           "read_manifest", "sha256_file", "TOP_FLOOR_DB", "radar_inputs",
+           "camera_pose", "mount_rotation"]

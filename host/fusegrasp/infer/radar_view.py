@@ -119,7 +119,8 @@ def radar_inputs(image, *, K, image_size, R_wc, position_m, full_scale: float) -
         holds the table plane first, then the focus planes
     K, image_size : the camera's 3 × 3 intrinsics and the (width, height) of the image they describe
         (the RGB-D frame); scaled here to the radar inputs' 160 × 120
-    R_wc, position_m : the camera's pose in the radar image's world frame (table at z = 0)
+    R_wc, position_m : the camera's pose in the radar image's world frame (table at z = 0); on a rig
+        :func:`~fusegrasp.infer.camera_pose` of the tool pose at the capture and ``cfg.camera``
     full_scale : linear magnitude that maps to 0 dB (the datasets' ``labels1.json`` ``radar.full_scale``;
         a 0.01 m² reflector on the table at the aperture centre reads −6 dB). On a rig: the calibration's
         ``full_scale`` (``fusegrasp calibrate --reflector-rcs``, :mod:`fusegrasp.radar.full_scale`)
