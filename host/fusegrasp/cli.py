@@ -43,8 +43,9 @@ def _cmd_config(args) -> int:
               f"frame {d.frame_bytes} B, link load {100 * d.link_load:.1f}% of {cfg.link.data_baud} baud "
               f"(max {d.max_gate_bins()} bins)")
         print(f"scan speed {d.scan_speed_m_s * 1e3:.1f} mm/s, about {d.scan_duration_s:.1f} s")
-        cam = cfg.camera
-        note = " (the default: no hand-eye calibration given)" if cam == type(cam)() else ""
+        cam, dflt = cfg.camera, type(cfg.camera)()
+        unset = [k for k in ("position_m", "rpy_deg") if getattr(cam, k) == getattr(dflt, k)]
+        note = f" ({' and '.join(unset)} the default: no hand-eye calibration given)" if unset else ""
         print(f"camera mount {[round(v * 1e3, 1) for v in cam.position_m]} mm, rpy {list(cam.rpy_deg)} deg{note}")
     return 0
 
@@ -95,15 +96,24 @@ def _cmd_calibrate(args) -> int:
 
     session = open_session(args.session)
     bg = open_session(args.background) if args.background else None
+    rcs = args.reflector_rcs
     try:
+        if args.reflector_edge is not None:
+            from .radar.full_scale import reflector_rcs
+
+            rcs = reflector_rcs(args.reflector_edge, session.config)
         result = calibrate_session(session, target_m=args.target, estimate_delay=not args.no_latency, background=bg,
-                                   reflector_rcs_m2=args.reflector_rcs)
+                                   reflector_rcs_m2=rcs)
     except ValueError as exc:
         raise SystemExit(f"error: calibrating {args.session}: {exc}") from None
     Path(args.out).write_text(json.dumps(result.params.to_dict(), indent=1))
     print(result.summary())
     print(result.params.comp_line(session.config.chirp.tx_order))
     print(f"wrote {args.out}")
+    if result.full_scale_error:
+        print(f"error: {args.session}: radar full scale not measured: {result.full_scale_error} (the channel "
+              f"calibration in {args.out} is complete)", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -142,9 +152,12 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"), help="rough target position (m)")
     k.add_argument("--no-latency", action="store_true", help="do not estimate the radar-arm offset")
     k.add_argument("--background", help="session of the same raster without the target (removes the table)")
-    k.add_argument("--reflector-rcs", type=float, metavar="M2",
-                   help="the reflector's radar cross-section (m²): also measure the radar image's full scale, "
-                        "which the depth networks' radar input needs")
+    fs = k.add_mutually_exclusive_group()
+    fs.add_argument("--reflector-rcs", type=float, metavar="M2",
+                    help="the reflector's radar cross-section (m²): also measure the radar image's full scale, "
+                         "which the depth networks' radar input needs")
+    fs.add_argument("--reflector-edge", type=float, metavar="M",
+                    help="or a triangular trihedral's inner edge (m): its RCS 4πa⁴/(3λ²) at the band centre")
     k.set_defaults(func=_cmd_calibrate)
 
     s = sub.add_parser("simulate", help="simulate a scan session (scene simulator)")

@@ -15,7 +15,8 @@ def _wxyz(rot: Rotation) -> np.ndarray:
 
 
 def test_default_mount_with_the_tool_level_looks_straight_down_like_the_training_views():
-    R, p = camera_pose((0.02, -0.01, 0.6), (1, 0, 0, 0), default_config().camera)
+    with pytest.warns(UserWarning, match=r"placeholder \(\[camera\] not measured\)"):
+        R, p = camera_pose((0.02, -0.01, 0.6), (1, 0, 0, 0), default_config().camera)
     assert np.allclose(R, DOWN) and np.allclose(p, (0.02, -0.01, 0.6))
 
 

@@ -31,7 +31,7 @@ def test_simulate_calibrate_image(tmp_path):
     # the preset point (0.05 m², 3 cm up) is brighter than the 0.01 m² definition: its peak is above full scale −6 dB
     assert params["diagnostics"]["full_scale"]["peak"] > params["full_scale"] / 2
     p = _run("calibrate", str(cal), "--out", str(tmp_path / "bad.json"), "--reflector-rcs", "0", ok=False)
-    assert p.returncode != 0 and "RCS must be > 0" in p.stderr and not (tmp_path / "bad.json").exists()
+    assert p.returncode != 0 and "RCS 0.0 m² is outside" in p.stderr and not (tmp_path / "bad.json").exists()
     out = tmp_path / "img"
     p = _run("image", str(scan), "--calibration", str(tmp_path / "cal.json"), "--out", str(out))
     for name in ("raw", "calibrated"):
@@ -51,4 +51,28 @@ def test_errors_name_the_problem(tmp_path):
     assert p.returncode == 2 and "gate.num_bins" in p.stderr and "at most 20 bins" in p.stderr
     p = _run("config", "--summary")
     assert "link load 66.0%" in p.stdout and "max 20 bins" in p.stdout
-    assert "camera mount [0.0, 0.0, 0.0] mm, rpy [180.0, 0.0, 0.0] deg (the default: no hand-eye" in p.stdout
+    assert "camera mount [0.0, 0.0, 0.0] mm, rpy [180.0, 0.0, 0.0] deg (position_m and rpy_deg the default" in p.stdout
+
+
+def test_a_refused_full_scale_keeps_the_channel_calibration(tmp_path, monkeypatch, capsys):
+    """The full-scale step runs last; when it refuses, cal.json is still written (without full_scale) and the
+    command exits 1 with the reason. Refusing a reflector edge in millimetres happens before any work."""
+    from fusegrasp import cli
+    from fusegrasp.radar import calibrate_scan
+
+    cal = tmp_path / "cal.mcap"
+    _run("simulate", "--scene", "point", "--no-table", "--out", str(cal), "--nx", "61", "--passes", "4",
+         "--errors", "random", "--seed", "3", "--workers", "2")
+
+    def refuse(*a, **k):
+        raise ValueError("12 frames of cal.mcap report ADC saturation")
+
+    monkeypatch.setattr(calibrate_scan, "measure_full_scale", refuse)
+    out = tmp_path / "cal.json"
+    assert cli.main(["calibrate", str(cal), "--out", str(out), "--reflector-edge", "0.015"]) == 1
+    err = capsys.readouterr().err
+    assert "radar full scale not measured: 12 frames of cal.mcap report ADC saturation" in err
+    params = json.loads(out.read_text())
+    assert params["full_scale"] is None and len(params["gains"]) == 8
+    p = _run("calibrate", str(cal), "--out", str(tmp_path / "mm.json"), "--reflector-edge", "15", ok=False)
+    assert p.returncode != 0 and "inner edge, in metres" in p.stderr and not (tmp_path / "mm.json").exists()

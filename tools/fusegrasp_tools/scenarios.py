@@ -20,7 +20,7 @@ from .sim.timing import SimClocks
 #: the demo's two bowls: a 12 cm polypropylene bowl (1 mm wall) and a 10 cm soda-lime glass bowl (3 mm)
 PLASTIC_BOWL = dict(radius_m=0.06, height_m=0.055, wall_thickness_m=1.0e-3, material="polypropylene")
 GLASS_BOWL = dict(radius_m=0.05, height_m=0.045, wall_thickness_m=3.0e-3, material="soda_lime_glass")
-#: calibration reflector: RCS 0.01 m² (a ≈ 3 cm trihedral at 62 GHz), 5 cm above the table
+#: calibration reflector: RCS 0.01 m² (a triangular trihedral of ≈ 1.5 cm inner edge at 62 GHz), 5 cm above the table
 REFLECTOR = PointTarget.from_rcs((0.0, 0.0, 0.05), 1e-2)
 
 

@@ -1,5 +1,6 @@
 """Imaging from simulated sessions, through the whole host pipeline (issue "host radar imaging",
-items 2–4 and 6): calibration, latency, bowl diameters, arm noise, bad sessions.
+items 2–4 and 6): calibration, latency, bowl diameters, arm noise, bad sessions; and the radar full
+scale measured from the calibration reflector.
 
 Every scan is simulated, written as an MCAP session and read back, so the wire format, sessions,
 clock model, sync, calibration and RMA are all in the loop. Figures go to out/test-figures/.
@@ -12,14 +13,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fusegrasp.config import derive
+from fusegrasp.config import RangePhaseComp, default_config, derive
 from fusegrasp.figures import save_cdf, save_image_grid
 from fusegrasp.radar.calibrate_scan import calibrate_session
-from fusegrasp.radar.full_scale import measure_full_scale
-from fusegrasp.radar.imaging import form_aperture, image_from_aperture, image_session
+from fusegrasp.radar.full_scale import aperture_gain, measure_full_scale, refined_peak
+from fusegrasp.radar.imaging import (chip_gain_scale, firmware_applies_gains, firmware_gains, form_aperture,
+                                    image_from_aperture, image_session)
 from fusegrasp.radar.metrics import image_entropy, mainlobe_width, pslr_db
 from fusegrasp.session import SessionError, SessionWriter, open_session
 from fusegrasp.sync import radar_frames_from_session, pose_track_from_session, synchronise
+from fusegrasp_tools.radar_image.fast import make_psf_bank, radar_full_scale
 from fusegrasp_tools.sim import HardwareErrors, PointTarget, Scene, simulate_scan, write_session
 from fusegrasp_tools.scenarios import REFLECTOR, Rig, calibration_scene, empty_scene
 from fusegrasp_tools.studies import bowl_diameter_errors, median_abs
@@ -94,29 +97,66 @@ def test_calibration_focuses_the_reflector(reflector_session, calibration, rig):
                     extent_m=(-0.04, 0.04, -0.04, 0.04), suptitle="corner reflector, 8 channels with sub-bin delays")
 
 
-def test_full_scale_from_the_reflector_matches_the_datasets_definition(reflector_session, calibration, rig,
-                                                                        tmp_path_factory):
+def test_full_scale_from_the_reflector_matches_the_datasets_definition(reflector_session, calibration, rig):
     """The rig's full scale, measured from its calibration reflector (0.01 m², 5 cm up on a stand), against
-    the training sets' definition computed directly: the same reflector on the table plane at the aperture
-    centre, ideal channels, no noise, reads −6 dB. The rig's channels carry the reference channel's gain
-    |G_0| after calibration, so its full scale is |G_0| times the ideal one."""
+    the training sets' own definition (``radar_full_scale`` of a PSF bank: the same reflector on the table
+    plane at the aperture centre, ideal channels, no noise, peaks at half the full scale). The rig's
+    channels carry the reference channel's gain |G_0| after calibration, so its full scale is |G_0| times
+    the definition's."""
     m = measure_full_scale(reflector_session, calibration.params, rcs_m2=4 * np.pi * abs(REFLECTOR.amplitude_m) ** 2,
                            latency_s=calibration.latency.latency_s)
-    ideal = HardwareErrors()
-    on_table = Scene(points=(PointTarget.from_rcs((0.0, 0.0, 0.0), 1e-2),), table=None)
-    path = tmp_path_factory.mktemp("fs") / "table.mcap"
-    write_session(simulate_scan(rig.cfg, on_table, errors=ideal, rng=np.random.default_rng(0), workers=2,
-                                noise=False), path)
-    img = image_session(open_session(path), latency_s=ideal.clocks.radar_arm_latency_s, heights_m=[0.0]).final
-    definition = 2 * float(np.abs(img.stack[0]).max()) * abs(rig.errors.gains(8)[0])
+    bank = make_psf_bank(rig.cfg, (0.0,), np.random.default_rng(0), node_step_m=None)
+    definition = radar_full_scale(bank) * abs(rig.errors.gains(8)[0])
     err_db = 20 * np.log10(m.full_scale / definition)
     print(f"\nfull scale measured {m.full_scale:.4g} (place correction {m.correction_db:+.2f} dB), "
           f"definition {definition:.4g}: {err_db:+.2f} dB")
-    # measured −0.47 dB: 0.15 dB is the correction's model (no antenna pattern), ≈ 0.27 dB the rig's 0.1 mm arm
-    # noise (phase error 2k·0.1 mm ≈ 0.25 rad rms, coherent loss e^(−σ²/2))
-    assert abs(err_db) < 0.75
-    # without the place correction (−2.26 dB) the 5 cm stand would put it +1.8 dB off
+    # what is left is mostly the rig's 0.1 mm arm noise (phase error 2k·0.1 mm ≈ 0.25 rad rms, a coherent
+    # loss e^(−σ²/2) ≈ −0.27 dB that the definition's ideal scan does not have) and the place model
+    assert abs(err_db) < 0.5
+    # without the place correction the 5 cm stand alone would put it about 2 dB off
     assert abs(err_db - m.correction_db) > 1.5
+
+
+def test_the_place_correction_follows_the_imaged_peaks(tmp_path):
+    """The Σ z′²/R⁴ model against imaged peaks of one 0.01 m² point at 0, 5 and 10 cm above the table and
+    6 cm off-centre (ideal channels, no noise, no table; the simulator's antennas have a cos^1.25 pattern
+    that the model leaves out)."""
+    cfg = default_config()
+    ideal = HardwareErrors()
+    peaks = {}
+    for xyz in ((0.0, 0.0, 0.0), (0.0, 0.0, 0.05), (0.0, 0.0, 0.1), (0.06, 0.0, 0.0)):
+        scene = Scene(points=(PointTarget.from_rcs(xyz, 1e-2),), table=None)
+        path = tmp_path / f"p{len(peaks)}.mcap"
+        write_session(simulate_scan(cfg, scene, errors=ideal, rng=np.random.default_rng(0), workers=2, noise=False),
+                      path)
+        img = image_session(open_session(path), latency_s=ideal.clocks.radar_arm_latency_s, heights_m=[xyz[2]]).final
+        peaks[xyz] = refined_peak(np.abs(img.stack[0]))
+    ref = (0.0, 0.0, 0.0)
+    for xyz, tol_db in (((0.0, 0.0, 0.05), 0.1), ((0.0, 0.0, 0.1), 0.25), ((0.06, 0.0, 0.0), 0.25)):
+        imaged = peaks[xyz] / peaks[ref]
+        model = aperture_gain(cfg, xyz) / aperture_gain(cfg, ref)
+        print(f"\n{xyz}: imaged ratio {imaged:.3f}, model {model:.3f} ({20 * np.log10(model / imaged):+.2f} dB)")
+        assert abs(20 * np.log10(model / imaged)) < tol_db
+
+
+def test_on_chip_gains_give_the_host_calibrated_image_level(reflector_session, calibration, rig, tmp_path):
+    """The same scan with the calibration's gains applied by the radar (the printed comp line, scaled down
+    together to fit Q15) images at the level of the host-calibrated one, which the full scale is
+    measured on."""
+    p = calibration.params
+    comp = RangePhaseComp.from_channel_gains(p.range_bias_m, p.compensation(), rig.cfg.chirp.tx_order)
+    res = simulate_scan(rig.cfg, calibration_scene(table=False), errors=rig.errors, rng=np.random.default_rng(1),
+                        workers=2)
+    chip = open_session(write_session(res, tmp_path / "chip.mcap", comp=comp))
+    assert firmware_applies_gains(chip)
+    k = chip_gain_scale(p, firmware_gains(chip))
+    assert abs(abs(k) - 1) > 0.05                  # the Q15 scaling is real: without undoing it the level would move
+    lat = calibration.latency.latency_s
+    host = image_session(reflector_session, calibration=p, latency_s=lat, heights_m=[0.05]).calibrated
+    onchip = image_session(chip, calibration=p, latency_s=lat, heights_m=[0.05]).calibrated
+    a, b = refined_peak(np.abs(host.stack[0])), refined_peak(np.abs(onchip.stack[0]))
+    print(f"\nhost-calibrated peak {a:.4g}, on-chip {b:.4g} ({20 * np.log10(b / a):+.3f} dB); Q15 scale {abs(k):.3f}")
+    assert abs(20 * np.log10(b / a)) < 0.05
 
 
 def test_latency_is_estimated_and_removed(calibration, rig, reflector_session, tmp_path_factory):

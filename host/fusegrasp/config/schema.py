@@ -120,12 +120,15 @@ class ProcessingConfig:
 
 @dataclass(frozen=True)
 class CameraMountConfig:
-    """The RGB-D camera's pose in the tool frame (the frame the arm's pose stream reports: the radar's
-    antenna reference at its origin, boresight along −z when the tool's orientation is the identity).
-    A hand-eye calibration gives it (e.g. OpenCV ``calibrateHandEye``). ``position_m``: the camera's
-    optical centre; ``rpy_deg``: the camera axes (x right, y down, z forward in the image) as extrinsic
-    x-y-z rotations of the tool axes. The defaults are no measurement: a camera at the radar's reference
-    looking along its boresight, image x along tool +x."""
+    """The RGB-D camera's pose in the tool frame: the frame of the arm's pose stream (the recorded
+    ``quat_wxyz`` poses), with the radar's antenna reference at its origin and the boresight along −z
+    when the tool's orientation is the identity. That is not in general the arm's native flange frame:
+    run the hand-eye calibration (e.g. OpenCV ``calibrateHandEye``) on the recorded poses, then
+    ``rpy_deg = Rotation.from_matrix(R_cam2tool).as_euler("xyz", degrees=True)`` (SciPy) and
+    ``position_m = t_cam2tool``. ``position_m``: the camera's optical centre; ``rpy_deg``: the camera
+    axes (x right, y down, z forward in the image) as extrinsic x-y-z rotations of the tool axes.
+    The defaults are no measurement: a camera at the radar's reference looking along its boresight,
+    image x along tool +x (``fusegrasp.infer.camera_pose`` warns when it is used)."""
     position_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rpy_deg: tuple[float, float, float] = (180.0, 0.0, 0.0)
 

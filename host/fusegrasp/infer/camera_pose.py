@@ -8,6 +8,8 @@ its pose at a capture is the tool pose at the capture's time composed with the f
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -29,5 +31,9 @@ def camera_pose(tool_xyz_m, tool_quat_wxyz, mount: CameraMountConfig) -> tuple[n
     n = float(np.linalg.norm(q))
     if abs(n - 1.0) > 1e-3:
         raise ValueError(f"tool pose: the quaternion {q} is not a unit quaternion (norm {n:.4f})")
+    if mount == CameraMountConfig():
+        warnings.warn("the camera mount is the configuration's placeholder ([camera] not measured): the radar "
+                      "is resampled into a camera view that may be centimetres off; fill [camera] from a "
+                      "hand-eye calibration", stacklevel=2)
     r_wt = Rotation.from_quat(q[[1, 2, 3, 0]]).as_matrix()
     return r_wt @ mount_rotation(mount), p + r_wt @ np.asarray(mount.position_m, float)

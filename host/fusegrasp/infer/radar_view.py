@@ -123,11 +123,14 @@ def radar_inputs(image, *, K, image_size, R_wc, position_m, full_scale: float) -
         :func:`~fusegrasp.infer.camera_pose` of the tool pose at the capture and ``cfg.camera``
     full_scale : linear magnitude that maps to 0 dB (the datasets' ``labels1.json`` ``radar.full_scale``;
         a 0.01 m² reflector on the table at the aperture centre reads −6 dB). On a rig: the calibration's
-        ``full_scale`` (``fusegrasp calibrate --reflector-rcs``, :mod:`fusegrasp.radar.full_scale`)
+        ``full_scale`` (``fusegrasp calibrate --reflector-rcs``; :func:`fusegrasp.radar.full_scale.full_scale_for`
+        checks it was measured with the scan's configuration)
     """
     if full_scale is None:
         raise ValueError("no radar full scale: measure it with `fusegrasp calibrate --reflector-rcs M2` (the "
-                         "calibration file's full_scale)")
+                         "calibration file's full_scale, fusegrasp.radar.full_scale.full_scale_for)")
+    if not (np.isfinite(full_scale) and full_scale > 0):
+        raise ValueError(f"radar full scale must be a finite number > 0, got {full_scale}")
     stack = getattr(image, "stack", None)
     hs = (getattr(image, "info", None) or {}).get("heights_m")
     want = (0.0,) + tuple(RADAR_PLANES_M)

@@ -18,7 +18,7 @@ from ..sync.streams import (PoseTrack, RadarFrames, frame_times, pose_track_from
                             synchronise)
 from .aperture import channel_positions, wavenumber_samples
 from .calibration import CalibrationParams, estimate_calibration
-from .full_scale import measure_full_scale
+from .full_scale import check_rcs, measure_full_scale
 
 log = logging.getLogger(__name__)
 
@@ -27,6 +27,7 @@ log = logging.getLogger(__name__)
 class CalibrationResult:
     params: CalibrationParams
     latency: LatencyEstimate | None
+    full_scale_error: str | None = None   # why the full scale asked for was not measured
 
     def summary(self) -> str:
         p = self.params
@@ -75,8 +76,8 @@ def calibrate_session(session: Session, *, target_m=None, estimate_delay: bool =
 
     ``reflector_rcs_m2``: the reflector's radar cross-section (m²); given, the radar image's full scale
     is measured too (:mod:`.full_scale`) and stored in the parameters."""
-    if reflector_rcs_m2 is not None and not (np.isfinite(reflector_rcs_m2) and reflector_rcs_m2 > 0):
-        raise ValueError(f"reflector RCS must be > 0 m², got {reflector_rcs_m2}")
+    if reflector_rcs_m2 is not None:
+        check_rcs(reflector_rcs_m2)
     cfg = session.config
     frames, arm = radar_frames_from_session(session), pose_track_from_session(session)
     if background is not None:
@@ -91,8 +92,14 @@ def calibrate_session(session: Session, *, target_m=None, estimate_delay: bool =
     tx, rx = channel_positions(scan, cfg)
     params = estimate_calibration(s, freqs, tx, rx, initial=None if target_m is None else np.asarray(target_m))
     params.diagnostics["latency_s"] = latency
+    err = None
     if reflector_rcs_m2 is not None:
-        m = measure_full_scale(session, params, rcs_m2=reflector_rcs_m2, background=background, latency_s=latency)
-        params = replace(params, full_scale=m.full_scale,
-                         diagnostics={**params.diagnostics, "full_scale": m.to_dict()})
-    return CalibrationResult(params, lat)
+        # a refusal here keeps the channel calibration: it is reported, not raised
+        try:
+            m = measure_full_scale(session, params, rcs_m2=reflector_rcs_m2, background=background, latency_s=latency)
+            params = replace(params, full_scale=m.full_scale,
+                             diagnostics={**params.diagnostics, "full_scale": m.to_dict()})
+        except ValueError as exc:
+            err = str(exc)
+            log.error("radar full scale not measured: %s", err)
+    return CalibrationResult(params, lat, err)

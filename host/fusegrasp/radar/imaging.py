@@ -47,16 +47,41 @@ class RadarImage:
         return float(self.x_m[1] - self.x_m[0]), float(self.y_m[1] - self.y_m[0])
 
 
-def firmware_applies_gains(session: Session) -> bool:
-    """Whether the radar was sent a non-identity ``compRangeBiasAndRxChanPhase`` (then the streamed
-    bins already carry the channel gains, and the host applies only delays and the range bias)."""
+def firmware_gains(session: Session) -> np.ndarray | None:
+    """The 8 channel gains the radar multiplies in, from the session's ``compRangeBiasAndRxChanPhase``
+    (as the device quantises them), or None when the radar was sent none or the identity."""
     text = session.ti_cfg
     if not text:
-        return False
+        return None
     from ..config import parse_cfg
 
     comp = parse_cfg(text, base=session.config, source=f"{session.path}:/config/cfg").comp
-    return not np.allclose(comp.gains, 1.0, atol=1e-4)
+    if np.allclose(comp.gains, 1.0, atol=1e-4):
+        return None
+    return comp.device_gains(session.config.chirp.tx_order)
+
+
+def firmware_applies_gains(session: Session) -> bool:
+    """Whether the radar was sent a non-identity ``compRangeBiasAndRxChanPhase`` (then the streamed
+    bins already carry the channel gains, and the host applies only delays and the range bias)."""
+    return firmware_gains(session) is not None
+
+
+def chip_gain_scale(calibration, chip_gains: np.ndarray, where: str = "") -> complex:
+    """The common factor between the host's compensation ``1 / gains`` and the gains the radar applied.
+
+    ``RangePhaseComp`` scales all channels down together to fit Q15, which changes the image level but
+    nothing else; multiplying it back makes an image of on-chip-calibrated data equal to one calibrated on
+    the host (the radar full scale is measured on the latter). A spread between channels means the radar
+    holds another calibration than this one: warned, since the image then keeps that mismatch."""
+    ratio = np.asarray(calibration.compensation(), complex) / np.asarray(chip_gains, complex)
+    k = complex(np.median(ratio.real) + 1j * np.median(ratio.imag))
+    spread = float(np.max(np.abs(ratio / k - 1)))
+    if spread > 0.02:
+        log.warning("%sthe radar's compRangeBiasAndRxChanPhase is not this calibration's (channels differ by up "
+                    "to %.0f%% after the common scale): send the calibration's comp line again", where,
+                    100 * spread)
+    return k
 
 
 @dataclass
@@ -78,17 +103,22 @@ def synced_samples(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_
     return SyncedSamples(s, freqs, tx, rx)
 
 
-def aperture_from_samples(ss: SyncedSamples, cfg: Config, *, calibration=None, gains_on_chip: bool = False) -> Aperture:
+def aperture_from_samples(ss: SyncedSamples, cfg: Config, *, calibration=None, gains_on_chip: bool = False,
+                          chip_gains: np.ndarray | None = None) -> Aperture:
     """Calibrate (if given), convert to monostatic and grid.
 
     ``gains_on_chip``: the firmware already multiplied the channel gains in (``firmware_applies_gains``);
-    per-channel delays and the range bias are always the host's (firmware/docs/cli.md).
+    per-channel delays and the range bias are always the host's (firmware/docs/cli.md). ``chip_gains``
+    (``firmware_gains``): the gains it applied, whose common Q15 scale is then undone
+    (:func:`chip_gain_scale`), so the image level is the host-calibrated one.
     """
     from .calibration import apply_calibration
 
     s = ss.samples
     if calibration is not None:
         s = apply_calibration(s, calibration, ss.freqs_hz, channel_axis=1, gains=not gains_on_chip)
+        if gains_on_chip and chip_gains is not None:
+            s = s * chip_gain_scale(calibration, chip_gains)
     mono, centres = to_monostatic(s, ss.tx_m, ss.rx_m, ss.freqs_hz)
     ap = grid_aperture(mono, centres, ss.freqs_hz, cfg)
     if ap.fill_ratio < 0.9:
@@ -99,11 +129,11 @@ def aperture_from_samples(ss: SyncedSamples, cfg: Config, *, calibration=None, g
 
 def form_aperture(frames: RadarFrames, arm: PoseTrack, cfg: Config, *, latency_s: float = 0.0,
                   calibration=None, method: str = "interp", gains_on_chip: bool = False,
-                  radar_clock=None) -> Aperture:
+                  chip_gains: np.ndarray | None = None, radar_clock=None) -> Aperture:
     """Synchronise, rebuild k samples, calibrate (if given), convert to monostatic and grid."""
     return aperture_from_samples(synced_samples(frames, arm, cfg, latency_s=latency_s, method=method,
                                                 radar_clock=radar_clock), cfg,
-                                 calibration=calibration, gains_on_chip=gains_on_chip)
+                                 calibration=calibration, gains_on_chip=gains_on_chip, chip_gains=chip_gains)
 
 
 def image_from_aperture(ap: Aperture, *, pad_to: tuple[int, int] | None = DEFAULT_PAD,
@@ -245,15 +275,16 @@ def image_session(session: Session, *, calibration=None, background: Session | N
     out = SessionImages(image_from_aperture(raw_ap, pad_to=pad_to, heights_m=heights_m))
     if calibration is None and background is None:
         return out
-    cal_ap = aperture_from_samples(ss, cfg, calibration=calibration, gains_on_chip=firmware_applies_gains(session)) \
+    chip = firmware_gains(session)
+    cal_ap = aperture_from_samples(ss, cfg, calibration=calibration, gains_on_chip=chip is not None, chip_gains=chip) \
         if calibration is not None else raw_ap
     if calibration is not None:
         out.calibrated = image_from_aperture(cal_ap, pad_to=pad_to, heights_m=heights_m)
     if background is not None:
-        bcfg = background.config
+        bcfg, bchip = background.config, firmware_gains(background)
         bg_ap = form_aperture(radar_frames_from_session(background), pose_track_from_session(background), bcfg,
                               latency_s=latency_s, calibration=calibration, method=method,
-                              gains_on_chip=firmware_applies_gains(background))
+                              gains_on_chip=bchip is not None, chip_gains=bchip)
         if bg_ap.data.shape != cal_ap.data.shape:
             raise ValueError(f"background scan {background.path} has aperture {bg_ap.data.shape}, the scan "
                              f"{session.path} {cal_ap.data.shape}: they must use the same raster")

@@ -188,7 +188,8 @@ def write_session(result: ScanResult, path: str | Path, *, metadata: dict | None
         Write the /truth message.
     comp : RangePhaseComp, optional
         The ``compRangeBiasAndRxChanPhase`` a device would have been sent (default identity, what
-        ``to_cfg_lines`` sends); its gains are applied to the ``wire_from_adc`` frames as the device does.
+        ``to_cfg_lines`` sends); its gains are applied to the wire frames (gated path, or
+        ``wire_from_adc``) as the device does, and given, the session records the TI ``.cfg`` that holds it.
 
     Returns
     -------
@@ -216,8 +217,15 @@ def write_session(result: ScanResult, path: str | Path, *, metadata: dict | None
             w.write_radar_frame(wire, float(tl.host_time_s[k]), ticks / rate)
 
     with SessionWriter(path, config=cfg, metadata=meta) as w:
+        if comp is not None:
+            from fusegrasp.config import to_cfg_lines
+
+            w.write_ti_cfg(to_cfg_lines(cfg, comp))
         if result.path == "gated":
-            wire_frames(wavenumber_to_gated_bins(result.gated, first_bin, d.num_samples, axis=-1))
+            bins = wavenumber_to_gated_bins(result.gated, first_bin, d.num_samples, axis=-1)
+            if comp is not None:
+                bins = bins * comp.device_gains(cfg.chirp.tx_order)[None, :, None]
+            wire_frames(bins)
         else:
             for j, k in enumerate(sel):
                 w.write_adc_frame(result.adc[j], int(tl.frame_number[k]), int(tl.device_ticks[k]), rate,
