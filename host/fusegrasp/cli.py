@@ -117,6 +117,37 @@ def _cmd_calibrate(args) -> int:
     return 0
 
 
+def _cmd_depth(args) -> int:
+    import numpy as np
+
+    from .figures import save_depth_completion
+    from .infer import load_depth_model
+    from .infer.complete import complete_session
+    from .session import open_session
+
+    scan = open_session(args.session)
+    cap = open_session(args.capture) if args.capture else None
+    bg = open_session(args.background) if args.background else None
+    cal = _load_calibration(args.calibration)
+    model = load_depth_model(args.model, args.manifest)
+    c = complete_session(scan, cal, model, capture_session=cap, index=args.frame, background=bg)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    np.save(out / "depth_m.npy", c.depth_m)
+    np.savez_compressed(out / "inputs.npz", K=c.capture.K, R_wc=c.capture.R_wc, position_m=c.capture.position_m,
+                        **{k: v for k, v in c.inputs.items()})
+    radar = c.inputs["radar"][0] if "radar" in model.input_names else None
+    fig = save_depth_completion(c.capture.rgb, radar, c.capture.depth_m, c.depth_m, out / "depth.png",
+                                title=f"{Path(args.capture or args.session).name} frame {c.capture.frame_number}: "
+                                      f"{Path(args.model).name}")
+    raw_share = float(np.mean(c.capture.depth_m > 0))
+    print(f"completed frame {c.capture.frame_number} (camera at {np.round(c.capture.position_m, 3).tolist()} m): "
+          f"raw depth on {100 * raw_share:.0f}% of pixels, radar on {100 * c.radar_valid_share:.0f}% of the view; "
+          f"depth {np.percentile(c.depth_m, 1):.3f}-{np.percentile(c.depth_m, 99):.3f} m")
+    print(f"wrote {out / 'depth_m.npy'}, {out / 'inputs.npz'} and {fig}")
+    return 0
+
+
 def _cmd_simulate(args) -> int:
     from fusegrasp_tools.sim.cli import run as sim_run
 
@@ -159,6 +190,19 @@ def build_parser() -> argparse.ArgumentParser:
     fs.add_argument("--reflector-edge", type=float, metavar="M",
                     help="or a triangular trihedral's inner edge (m): its RCS 4πa⁴/(3λ²) at the band centre")
     k.set_defaults(func=_cmd_calibrate)
+
+    dp = sub.add_parser("depth", help="complete the depth of a camera capture with the scan's radar (ONNX model)")
+    dp.add_argument("session", help="scan session (radar frames and arm poses)")
+    dp.add_argument("--capture", help="session holding the camera capture (default: the scan session)")
+    dp.add_argument("--frame", type=int, default=-1, help="colour frame index in the capture (default: the last)")
+    dp.add_argument("--calibration", required=True, help="calibration JSON with the radar full scale "
+                    "(`fusegrasp calibrate --reflector-edge`)")
+    dp.add_argument("--background", help="session of the empty table, same raster")
+    dp.add_argument("--model", default=str(Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.onnx"),
+                    help="ONNX depth model (default: the shipped RGB-D + radar model)")
+    dp.add_argument("--manifest", help="its manifest (default: next to it, <name>.json)")
+    dp.add_argument("--out", default="out/depth", help="output folder")
+    dp.set_defaults(func=_cmd_depth)
 
     s = sub.add_parser("simulate", help="simulate a scan session (scene simulator)")
     try:

@@ -71,3 +71,35 @@ def save_image_grid(images: list, titles: list[str], path: str | Path, dynamic_r
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def save_depth_completion(rgb: np.ndarray, radar01: np.ndarray | None, raw_m: np.ndarray, completed_m: np.ndarray,
+                          path: str | Path, title: str = "") -> Path:
+    """One row: the colour frame, the radar input in the camera's view, the raw and the completed depth
+    (one colour scale, metres)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    good = completed_m[np.isfinite(completed_m) & (completed_m > 0)]
+    lo, hi = (float(np.percentile(good, 1)), float(np.percentile(good, 99))) if good.size else (0.3, 0.7)
+    fig, axs = plt.subplots(1, 4, figsize=(13, 3.1), dpi=110, layout="constrained")
+    axs[0].imshow(rgb)
+    axs[0].set_title("colour")
+    if radar01 is not None:
+        axs[1].imshow(radar01, cmap="inferno", vmin=0, vmax=1)
+        axs[1].set_title("radar input (0–1 = −60…0 dB)")
+    else:
+        axs[1].set_title("no radar input")
+    raw = np.where(raw_m > 0, raw_m, np.nan)
+    axs[2].imshow(raw, cmap="viridis", vmin=lo, vmax=hi)
+    axs[2].set_title("raw depth (white: none)")
+    im = axs[3].imshow(completed_m, cmap="viridis", vmin=lo, vmax=hi)
+    axs[3].set_title("completed depth")
+    for a in axs:
+        a.set_xticks([])
+        a.set_yticks([])
+    fig.colorbar(im, ax=axs[3], label="m", shrink=0.9)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
