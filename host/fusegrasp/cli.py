@@ -130,6 +130,13 @@ def _cmd_depth(args) -> int:
     bg = open_session(args.background) if args.background else None
     cal = _load_calibration(args.calibration)
     model = load_depth_model(args.model, args.manifest)
+    if "radar" in model.input_names:
+        from .radar.full_scale import full_scale_for
+
+        try:
+            full_scale_for(cal, scan.config)
+        except ValueError as exc:
+            raise ValueError(f"{args.calibration}: {exc}") from None
     c = complete_session(scan, cal, model, capture_session=cap, index=args.frame, background=bg)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -197,7 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     dp.add_argument("--frame", type=int, default=-1, help="colour frame index in the capture (default: the last)")
     dp.add_argument("--calibration", required=True, help="calibration JSON with the radar full scale "
                     "(`fusegrasp calibrate --reflector-edge`)")
-    dp.add_argument("--background", help="session of the empty table, same raster")
+    dp.add_argument("--background", help="session of the empty table, same raster (needed by radar models)")
     dp.add_argument("--model", default=str(Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.onnx"),
                     help="ONNX depth model (default: the shipped RGB-D + radar model)")
     dp.add_argument("--manifest", help="its manifest (default: next to it, <name>.json)")

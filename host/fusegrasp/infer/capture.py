@@ -1,23 +1,33 @@
 """An RGB-D capture from a recorded session, as the depth networks take it.
 
 ``fusegrasp record`` writes the camera's colour and depth frames, its intrinsics and the arm's poses
-into a session. A capture is one colour frame with the depth frame nearest in time: the depth
-reprojected into the colour camera (``links.camera.align_depth``, as ``rs.align``), both cropped to
-the networks' 4:3 and resized to 320 × 240 (colour by area averaging, depth by nearest neighbour:
-averaging across a depth edge or a hole would invent depths), the colour intrinsics cropped and
-scaled with them, and the camera's pose from the arm's pose at the frame's time and the configured
+into a session. A capture is one colour frame with the depth frame nearest in time (both stamped at
+the host's receipt), the colour cropped to the networks' 4:3 about its centre and resized to 320 × 240
+by area averaging, the colour intrinsics cropped and scaled with it, the depth projected from the depth
+camera straight into that 320 × 240 grid (``links.camera.align_depth`` with the depth → colour
+extrinsics; nearest surface wins; no resampling of depth values, which would invent depths across
+edges and holes), and the camera's pose from the arm's pose at the frame's time and the configured
 mount (:func:`~fusegrasp.infer.camera_pose`).
+
+A capture session should be short (about a second): a session is read whole, and the recorder's
+848 × 480 colour + depth stream is ≈ 60 MB/s against the host's 400 MB.
 """
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..session import SessionError
 
 from .camera_pose import camera_pose
 from .preprocess import IMAGE_SIZE
 from .radar_view import scale_intrinsics
+
+log = logging.getLogger(__name__)
 
 #: A depth frame belongs to a colour frame when their host times are this close.
 MAX_PAIR_GAP_S = 0.05
@@ -25,6 +35,7 @@ MAX_PAIR_GAP_S = 0.05
 MAX_POSE_GAP_S = 0.05
 STILL_WINDOW_S = 0.1
 MAX_MOTION_M = 0.002
+MAX_TURN_DEG = 0.2            # 0.2° at 0.6 m moves the view ≈ 2 mm
 
 
 @dataclass
@@ -49,24 +60,25 @@ def to_rgb(image: np.ndarray, fmt: bytes) -> np.ndarray:
     raise ValueError(f"colour frame format {fmt!r} is not RGB8, BGR8 or YUYV")
 
 
-def fit_to_network(rgb: np.ndarray, depth_m: np.ndarray, K) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Crop an (H, W) colour + registered depth pair to 4:3 about its centre and resize to 320 × 240;
-    the intrinsics follow (principal point shifted by the crop, all of K scaled by the resize)."""
+def network_crop(size, K) -> tuple[tuple[int, int, int, int], np.ndarray]:
+    """The centred 4:3 window ``(x0, y0, w, h)`` of a ``size`` = (W, H) image and the intrinsics of that
+    window resized to 320 × 240 (principal point shifted by the crop, then :func:`scale_intrinsics`)."""
     W, H = IMAGE_SIZE
-    h, w = rgb.shape[:2]
-    if depth_m.shape != (h, w):
-        raise ValueError(f"depth {depth_m.shape} and colour {(h, w)} frames differ in size after alignment")
+    w, h = size
     cw, ch = min(w, h * W // H), min(h, w * H // W)
     x0, y0 = (w - cw) // 2, (h - ch) // 2
     K = np.array(K, float)
     K[0, 2] -= x0
     K[1, 2] -= y0
-    K = scale_intrinsics(K, (cw, ch), (W, H))
-    rgb_c = rgb[y0:y0 + ch, x0:x0 + cw]
-    d_c = depth_m[y0:y0 + ch, x0:x0 + cw]
-    rgb_o = cv2.resize(rgb_c, (W, H), interpolation=cv2.INTER_AREA) if (cw, ch) != (W, H) else rgb_c.copy()
-    d_o = cv2.resize(d_c, (W, H), interpolation=cv2.INTER_NEAREST) if (cw, ch) != (W, H) else d_c.copy()
-    return rgb_o, d_o.astype(np.float32), K
+    return (x0, y0, cw, ch), scale_intrinsics(K, (cw, ch), (W, H))
+
+
+def fit_colour(rgb: np.ndarray, K) -> tuple[np.ndarray, np.ndarray]:
+    """An (H, W, 3) colour frame cropped to 4:3 and resized to 320 × 240 by area, and its intrinsics."""
+    (x0, y0, cw, ch), K2 = network_crop((rgb.shape[1], rgb.shape[0]), K)
+    c = rgb[y0:y0 + ch, x0:x0 + cw]
+    out = cv2.resize(c, IMAGE_SIZE, interpolation=cv2.INTER_AREA) if (cw, ch) != IMAGE_SIZE else c.copy()
+    return out, K2
 
 
 def capture_from_session(session, *, index: int = -1, mount=None) -> Capture:
@@ -80,7 +92,15 @@ def capture_from_session(session, *, index: int = -1, mount=None) -> Capture:
     intr_d = session.json(TOPIC_INTRINSICS)
     if intr_d is None:
         raise ValueError(f"{where}: no {TOPIC_INTRINSICS} message (record the camera with its intrinsics)")
-    intr = load_intrinsics_dict(intr_d)
+    if "depth" not in intr_d:
+        raise ValueError(f"{where}: {TOPIC_INTRINSICS} has no 'depth' camera (keys: {sorted(intr_d)})")
+    if "color" in intr_d and "depth_to_color" not in intr_d:
+        raise ValueError(f"{where}: {TOPIC_INTRINSICS} has a colour camera but no 'depth_to_color' extrinsics: "
+                         "without them the depth lands centimetres off the colour")
+    try:
+        intr = load_intrinsics_dict(intr_d)
+    except (TypeError, KeyError, ValueError) as exc:
+        raise ValueError(f"{where}: {TOPIC_INTRINSICS} is malformed: {exc}") from None
     colour = list(session.images(TOPIC_COLOR)) if TOPIC_COLOR in session.topics else []
     depth = list(session.images(TOPIC_DEPTH)) if TOPIC_DEPTH in session.topics else []
     if not colour or not depth:
@@ -95,26 +115,46 @@ def capture_from_session(session, *, index: int = -1, mount=None) -> Capture:
         raise ValueError(f"{where}: the depth frame nearest colour frame {fn} is {dt[k] * 1e3:.0f} ms away "
                          f"(at most {MAX_PAIR_GAP_S * 1e3:.0f} ms)")
     z16 = depth[k][4]
-    rgb = to_rgb(img, fmt)
-    ci = intr.get("color", intr["depth"])
+    try:
+        rgb = to_rgb(img, fmt)
+    except cv2.error as exc:
+        raise ValueError(f"{where}: colour frame {fn} ({fmt!r}, {img.shape}) does not convert: {exc}") from None
+    di = intr["depth"]
+    if (z16.shape[1], z16.shape[0]) != (di.width, di.height):
+        raise ValueError(f"{where}: depth frames are {z16.shape[1]} × {z16.shape[0]}, the intrinsics' depth "
+                         f"camera {di.width} × {di.height}")
     if "color" in intr_d:
-        z16 = align_depth(z16, intr, rgb.shape[:2])
-    elif z16.shape != rgb.shape[:2]:
-        raise ValueError(f"{where}: the intrinsics have no colour camera, and the depth {z16.shape} and colour "
-                         f"{rgb.shape[:2]} frames differ in size: cannot register them")
-    depth_m = z16.astype(np.float32) * float(intr["depth_scale"])
-    rgb320, d320, K320 = fit_to_network(rgb, depth_m, ci.K())
+        ci = intr["color"]
+        if (rgb.shape[1], rgb.shape[0]) != (ci.width, ci.height):
+            raise ValueError(f"{where}: colour frames are {rgb.shape[1]} × {rgb.shape[0]}, the intrinsics' colour "
+                             f"camera {ci.width} × {ci.height}")
+    else:
+        # no colour camera in the file: the depth is taken as registered to the colour (e.g. aligned by
+        # pyrealsense2 before recording), which needs equal frames
+        ci = di
+        if z16.shape != rgb.shape[:2]:
+            raise ValueError(f"{where}: the intrinsics have no colour camera, and the depth {z16.shape} and colour "
+                             f"{rgb.shape[:2]} frames differ in size: cannot register them")
+        log.warning("%s: the intrinsics have no colour camera: the depth is taken as registered to the colour", where)
+    rgb320, K320 = fit_colour(rgb, ci.K())
+    d320 = align_depth(z16, intr, rgb320.shape[:2], K_color=K320).astype(np.float32) * float(intr["depth_scale"])
 
-    arm = pose_track_from_session(session)
+    try:
+        arm = pose_track_from_session(session)
+    except SessionError as exc:
+        raise ValueError(f"{where}: the capture needs the arm's poses around the frame ({exc})") from None
     gap = float(np.min(np.abs(arm.time_s - t)))
     if gap > MAX_POSE_GAP_S:
         raise ValueError(f"{where}: the arm pose nearest colour frame {fn} is {gap * 1e3:.0f} ms away "
                          f"(at most {MAX_POSE_GAP_S * 1e3:.0f} ms): record the arm during the capture")
     near = np.abs(arm.time_s - t) <= STILL_WINDOW_S
-    moved = float(np.ptp(arm.xyz_m[near], axis=0).max()) if near.sum() > 1 else 0.0
-    if moved > MAX_MOTION_M:
-        raise ValueError(f"{where}: the arm moved {moved * 1e3:.1f} mm within ±{STILL_WINDOW_S * 1e3:.0f} ms of "
-                         f"colour frame {fn}: capture with the arm still")
     xyz, q = arm.at(np.array([t]))
+    moved = float(np.ptp(arm.xyz_m[near], axis=0).max()) if near.sum() > 1 else 0.0
+    turned = float(np.degrees(np.max((Rotation.from_quat(arm.quat_wxyz[near][:, [1, 2, 3, 0]])
+                                      * Rotation.from_quat(q[0, [1, 2, 3, 0]]).inv()).magnitude()))) if near.any() else 0.0
+    if moved > MAX_MOTION_M or turned > MAX_TURN_DEG:
+        raise ValueError(f"{where}: the arm moved {moved * 1e3:.1f} mm and turned {turned:.2f}° within "
+                         f"±{STILL_WINDOW_S * 1e3:.0f} ms of colour frame {fn} (at most {MAX_MOTION_M * 1e3:.0f} mm, "
+                         f"{MAX_TURN_DEG}°): capture with the arm still")
     R_wc, pos = camera_pose(xyz[0], q[0], mount if mount is not None else session.config.camera)
     return Capture(rgb320, d320, K320, R_wc, pos, float(t), int(fn))

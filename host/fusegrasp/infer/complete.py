@@ -34,11 +34,14 @@ def complete_capture(scan, capture: Capture, calibration, model, *, background=N
     from ..radar.full_scale import full_scale_for
     from ..radar.imaging import image_session
 
-    full_scale = full_scale_for(calibration, scan.config)     # refused before the minutes of imaging
     x = {}
     if "radar" in model.input_names:
+        full_scale = full_scale_for(calibration, scan.config)     # refused before the imaging
+        if background is None:
+            raise ValueError("the depth networks were trained on table-cancelled radar images: give the empty "
+                             "table's scan (--background, the same raster)")
         img = image_session(scan, calibration=calibration, background=background,
-                            heights_m=(0.0,) + tuple(RADAR_PLANES_M)).final
+                            heights_m=(0.0,) + tuple(RADAR_PLANES_M), final_only=True).final
         x = radar_inputs(img, K=capture.K, image_size=IMAGE_SIZE, R_wc=capture.R_wc,
                          position_m=capture.position_m, full_scale=full_scale)
     inputs = prepare_inputs(capture.rgb, capture.depth_m, **x)

@@ -165,7 +165,7 @@ def measure_full_scale(session, calibration, *, rcs_m2: float, target_m=None, ba
         raise ValueError(f"{sat} frames of {session.path} report ADC saturation: the reflector's peak would read "
                          "low; lower profileCfg rxGain or use a smaller reflector")
     imgs = image_session(session, calibration=calibration, background=background, latency_s=latency_s,
-                         heights_m=[float(t[2])])
+                         heights_m=[float(t[2])], final_only=True)
     img = imgs.final
     sx = np.abs(img.x_m - t[0]) <= window_m
     sy = np.abs(img.y_m - t[1]) <= window_m

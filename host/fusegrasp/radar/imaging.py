@@ -246,7 +246,7 @@ def image_from_frames(frames: RadarFrames, arm: PoseTrack, cfg: Config, **kw) ->
 
 @dataclass
 class SessionImages:
-    raw: RadarImage
+    raw: RadarImage | None
     calibrated: RadarImage | None = None
     cancelled: RadarImage | None = None
 
@@ -257,8 +257,11 @@ class SessionImages:
 
 def image_session(session: Session, *, calibration=None, background: Session | None = None,
                   latency_s: float | None = None, pad_to: tuple[int, int] | None = DEFAULT_PAD,
-                  method: str = "interp", heights_m=None) -> SessionImages:
+                  method: str = "interp", heights_m=None, final_only: bool = False) -> SessionImages:
     """Raw, calibrated and background-cancelled images of a scan session.
+
+    ``final_only``: form only the last of them (``.final``; the others stay None): a z-stack is a few
+    tens of MB, which the host's 400 MB need not hold three times.
 
     ``latency_s`` None takes the calibration's estimate (0 without calibration). The background is a
     scan of the empty workspace with the same raster; it is subtracted as complex aperture data
@@ -272,13 +275,14 @@ def image_session(session: Session, *, calibration=None, background: Session | N
         latency_s = float(getattr(calibration, "diagnostics", {}).get("latency_s", 0.0)) if calibration else 0.0
     ss = synced_samples(frames, arm, cfg, latency_s=latency_s, method=method)
     raw_ap = aperture_from_samples(ss, cfg)
-    out = SessionImages(image_from_aperture(raw_ap, pad_to=pad_to, heights_m=heights_m))
+    skip_raw = final_only and (calibration is not None or background is not None)
+    out = SessionImages(None if skip_raw else image_from_aperture(raw_ap, pad_to=pad_to, heights_m=heights_m))
     if calibration is None and background is None:
         return out
     chip = firmware_gains(session)
     cal_ap = aperture_from_samples(ss, cfg, calibration=calibration, gains_on_chip=chip is not None, chip_gains=chip) \
         if calibration is not None else raw_ap
-    if calibration is not None:
+    if calibration is not None and not (final_only and background is not None):
         out.calibrated = image_from_aperture(cal_ap, pad_to=pad_to, heights_m=heights_m)
     if background is not None:
         bcfg, bchip = background.config, firmware_gains(background)

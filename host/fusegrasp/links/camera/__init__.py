@@ -89,6 +89,9 @@ def load_intrinsics(path) -> dict:
 
 def save_intrinsics(path, depth: intrinsics, color: intrinsics | None = None, *, depth_scale: float = 0.001,
                     rotation=None, translation=None) -> None:
+    """Write the intrinsics file. ``rotation`` (depth → colour) is 9 values row-major, ``translation``
+    metres; from pyrealsense2: ``np.reshape(extr.rotation, (3, 3)).T.ravel()`` and ``extr.translation``
+    (its rotation is column-major)."""
     d = {"depth": depth.__dict__ | {"coeffs": list(depth.coeffs)}, "depth_scale": depth_scale,
          "depth_to_color": {"rotation": list(rotation or [1, 0, 0, 0, 1, 0, 0, 0, 1]),
                             "translation": list(translation or [0, 0, 0])}}
@@ -437,9 +440,20 @@ class align:       # noqa: N801
                          stream.color: c})
 
 
-def align_depth(depth: np.ndarray, intr: dict, color_hw: tuple[int, int]) -> np.ndarray:
-    """Z16 depth image → the colour camera's (H, W) grid; nearest depth wins where pixels collide."""
-    di, ci = intr["depth"], intr.get("color", intr["depth"])
+def align_depth(depth: np.ndarray, intr: dict, color_hw: tuple[int, int], K_color=None) -> np.ndarray:
+    """Z16 depth image → the colour camera's (H, W) grid; nearest depth wins where pixels collide.
+
+    Each depth pixel's centre lands on one colour pixel, so a colour grid finer than the depth one
+    (the D435's colour camera at its own resolution) is left with holes between the landings; project
+    into a grid no finer than the depth's (``K_color``: the 3 × 3 intrinsics of that (H, W) colour grid,
+    e.g. the colour camera cropped and scaled to 320 × 240, instead of ``intr["color"]``).
+    ``depth_to_color.rotation`` is row-major (pyrealsense2's ``extrinsics.rotation`` is column-major:
+    transpose it when writing the file)."""
+    di = intr["depth"]
+    if K_color is None:
+        ci = intr.get("color", intr["depth"])
+        K_color = np.array([[ci.fx, 0, ci.ppx], [0, ci.fy, ci.ppy], [0, 0, 1.0]])
+    K_color = np.asarray(K_color, float)
     scale = intr.get("depth_scale", 0.001)
     R = np.asarray(intr["depth_to_color"]["rotation"], float).reshape(3, 3)
     T = np.asarray(intr["depth_to_color"]["translation"], float)
@@ -449,8 +463,8 @@ def align_depth(depth: np.ndarray, intr: dict, color_hw: tuple[int, int]) -> np.
     pts = np.stack([(u - di.ppx) / di.fx * z, (v - di.ppy) / di.fy * z, z], axis=1) @ R.T + T
     ok = pts[:, 2] > 0
     pts, zc = pts[ok], pts[ok, 2]
-    uc = np.round(pts[:, 0] / zc * ci.fx + ci.ppx).astype(int)
-    vc = np.round(pts[:, 1] / zc * ci.fy + ci.ppy).astype(int)
+    uc = np.round(pts[:, 0] / zc * K_color[0, 0] + K_color[0, 2]).astype(int)
+    vc = np.round(pts[:, 1] / zc * K_color[1, 1] + K_color[1, 2]).astype(int)
     H, W = color_hw
     inb = (uc >= 0) & (uc < W) & (vc >= 0) & (vc < H)
     out = np.full((H, W), np.iinfo(np.uint16).max, np.uint16)
