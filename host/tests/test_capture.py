@@ -137,3 +137,22 @@ def test_intrinsics_that_cannot_register_the_frames_are_refused(tmp_path):
     with pytest.raises(ValueError, match=r"colour frame 3 \(b'YUYV'"):
         capture_from_session(_capture(tmp_path / "e.mcap", colour=np.zeros((480, 848, 2), np.uint8)[:, :3],
                                       fmt=b"YUYV"))
+
+
+def test_aligning_into_the_full_colour_frame_leaves_no_holes():
+    """rs.align-shaped alignment at the colour camera's own 848 × 480 (fx 613 over the depth's 425): each
+    depth pixel fills its footprint, so the colour pixels between landings are not left empty."""
+    from fusegrasp.links.camera import align_depth, load_intrinsics_dict
+
+    intr = load_intrinsics_dict({"depth": _intr(DEPTH_K, 848, 480), "color": _intr(COLOUR_K, 848, 480),
+                                 "depth_scale": 0.001, "depth_to_color": {"rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1],
+                                                                          "translation": list(T_DC)}})
+    d = align_depth(_depth_image(), intr, (480, 848))
+    # the depth camera's narrower view covers the colour frame's centre 560 × 330 or so
+    inner = d[80:-80, 150:-150]
+    assert np.mean(inner == 0) < 0.002
+    vv, uu = np.nonzero(d == 500)
+    x0, x1, y0, y1, z = BOX
+    (u0, v0), (u1, v1) = _project(COLOUR_K, np.array([x0, y0, z])), _project(COLOUR_K, np.array([x1, y1, z]))
+    # (to within half a depth pixel, 0.7 colour pixels here: which depth pixels the box covers)
+    assert abs(uu.mean() - (u0 + u1) / 2) < 1.0 and abs(vv.mean() - (v0 + v1) / 2) < 1.0
