@@ -133,6 +133,10 @@ def _cmd_depth(args) -> int:
     if "radar" in model.input_names:
         from .radar.full_scale import full_scale_for
 
+        if cal is None:
+            raise ValueError(f"{args.model} takes the radar: give --calibration (channels and the radar full "
+                             "scale, from `fusegrasp calibrate --reflector-edge`)")
+
         try:
             full_scale_for(cal, scan.config)
         except ValueError as exc:
@@ -202,8 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
     dp.add_argument("session", help="scan session (radar frames and arm poses)")
     dp.add_argument("--capture", help="session holding the camera capture (default: the scan session)")
     dp.add_argument("--frame", type=int, default=-1, help="colour frame index in the capture (default: the last)")
-    dp.add_argument("--calibration", required=True, help="calibration JSON with the radar full scale "
-                    "(`fusegrasp calibrate --reflector-edge`)")
+    dp.add_argument("--calibration", help="calibration JSON with the radar full scale "
+                    "(`fusegrasp calibrate --reflector-edge`; needed by radar models)")
     dp.add_argument("--background", help="session of the empty table, same raster (needed by radar models)")
     dp.add_argument("--model", default=str(Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.onnx"),
                     help="ONNX depth model (default: the shipped RGB-D + radar model)")

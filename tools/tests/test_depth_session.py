@@ -133,6 +133,10 @@ def test_depth_command_refuses_what_it_cannot_use(rig_sessions, tmp_path):
     p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--calibration",
              str(tmp_path / "nofs.json"), "--out", str(tmp_path / "o"))
     assert p.returncode == 2 and "nofs.json: the calibration has no radar full scale: rerun `fusegrasp calibrate`" in p.stderr
+    # a radar model without a calibration
+    p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--background",
+             str(tmp / "empty.mcap"), "--out", str(tmp_path / "o"))
+    assert p.returncode == 2 and "fusegrasp.onnx takes the radar: give --calibration" in p.stderr
     # a radar model without the empty table's scan (the networks learnt table-cancelled images)
     p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--calibration",
              str(tmp / "cal.json"), "--out", str(tmp_path / "o"))
