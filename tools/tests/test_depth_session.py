@@ -87,9 +87,17 @@ def _run(*args):
     return subprocess.run(FG + list(args), capture_output=True, text=True, timeout=600)
 
 
+def _depth(tmp, out, *, capture="capture.mcap", calibration="cal.json", background="empty.mcap", extra=()):
+    """Run `fusegrasp depth` on the fixture's scan; a file given as None is left out, a str is in ``tmp``."""
+    args = ["depth", str(tmp / "scan.mcap"), "--out", str(out)]
+    for flag, f in (("--capture", capture), ("--calibration", calibration), ("--background", background)):
+        if f is not None:
+            args += [flag, str(f if isinstance(f, Path) else tmp / f)]
+    return _run(*args, *extra)
+
+
 def _complete(tmp, out, *extra):
-    p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--calibration",
-             str(tmp / "cal.json"), "--background", str(tmp / "empty.mcap"), "--out", str(out), *extra)
+    p = _depth(tmp, out, extra=extra)
     assert p.returncode == 0, p.stderr
     # peak memory of the largest command run so far (the host's budget is 400 MB): printed, not asserted
     print(p.stdout + f"peak RSS of a depth command so far: {resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024:.0f} MB")
@@ -126,38 +134,30 @@ def test_depth_command_completes_a_recorded_capture(rig_sessions):
 
 def test_depth_command_refuses_what_it_cannot_use(rig_sessions, tmp_path):
     tmp = rig_sessions["tmp"]
-    # a calibration without the radar full scale: refused before any imaging, naming the fix
     cal = json.loads((tmp / "cal.json").read_text())
     cal["full_scale"] = None
     (tmp_path / "nofs.json").write_text(json.dumps(cal))
-    p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--calibration",
-             str(tmp_path / "nofs.json"), "--out", str(tmp_path / "o"))
-    assert p.returncode == 2 and "nofs.json: the calibration has no radar full scale: rerun `fusegrasp calibrate`" in p.stderr
-    # a radar model without a calibration
-    p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--background",
-             str(tmp / "empty.mcap"), "--out", str(tmp_path / "o"))
-    assert p.returncode == 2 and "fusegrasp.onnx takes the radar: give --calibration" in p.stderr
-    # a radar model without the empty table's scan (the networks learnt table-cancelled images)
-    p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--calibration",
-             str(tmp / "cal.json"), "--out", str(tmp_path / "o"))
-    assert p.returncode == 2 and "trained on table-cancelled radar images: give the empty table's scan" in p.stderr
-    # a scan session without camera frames as its own capture
-    p = _run("depth", str(tmp / "scan.mcap"), "--calibration", str(tmp / "cal.json"), "--background",
-             str(tmp / "empty.mcap"), "--out", str(tmp_path / "o"))
-    assert p.returncode == 2 and "scan.mcap: no /camera/intrinsics message" in p.stderr
     # a capture whose arm poses stop long before the frame
-    cfg = rig_sessions["cfg"]
-    with SessionWriter(tmp_path / "late.mcap", config=cfg) as w:
+    with SessionWriter(tmp_path / "late.mcap", config=rig_sessions["cfg"]) as w:
         w.write_json(TOPIC_INTRINSICS, {"depth": {"width": 4, "height": 3, "fx": 3.0, "fy": 3.0, "ppx": 2.0,
                                                   "ppy": 1.5}})   # no colour camera: registered frames
         w.write_image(TOPIC_COLOR, np.zeros((3, 4, 3), np.uint8), b"RGB8", 1, 50.0, 50.0)
         w.write_image(TOPIC_DEPTH, np.zeros((3, 4), np.uint16), b"Z16 ", 1, 50.0, 50.0)
         for i in range(5):
             w.write_pose(i, 10.0 + i * 0.001, 10.0 + i * 0.001, (0, 0, 0.6))
-    p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp_path / "late.mcap"), "--calibration",
-             str(tmp / "cal.json"), "--background", str(tmp / "empty.mcap"), "--out", str(tmp_path / "o"))
-    assert p.returncode == 2 and re.search(r"the arm pose nearest colour frame 1 is (39|40)\d\d\d ms away", p.stderr)
-    # a missing model file
-    p = _run("depth", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--calibration",
-             str(tmp / "cal.json"), "--model", str(tmp_path / "none.onnx"), "--out", str(tmp_path / "o"))
-    assert p.returncode == 2 and "none.onnx" in p.stderr
+    cases = [
+        # a calibration without the radar full scale: refused before any imaging, naming the file and the fix
+        (dict(calibration=tmp_path / "nofs.json"), "nofs.json: the calibration has no radar full scale: rerun `fusegrasp calibrate`"),
+        # a radar model without a calibration
+        (dict(calibration=None), "fusegrasp.onnx takes the radar: give --calibration"),
+        # a radar model without the empty table's scan (the networks learnt table-cancelled images)
+        (dict(background=None), "trained on table-cancelled radar images: give the empty table's scan"),
+        # a scan session without camera frames as its own capture
+        (dict(capture=None), "scan.mcap: no /camera/intrinsics message"),
+        (dict(capture=tmp_path / "late.mcap"), r"the arm pose nearest colour frame 1 is (39|40)\d\d\d ms away"),
+        # a missing model file
+        (dict(extra=("--model", str(tmp_path / "none.onnx"))), "none.onnx"),
+    ]
+    for kw, pattern in cases:
+        p = _depth(tmp, tmp_path / "o", **kw)
+        assert p.returncode == 2 and re.search(pattern, p.stderr), (kw, p.stderr)
