@@ -10,6 +10,9 @@ A run given as ``LABEL@folder`` (a variant study beside the one it varies) names
 ``LABEL:model``; each is compared with the camera-only baselines of the unlabelled runs and with the
 unlabelled model of the same name (a checkpoint byte-identical to the unlabelled run's of the same
 seed folder name, such as a copied stage-1 run, is not listed twice).
+``--with RESULTS.json`` adds the seeds of an earlier evaluation on the same test set (checkpoints
+trained in another session, whose results are kept in ``models/results/``), so a study can grow
+seed by seed across machines; a file computed on other test data, or a seed given twice, is refused.
 Per-material: the transparent pixels of that material's objects only. Error vs height: per
 transparent object, the MAE over its pixels, averaged per height bin.
 """
@@ -216,16 +219,55 @@ def _labelled_runs(arg: str) -> list[tuple[str | None, str]]:
     return [(label, f) for f in folders]
 
 
+def _seed_key(seed: str):
+    """Seed folder names in numeric order (seed2 before seed10)."""
+    digits = "".join(ch for ch in seed if ch.isdigit())
+    return (seed.rstrip("0123456789"), int(digits) if digits else -1, seed)
+
+
+def merge_stored(results: dict, path, models: set[str]) -> dict:
+    """Add to ``results`` the per-seed results of the models in ``models`` (FINAL keys; a variant's
+    ``LABEL:model`` by its model) stored in the results.json at ``path``. The raw sensor's metrics
+    (the first entry of every results.json) fingerprint the test data: they must agree with the ones
+    just computed. A model and seed already in ``results`` is an error (a seed counts once)."""
+    try:
+        stored = json.loads(Path(path).read_text())
+        old = stored["sensor"]["-"]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise SystemExit(f"--with {path}: not an evaluation's results.json ({e})")
+    new = results["sensor"]["-"]
+    for split, metrics in new.items():
+        if not isinstance(metrics, dict) or "rmse" not in metrics:
+            continue
+        if split not in old or not all(np.isclose(old[split][k], metrics[k], rtol=1e-6, atol=1e-9)
+                                       for k in DEPTH_METRIC_KEYS):
+            raise SystemExit(f"--with {path}: computed on other test data (its raw-sensor {split} metrics "
+                             f"differ from this test set's)")
+    for model, per_seed in stored.items():
+        if model == "sensor" or model.split(":")[-1] not in models:
+            continue
+        for seed, r in per_seed.items():
+            if seed in results.get(model, {}):
+                raise SystemExit(f"--with {path}: {model}/{seed} is already among the runs evaluated "
+                                 f"or an earlier --with; a seed counts once")
+            results.setdefault(model, {})[seed] = r
+    return results
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m fusegrasp_models.evaluate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--test", required=True, help="test dataset folder")
     ap.add_argument("--split", default="test", choices=("test", "train"),
                     help="the folder's split to read (train: e.g. stage-2 scenes held out as a validation set)")
-    ap.add_argument("--runs", nargs="+", required=True,
+    ap.add_argument("--runs", nargs="*", default=[],
                     help="seed folders of checkpoints (glob patterns expanded); LABEL@folder: a variant's, its models named LABEL:model")
+    ap.add_argument("--with", dest="stored", nargs="+", default=[], metavar="RESULTS",
+                    help="results.json of earlier evaluations on this test set: their seeds join the tables")
     ap.add_argument("--out", default="out/eval")
     ap.add_argument("--models", default=",".join(FINAL), help="comma list of final models")
     a = ap.parse_args(argv)
+    if not a.runs and not a.stored:
+        ap.error("give --runs, --with or both")
     torch.set_num_threads(1)
     ds = load_set(a.test, a.split)
     out = Path(a.out)
@@ -257,6 +299,9 @@ def main(argv=None) -> int:
             r["latent_use_m"] = latent_use_m(m, ds)
             if name not in fig_preds:
                 fig_preds[name] = p
+    for path in a.stored:
+        merge_stored(results, path, set(a.models.split(",")))
+    results = {m: dict(sorted(per.items(), key=lambda kv: _seed_key(kv[0]))) for m, per in results.items()}
     (out / "results.json").write_text(json.dumps(results, indent=1))
     md = [f"Test set: {a.test}, {len(ds)} views ({sum(m.get('group') == 'dim' for m in ds.meta)} dim).", ""]
     splits = ["all", "normal", "dim"] + sorted({k for r in results.values() for s in r.values() for k in s

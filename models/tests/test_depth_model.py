@@ -413,6 +413,31 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
         with pytest.raises(SystemExit, match="no such run folder"):
             main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", missing])
 
+    # stored results (seeds trained elsewhere) join the tables; the study's seed0 stored as seed10
+    stored = json.loads((out / "results.json").read_text())
+    moved = {m: {"seed10": per["seed0"]} for m, per in stored.items() if m != "sensor"}
+    (tmp_path / "kept.json").write_text(json.dumps({"sensor": stored["sensor"], **moved}))
+    out2 = tmp_path / "eval2"
+    assert main(["--test", str(root), "--split", "train", "--models", "camera,direct", "--out", str(out2),
+                 "--runs", str(tmp_path / "study" / "seed0"), "--with", str(tmp_path / "kept.json")]) == 0
+    res2 = json.loads((out2 / "results.json").read_text())
+    assert list(res2["camera"]) == ["seed0", "seed10"] and "wo_radar" not in res2    # --models filters stored ones too
+    assert list(res2["v2:camera"]) == ["seed10"]
+    assert "| camera | 2 |" in (out2 / "tables.md").read_text()
+    assert main(["--test", str(root), "--split", "train", "--out", str(tmp_path / "eval3"),
+                 "--with", str(out / "results.json")]) == 0                  # tables from stored results alone
+    assert json.loads((tmp_path / "eval3" / "results.json").read_text())["camera"] == stored["camera"]
+    with pytest.raises(SystemExit, match="counts once"):
+        main(["--test", str(root), "--split", "train", "--out", str(out2), "--runs", str(tmp_path / "study" / "seed0"),
+              "--with", str(out / "results.json")])
+    stored["sensor"]["-"]["all"]["rmse"] *= 1.01                             # another test set's results
+    (tmp_path / "other.json").write_text(json.dumps(stored))
+    with pytest.raises(SystemExit, match="other test data"):
+        main(["--test", str(root), "--split", "train", "--out", str(out2), "--with", str(tmp_path / "other.json")])
+    (tmp_path / "bad.json").write_text("{")
+    with pytest.raises(SystemExit, match="bad.json: not an evaluation"):
+        main(["--test", str(root), "--split", "train", "--out", str(out2), "--with", str(tmp_path / "bad.json")])
+
 
 def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
     import shutil
