@@ -156,3 +156,53 @@ def test_aligning_into_the_full_colour_frame_leaves_no_holes():
     (u0, v0), (u1, v1) = _project(COLOUR_K, np.array([x0, y0, z])), _project(COLOUR_K, np.array([x1, y1, z]))
     # (to within half a depth pixel, 0.7 colour pixels here: which depth pixels the box covers)
     assert abs(uu.mean() - (u0 + u1) / 2) < 1.0 and abs(vv.mean() - (v0 + v1) / 2) < 1.0
+
+
+def test_a_long_recording_is_read_a_frame_at_a_time(tmp_path):
+    """Camera frames stay on disk until asked for: a 60-frame recording of noise (which does not
+    compress) opens, and is read through, holding a frame or two in memory, not the recording; a capture
+    picks its pair by the frames' headers. A crashed recording's frames read the same way, up to its tail."""
+    import shutil
+    import tracemalloc
+
+    rng = np.random.default_rng(0)
+    path, n = tmp_path / "long.mcap", 60
+    cfg = default_config().replace(camera={"position_m": (0.02, 0.0, 0.0)})
+    intr = {"depth": _intr(DEPTH_K, 848, 480), "color": _intr(COLOUR_K, 848, 480), "depth_scale": 0.001,
+            "depth_to_color": {"rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1], "translation": list(T_DC)}}
+    frame_bytes = 480 * 848 * 3
+    with SessionWriter(path, config=cfg) as w:
+        w.write_json(TOPIC_INTRINSICS, intr)
+        for i in range(n):
+            t = 49.0 + i / 30
+            w.write_image(TOPIC_COLOR, rng.integers(0, 256, (480, 848, 3), np.uint8), b"RGB8", i, t, t)
+            w.write_image(TOPIC_DEPTH, _depth_image() + i, b"Z16 ", i, t + 0.002, t)   # frame i: plane 0.6 m + i mm
+        for i, t in enumerate(np.arange(48.9, 51.1, 0.001)):
+            w.write_pose(i, t, t, (0.0, 0.0, 0.6))
+    assert path.stat().st_size > n * frame_bytes
+    tracemalloc.start()
+    try:
+        s = open_session(path)
+        peak_open = tracemalloc.get_traced_memory()[1]
+        tracemalloc.reset_peak()
+        seen = [f[0] for f in s.images(TOPIC_COLOR)]         # every frame, one at a time
+        peak_all = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert seen == list(range(n))
+    for what, peak in (("opening", peak_open), ("reading every frame", peak_all)):
+        assert peak < 8 * frame_bytes, f"{what} held {peak / 1e6:.0f} MB of a {path.stat().st_size / 1e6:.0f} MB recording"
+    c = capture_from_session(s, index=30)
+    assert c.frame_number == 30
+    assert np.median(c.depth_m[c.depth_m > 0]) == pytest.approx(0.630, abs=0.002)   # depth frame 30, not another
+    assert [h[0] for h in s.image_headers(TOPIC_DEPTH)] == list(range(n))
+    assert s.image(TOPIC_DEPTH, -1)[0] == n - 1 and int(s.image(TOPIC_DEPTH, 7)[4][0, 0]) == 607
+    crashed = tmp_path / "crashed.mcap"
+    shutil.copy(path, crashed)
+    with open(crashed, "r+b") as fh:
+        fh.truncate(path.stat().st_size // 2)
+    sc = open_session(crashed)
+    kept = len(sc.image_headers(TOPIC_DEPTH))
+    assert sc.truncated and 10 < kept < n
+    assert [f[0] for f in sc.images(TOPIC_DEPTH)] == list(range(kept))
+    assert int(sc.image(TOPIC_DEPTH, kept - 1)[4][0, 0]) == 600 + kept - 1

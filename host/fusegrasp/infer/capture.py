@@ -101,12 +101,13 @@ def capture_from_session(session, *, index: int = -1, mount=None) -> Capture:
         intr = load_intrinsics_dict(intr_d)
     except (TypeError, KeyError, ValueError) as exc:
         raise ValueError(f"{where}: {TOPIC_INTRINSICS} is malformed: {exc}") from None
-    colour = list(session.images(TOPIC_COLOR)) if TOPIC_COLOR in session.topics else []
-    depth = list(session.images(TOPIC_DEPTH)) if TOPIC_DEPTH in session.topics else []
+    # the frames' headers pick the pair; only those two frames' pixels are read from the file
+    colour = session.image_headers(TOPIC_COLOR) if TOPIC_COLOR in session.topics else []
+    depth = session.image_headers(TOPIC_DEPTH) if TOPIC_DEPTH in session.topics else []
     if not colour or not depth:
         raise ValueError(f"{where}: {len(colour)} colour and {len(depth)} depth frames; a capture needs both")
     try:
-        fn, t, _, fmt, img = colour[index]
+        fn, t, _, fmt, _ = colour[index]
     except IndexError:
         raise ValueError(f"{where}: no colour frame {index} (the session has {len(colour)})") from None
     dt = np.array([abs(d[1] - t) for d in depth])
@@ -114,7 +115,11 @@ def capture_from_session(session, *, index: int = -1, mount=None) -> Capture:
     if dt[k] > MAX_PAIR_GAP_S:
         raise ValueError(f"{where}: the depth frame nearest colour frame {fn} is {dt[k] * 1e3:.0f} ms away "
                          f"(at most {MAX_PAIR_GAP_S * 1e3:.0f} ms)")
-    z16 = depth[k][4]
+    try:
+        img = session.image(TOPIC_COLOR, index)[4]
+        z16 = session.image(TOPIC_DEPTH, k)[4]
+    except SessionError as exc:
+        raise ValueError(f"{where}: {exc}") from None
     try:
         rgb = to_rgb(img, fmt)
     except cv2.error as exc:

@@ -36,8 +36,9 @@ from pathlib import Path
 from typing import Iterator
 
 import numpy as np
-from mcap.reader import make_reader
-from mcap.records import Channel, Message, Metadata
+from mcap.data_stream import ReadDataStream
+from mcap.reader import breakup_chunk, make_reader
+from mcap.records import Channel, Chunk, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
@@ -218,9 +219,17 @@ class AdcMessage:
     adc: np.ndarray          # complex64 (n_chirps, n_rx, n_samples)
 
 
-class Session:
-    """A session read into memory by topic (a scan is tens of MB at most).
+#: topics whose payloads stay on disk until asked for (camera frames: about 1 MB each, 30 a second),
+#: so a session of any length opens in little memory; only their image headers are read
+LAZY_TOPICS = frozenset({TOPIC_DEPTH, TOPIC_COLOR})
 
+
+class Session:
+    """A session read by topic: every stream in memory except the camera frames (:data:`LAZY_TOPICS`),
+    of which only the headers are kept; their pixels are read from the file when asked for.
+
+    The file is read chunk by chunk in file order (one chunk in memory at a time), through the summary's
+    chunk index where there is one, else linearly (a crashed recording: every complete chunk).
     Raises :class:`SessionError` for a missing or unreadable file; ``require(topic)`` for a missing stream.
     """
 
@@ -229,17 +238,27 @@ class Session:
         if not self.path.exists():
             raise SessionError(f"session {self.path} does not exist")
         self.truncated = False
+        self._linear = False
         self._msgs: dict[str, list] = {}
+        self._chunk_of: dict[str, list] = {}     # lazy topics: each message's chunk offset (indexed files)
         self.metadata: dict[str, str] = {}
         try:
             self._read(seeking=True)
         except Exception:
-            self._msgs, self.truncated = {}, True
+            self._msgs, self._chunk_of, self.metadata = {}, {}, {}
+            self.truncated = self._linear = True
             self._read(seeking=False)
         if TOPIC_CONFIG not in self._msgs:
             raise SessionError(f"session {self.path} has no {TOPIC_CONFIG} message: not a FuseGrasp session?")
         text = self._msgs[TOPIC_CONFIG][0][2].decode()
         self.config: Config = config_from_dict(tomllib.loads(text))
+
+    def _keep(self, topic: str, msg, chunk_offset: int | None) -> None:
+        data = msg.data
+        if topic in LAZY_TOPICS:
+            data = bytes(data[:IMAGE_HEADER.size])
+            self._chunk_of.setdefault(topic, []).append(chunk_offset)
+        self._msgs.setdefault(topic, []).append((msg.log_time, msg.publish_time, data))
 
     def _read(self, seeking: bool) -> None:
         with open(self.path, "rb") as fh:
@@ -248,8 +267,11 @@ class Session:
             fh.seek(0)
             if seeking:
                 reader = make_reader(fh)
-                for _schema, channel, msg in reader.iter_messages(log_time_order=False):
-                    self._msgs.setdefault(channel.topic, []).append((msg.log_time, msg.publish_time, msg.data))
+                summary = reader.get_summary()
+                if summary is None or not summary.chunk_indexes:
+                    raise SessionError("no chunk index")      # read linearly instead
+                for topic, off, msg in self._indexed(fh, summary):
+                    self._keep(topic, msg, off)
                 for md in reader.iter_metadata():
                     self.metadata.update(md.metadata)
                 return
@@ -260,12 +282,69 @@ class Session:
                     if isinstance(rec, Channel):
                         topics[rec.id] = rec.topic
                     elif isinstance(rec, Message):
-                        self._msgs.setdefault(topics.get(rec.channel_id, "?"), []).append(
-                            (rec.log_time, rec.publish_time, rec.data))
+                        self._keep(topics.get(rec.channel_id, "?"), rec, None)
                     elif isinstance(rec, Metadata):
                         self.metadata.update(rec.metadata)
             except Exception:
                 pass   # the truncated tail
+
+    @staticmethod
+    def _indexed(fh, summary, topic: str | None = None, offsets=None) -> Iterator[tuple[str, int, Message]]:
+        """(topic, chunk offset, message) of the chunks at ``offsets`` (default all), in file order;
+        one chunk decompressed at a time (mcap's own iterator reads every chunk before it yields
+        when not ordering by log time)."""
+        ids = {cid for cid, ch in summary.channels.items() if topic is None or ch.topic == topic}
+        for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            if offsets is not None and ci.chunk_start_offset not in offsets:
+                continue
+            fh.seek(ci.chunk_start_offset + 1 + 8)       # past the record's opcode and length
+            for rec in breakup_chunk(Chunk.read(ReadDataStream(fh)), validate_crc=True):
+                if isinstance(rec, Message) and rec.channel_id in ids:
+                    yield summary.channels[rec.channel_id].topic, ci.chunk_start_offset, rec
+
+    def _payloads(self, topic: str, indices: set[int] | None = None) -> Iterator[tuple[int, bytes]]:
+        """(position in the topic, full payload) of a lazy topic's messages (``indices``: only those),
+        read again from the file in the order of the first read."""
+        n = len(self._msgs.get(topic, ()))
+        want = set(range(n)) if indices is None else set(indices)
+        with open(self.path, "rb") as fh:
+            if self._linear:
+                for k, m in enumerate(self._scan_messages(fh, topic)):
+                    if k >= n or not want:
+                        break
+                    if k in want:
+                        want.discard(k)
+                        yield k, m.data
+            elif want:
+                where = self._chunk_of[topic]
+                first: dict[int, int] = {}
+                for i, off in enumerate(where):
+                    first.setdefault(off, i)
+                chunk, k = None, 0
+                for _t, off, m in self._indexed(fh, make_reader(fh).get_summary(), topic, {where[i] for i in want}):
+                    if off != chunk:
+                        chunk, k = off, first.get(off, n)
+                    if k in want:
+                        want.discard(k)
+                        yield k, m.data
+                        if not want:
+                            break
+                    k += 1
+        if want:
+            raise SessionError(f"session {self.path} changed on disk: {topic} no longer holds the {n} "
+                               "frames it had when opened")
+
+    @staticmethod
+    def _scan_messages(fh, topic: str) -> Iterator[Message]:
+        ids: set[int] = set()
+        try:
+            for rec in StreamReader(fh, skip_magic=False, validate_crcs=True).records:
+                if isinstance(rec, Channel) and rec.topic == topic:
+                    ids.add(rec.id)
+                elif isinstance(rec, Message) and rec.channel_id in ids:
+                    yield rec
+        except Exception:
+            return   # the truncated tail, as in the first read
 
     # ---------------------------------------------------------------------------------------------
     @property
@@ -297,13 +376,35 @@ class Session:
             out[i] = (seq, at, lt / 1e9, (x, y, z), (qw, qx, qy, qz))
         return out
 
-    def images(self, topic: str = TOPIC_DEPTH) -> Iterator[tuple[int, float, float, bytes, np.ndarray]]:
-        """(frame number, host time s, device time s, format, image (H, W[, C])) of a camera topic."""
+    def image_headers(self, topic: str = TOPIC_DEPTH) -> list[tuple[int, float, float, bytes, tuple[int, int]]]:
+        """(frame number, host time s, device time s, format, (width, height)) of every frame of a
+        camera topic, without reading any pixels."""
+        out = []
         for lt, pt, d in self.require(topic, "for camera frames"):
             fmt, w, h, fn = IMAGE_HEADER.unpack_from(d, 0)
+            out.append((fn, lt / 1e9, pt / 1e9, fmt, (w, h)))
+        return out
+
+    def images(self, topic: str = TOPIC_DEPTH, indices=None) -> Iterator[tuple[int, float, float, bytes, np.ndarray]]:
+        """(frame number, host time s, device time s, format, image (H, W[, C])) of a camera topic, read
+        from the file one chunk at a time, in recording order; ``indices``: only those frames (positions
+        in the topic, negative from the end)."""
+        heads = self.image_headers(topic)
+        want = None if indices is None else {range(len(heads))[i] for i in indices}
+        for k, d in self._payloads(topic, want):
+            fn, lt, pt, fmt, (w, h) = heads[k]
+            if fmt not in IMAGE_FORMATS:
+                raise SessionError(f"session {self.path}: {topic} frame {fn} has unknown format {fmt!r}")
             dtype, ch = IMAGE_FORMATS[fmt]
-            a = np.frombuffer(d, dtype, offset=IMAGE_HEADER.size).reshape((h, w, ch) if ch > 1 else (h, w))
-            yield fn, lt / 1e9, pt / 1e9, fmt, a
+            a = np.frombuffer(d, dtype, offset=IMAGE_HEADER.size)
+            if a.size != w * h * ch:
+                raise SessionError(f"session {self.path}: {topic} frame {fn} holds {a.size} values, "
+                                   f"not {w} × {h} × {ch}")
+            yield fn, lt, pt, fmt, a.reshape((h, w, ch) if ch > 1 else (h, w))
+
+    def image(self, topic: str, index: int) -> tuple[int, float, float, bytes, np.ndarray]:
+        """One frame of a camera topic (:meth:`images` of ``[index]``)."""
+        return next(self.images(topic, [index]))
 
     def json(self, topic: str) -> dict | None:
         msgs = self._msgs.get(topic)

@@ -215,28 +215,38 @@ class _ReplayBackend(_Backend):
         if intr is None:
             raise DeviceNotFound(f"camera replay {path}: the session has no {TOPIC_INTRINSICS} message")
         self.intr = load_intrinsics_dict(intr)
-        self.depth = list(s.images(TOPIC_DEPTH)) if TOPIC_DEPTH in s.topics else []
-        self.color = list(s.images(TOPIC_COLOR)) if TOPIC_COLOR in s.topics else []
+        # headers now, pixels frame by frame as they are replayed: a long recording stays on disk
+        self.depth_t = [h[1] for h in s.image_headers(TOPIC_DEPTH)] if TOPIC_DEPTH in s.topics else []
+        self.color_t = [h[1] for h in s.image_headers(TOPIC_COLOR)] if TOPIC_COLOR in s.topics else []
+        self._depth = s.images(TOPIC_DEPTH) if self.depth_t else iter(())
+        self._color = s.images(TOPIC_COLOR) if self.color_t else iter(())
         self.i = 0
         self.realtime = params.get("realtime", ["1"])[0] != "0"
         self.t0 = None
 
     def read(self, timeout_s):
-        n = max(len(self.depth), len(self.color))
+        n = max(len(self.depth_t), len(self.color_t))
         if self.i >= n:
             raise LinkTimeout(f"camera replay {self.url.geturl()}: end of recording after {n} frames")
-        src = self.depth or self.color
+        times = self.depth_t or self.color_t
         if self.realtime:
             if self.t0 is None:
-                self.t0 = time.monotonic() - src[0][1]
-            time.sleep(max(0.0, self.t0 + src[self.i][1] - time.monotonic()))
+                self.t0 = time.monotonic() - times[0]
+            time.sleep(max(0.0, self.t0 + times[self.i] - time.monotonic()))
         out = {}
-        if self.i < len(self.depth):
-            out[stream.depth] = (self.depth[self.i][4], format.z16)
-        if self.i < len(self.color):
-            out[stream.color] = (self.color[self.i][4], self.color[self.i][3].decode().strip().lower())
+        if self.i < len(self.depth_t):
+            out[stream.depth] = (next(self._depth)[4], format.z16)
+        if self.i < len(self.color_t):
+            _, _, _, fmt, img = next(self._color)
+            out[stream.color] = (img, fmt.decode().strip().lower())
         self.i += 1
         return out
+
+    def close(self) -> None:
+        for it in (self._depth, self._color):
+            close = getattr(it, "close", None)
+            if close:
+                close()
 
 
 def load_intrinsics_dict(d: dict) -> dict:
