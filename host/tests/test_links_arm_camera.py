@@ -167,3 +167,31 @@ def test_radar_open_errors_and_split_frames():
     frames = dec.feed(stream)
     consumed = len(stream) - dec.pending_bytes
     assert split_frames(stream[:consumed], frames) == [w[0], w[1], w[2]]
+
+
+def test_camera_replay_streams_a_session_frame_by_frame(tmp_path):
+    from fusegrasp.config import default_config
+    from fusegrasp.links import camera as rs
+    from fusegrasp.links.errors import LinkTimeout
+    from fusegrasp.session import TOPIC_COLOR, TOPIC_DEPTH, TOPIC_INTRINSICS, SessionWriter
+
+    intr = {"width": 32, "height": 24, "fx": 30.0, "fy": 30.0, "ppx": 16.0, "ppy": 12.0}
+    path = tmp_path / "cam.mcap"
+    with SessionWriter(path, config=default_config()) as w:
+        w.write_json(TOPIC_INTRINSICS, {"depth": intr, "color": intr, "depth_scale": 0.001,
+                                        "depth_to_color": {"rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1],
+                                                           "translation": [0, 0, 0]}})
+        for i in range(3):
+            w.write_image(TOPIC_DEPTH, np.full((24, 32), 400 + i, np.uint16), b"Z16 ", i, 1.0 + i / 30, 1.0)
+            w.write_image(TOPIC_COLOR, np.full((24, 32, 3), 10 * i, np.uint8), b"BGR8", i, 1.0 + i / 30, 1.0)
+    c = rs.config()
+    c.enable_device(f"replay://{path}?realtime=0")
+    p = rs.pipeline()
+    p.start(c)
+    for i in range(3):                                   # each frame in order, pixels read as it is replayed
+        fs = p.wait_for_frames()
+        assert np.all(np.asanyarray(fs.get_depth_frame().get_data()) == 400 + i)
+        assert np.all(np.asanyarray(fs.get_color_frame().get_data()) == 10 * i)
+    with pytest.raises(LinkTimeout, match="end of recording after 3 frames"):
+        p.wait_for_frames()
+    p.stop()
