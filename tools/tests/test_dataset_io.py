@@ -1,4 +1,5 @@
 """Dataset writer/loader: TransCG fixture (crop + intrinsics), round trip, broken folders, shards."""
+import json
 import shutil
 from pathlib import Path
 
@@ -176,8 +177,11 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     small_cfg = dc_replace(small_cfg, scan=dc_replace(small_cfg.scan, nx=61, passes=4))
     real_bank = fast.make_psf_bank
 
+    made = []
+
     def small_bank(cfg, heights_m, rng, **kw):
         kw.update(half=24, workers=1, node_step_m=None)
+        made.append(kw.get("focus_m", 0.0))
         return real_bank(small_cfg, [0.0, 0.08, 0.16], rng, **kw)
 
     monkeypatch.setattr(fusegrasp.config, "default_config", lambda: small_cfg)
@@ -214,3 +218,13 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     (v / "radar_planes1.npz").write_bytes(b"not an npz")
     with pytest.raises(ValueError, match=r"scene1/0/radar_planes1.npz: unreadable focus planes"):
         add_height_channel(out, progress=False)
+    # another set shares the first one's banks (--cache): none is made again; another radar is refused there
+    n_made = len(made)
+    generate("test", tmp_path / "t", count=1, progress=False, workers=1, cache=out / "_cache")
+    assert len(made) == n_made and not (tmp_path / "t" / "_cache").exists()
+    assert (json.loads((tmp_path / "t" / "scene1" / "0" / "labels1.json").read_text())["radar"]["full_scale"]
+            == json.loads((v / "labels1.json").read_text())["radar"]["full_scale"])
+    other_cfg = dc_replace(small_cfg, scan=dc_replace(small_cfg.scan, nx=81))
+    monkeypatch.setattr(fusegrasp.config, "default_config", lambda: other_cfg)
+    with pytest.raises(ValueError, match="_cache: its PSF banks were made with another radar configuration"):
+        generate("test", tmp_path / "t2", count=1, progress=False, workers=1, cache=out / "_cache")

@@ -13,7 +13,7 @@ def _generate(args) -> int:
 
     meta = generate(args.set, args.out, shard=parse_shard(args.shard), count=args.count, radar=args.radar,
                     workers=args.workers, progress=not args.no_progress, first=args.first, lighting=args.lighting,
-                    skip=args.skip)
+                    skip=args.skip, cache=args.cache)
     fg = meta["fusegrasp"]
     print(f"{args.out}: {fg['scenes']} scenes, {fg['views']} views, groups {fg['groups']}, "
           f"backgrounds {fg['backgrounds']} (shards present: {len(fg['shards_present'])})")
@@ -24,7 +24,7 @@ def _add_height(args) -> int:
     from .generate import add_height_channel, parse_shard
 
     c = add_height_channel(args.root, shard=parse_shard(args.shard), workers=args.workers, force=args.force,
-                           views_limit=args.views, progress=not args.no_progress)
+                           views_limit=args.views, progress=not args.no_progress, cache=args.cache)
     print(f"{args.root}: height channel and/or focus planes written where missing for {c['written']} views, "
           f"{c['skipped']} had both already")
     return 0
@@ -61,6 +61,7 @@ def add_subcommands(sub) -> None:
                    help="every view under this light (stage2, test): the same scenes, another light")
     g.add_argument("--radar", choices=("fast", "full"), default="fast", help="radar path (full: ~1 min a pair)")
     g.add_argument("--workers", type=int, default=2, help="processes for the radar simulator")
+    g.add_argument("--cache", help="the radar's PSF banks and background scan (default OUT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")
     g.add_argument("--no-progress", action="store_true")
     g.set_defaults(func=_generate)
     h = ds.add_parser("add-height", help="write the radar height channel and its focus planes into an existing fast-path set")
@@ -69,6 +70,7 @@ def add_subcommands(sub) -> None:
     h.add_argument("--workers", type=int, default=2, help="processes for the focus-plane PSF banks")
     h.add_argument("--force", action="store_true", help="rewrite views that have the channel and planes already")
     h.add_argument("--views", type=int, help="only the first N views (what train --limit2 N reads)")
+    h.add_argument("--cache", help="the radar's PSF banks and background scan (default ROOT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")
     h.add_argument("--no-progress", action="store_true")
     h.set_defaults(func=_add_height)
     c = ds.add_parser("check", help="read every view of a dataset (ours or real TransCG); list broken folders")

@@ -16,6 +16,7 @@ shard writes ``manifest-shard{i}of{n}.json`` and merges all shard manifests foun
 from __future__ import annotations
 
 import json
+import os
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -131,17 +132,38 @@ def grasp_rectangles(placed, intr, pose, n_angles: int = 4, jaw_m: float = 0.02,
     return out
 
 
+def radar_cache(cfg, cache) -> Path:
+    """The folder of the radar sources' PSF banks and background scan. They depend only on the radar
+    configuration (and fixed seeds), so sets made with one configuration can share one folder (``--cache``):
+    the first run stamps it with the configuration's fingerprint, and a run with another configuration
+    is refused there rather than given banks of the wrong radar."""
+    import hashlib
+
+    from fusegrasp.config import dumps_config
+
+    cache = Path(cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    fp = hashlib.sha256(dumps_config(cfg).encode()).hexdigest()[:16]
+    stamp = cache / "radar-config.sha256"
+    if stamp.is_file() and stamp.read_text().strip() != fp:
+        raise ValueError(f"{cache}: its PSF banks were made with another radar configuration (fingerprint "
+                         f"{stamp.read_text().strip()}, this run's {fp}); give another --cache folder or delete it")
+    if not stamp.is_file():
+        stamp.write_text(fp + "\n")
+    return cache
+
+
 class _Radar:
     """Radar image source of one generation run: the fast path (PSF banks cached under the output) or
     the full path (empty-table background scanned once per run); with ``height`` also the z-stack
     planes of the height channel (``radar_image.zstack``)."""
 
-    def __init__(self, mode, out: Path, workers: int, heights_step_m: float = 0.005, height: bool = True):
+    def __init__(self, mode, out: Path, workers: int, heights_step_m: float = 0.005, height: bool = True,
+                 cache=None):
         from fusegrasp.config import default_config
 
         self.mode, self.cfg, self.workers = mode, default_config(), workers
-        cache = out / "_cache"
-        cache.mkdir(parents=True, exist_ok=True)
+        cache = radar_cache(self.cfg, out / "_cache" if cache is None else cache)
         from ..radar_image.fast import PSFBank, make_psf_bank
 
         bf = cache / "psf_bank.npz"
@@ -156,7 +178,7 @@ class _Radar:
         else:
             heights, nodes = ((0.0,), None) if centre_only else (np.arange(0, 0.1601, heights_step_m), 0.08)
             self.bank = make_psf_bank(self.cfg, heights, np.random.default_rng(7), workers=workers, node_step_m=nodes)
-            tmp = cache / f"{bf.stem}.tmp.npz"
+            tmp = cache / f"{bf.stem}.{os.getpid()}.tmp.npz"       # one per process: shards may share the cache
             self.bank.save(tmp)
             tmp.replace(bf)
         from ..radar_image.fast import radar_full_scale
@@ -260,13 +282,14 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
 
 def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int | None = None,
              radar: str = "fast", workers: int = 1, progress: bool = True, first: int | None = None,
-             lighting: str | None = None, skip: int = 0) -> dict:
+             lighting: str | None = None, skip: int = 0, cache=None) -> dict:
     """Generate (this shard of) a set under ``out``; returns the merged manifest.
 
     ``first``: only the plan's first N scenes (pairs of a one-view set) — the same views as the first N
     of the ``count``-sized set (the lighting mix depends on ``count``, so ``count=N`` would differ);
     ``skip``: leave out the plan's first K scenes (with ``first``: scenes K+1 … N), e.g. the scenes of a
-    set that ``train --limit2 K`` never read; ``lighting``: every view under that light (:func:`scene_plan`)."""
+    set that ``train --limit2 K`` never read; ``lighting``: every view under that light (:func:`scene_plan`);
+    ``cache``: the radar's PSF banks and background scan (default ``out/_cache``; :func:`radar_cache`)."""
     from tqdm import tqdm
 
     if set_name not in SETS:
@@ -286,7 +309,7 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
     plan = plan[skip:]
     i, n = shard
     mine = [p for p in plan if (p[0] - 1) % n == i]
-    rad = _Radar(radar, out, workers) if spec.radar else None
+    rad = _Radar(radar, out, workers, cache=cache) if spec.radar else None
     t0 = time.time()
     results = []
     for sid, lights, bg in tqdm(mine, desc=f"{set_name} shard {i}/{n}", unit="scene", disable=not progress):
@@ -357,7 +380,7 @@ def _planes_current(path: Path) -> bool:
 
 
 def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 2, force: bool = False,
-                       views_limit: int | None = None, progress: bool = True) -> dict:
+                       views_limit: int | None = None, progress: bool = True, cache=None) -> dict:
     """Write the radar height channel (``radar_height1.npy``) and the focus planes it is made from
     (``radar_planes1.npz``) into the views of an existing fast-path set, as ``generate`` now writes
     them for new sets (same focus banks, same per-scene noise stream, so the result is the same).
@@ -404,7 +427,7 @@ def add_height_channel(root, *, shard: tuple[int, int] = (0, 1), workers: int = 
             raise ValueError(f"{v}: radar from the {lab.get('radar', {}).get('path')!r} path; only fast-path sets "
                              "can take the channel afterwards (regenerate a full-path set)")
         if rad is None:
-            rad = _Radar("fast", root, workers)
+            rad = _Radar("fast", root, workers, cache=cache)
         if sid not in planes_of:       # the views of one scene share its scan
             scene = TabletopScene.from_dict(lab["scene"])
             planes_of = {sid: fast_stack(scene, rad.cfg, rad.banks, height_rng(SET_SEEDS[set_name], sid))}

@@ -13,6 +13,7 @@ share one noise draw; a simplification).
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +49,7 @@ def focus_banks(cfg: Config, cache_dir, planes_m=RADAR_PLANES_M, *, workers: int
             if progress:
                 progress(f"PSF bank for the plane {f * 100:g} cm above the table → {path}")
             bank = make_psf_bank(cfg, heights_m, np.random.default_rng(7), workers=workers, half=half, focus_m=f)
-            tmp = cache / f"psf_bank_f{f:.3f}.tmp.npz"
+            tmp = cache / f"psf_bank_f{f:.3f}.{os.getpid()}.tmp.npz"    # one per process: shards may share the cache
             bank.save(tmp)
             tmp.replace(path)
         banks.append(bank)
