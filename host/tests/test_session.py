@@ -57,6 +57,19 @@ def test_truncated_file_keeps_complete_chunks(tmp_path):
     assert np.all(np.diff(s.poses()["seq"]) == 1)   # what survives is contiguous from the start
 
 
+def test_a_corrupt_chunk_costs_only_its_own_messages(tmp_path):
+    _write(tmp_path / "s.mcap", n_poses=5000, chunk_size=8 * 1024)
+    data = bytearray((tmp_path / "s.mcap").read_bytes())
+    data[len(data) // 3] ^= 0xFF                    # one flipped byte inside a chunk (a bad sector, a bad copy)
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    s = open_session(bad)
+    assert not s.truncated and s.bad_chunks == 1
+    seq = s.poses()["seq"]
+    assert 4000 < len(seq) < 5000 and seq[-1] == 4999      # the chunks after the bad one are kept
+    assert s.topics["/radar/frames"] == 50
+
+
 def test_missing_stream_and_bad_files(tmp_path):
     cfg = default_config()
     with SessionWriter(tmp_path / "empty.mcap", cfg):

@@ -29,6 +29,7 @@ crash but the last partial chunk is lost).
 from __future__ import annotations
 
 import json
+import logging
 import struct
 import tomllib
 from dataclasses import dataclass
@@ -43,6 +44,8 @@ from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
 from ..config import Config, config_from_dict, dumps_config
+
+log = logging.getLogger("fusegrasp.session")
 
 TOPIC_CONFIG = "/config"
 TOPIC_TI_CFG = "/config/cfg"
@@ -238,6 +241,7 @@ class Session:
         if not self.path.exists():
             raise SessionError(f"session {self.path} does not exist")
         self.truncated = False
+        self.bad_chunks = 0                      # chunks skipped as corrupt (an indexed file)
         self._linear = False
         self._msgs: dict[str, list] = {}
         self._chunk_of: dict[str, list] = {}     # lazy topics: each message's chunk offset (indexed files)
@@ -245,7 +249,7 @@ class Session:
         try:
             self._read(seeking=True)
         except Exception:
-            self._msgs, self._chunk_of, self.metadata = {}, {}, {}
+            self._msgs, self._chunk_of, self.metadata, self.bad_chunks = {}, {}, {}, 0
             self.truncated = self._linear = True
             self._read(seeking=False)
         if TOPIC_CONFIG not in self._msgs:
@@ -288,17 +292,25 @@ class Session:
             except Exception:
                 pass   # the truncated tail
 
-    @staticmethod
-    def _indexed(fh, summary, topic: str | None = None, offsets=None) -> Iterator[tuple[str, int, Message]]:
+    def _indexed(self, fh, summary, topic: str | None = None, offsets=None) -> Iterator[tuple[str, int, Message]]:
         """(topic, chunk offset, message) of the chunks at ``offsets`` (default all), in file order;
         one chunk decompressed at a time (mcap's own iterator reads every chunk before it yields
-        when not ordering by log time)."""
+        when not ordering by log time). A chunk that fails its CRC or does not decompress is skipped
+        (counted in ``bad_chunks`` on the first read), so it costs its own messages, not the rest."""
         ids = {cid for cid, ch in summary.channels.items() if topic is None or ch.topic == topic}
         for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
             if offsets is not None and ci.chunk_start_offset not in offsets:
                 continue
             fh.seek(ci.chunk_start_offset + 1 + 8)       # past the record's opcode and length
-            for rec in breakup_chunk(Chunk.read(ReadDataStream(fh)), validate_crc=True):
+            try:
+                recs = breakup_chunk(Chunk.read(ReadDataStream(fh)), validate_crc=True)
+            except Exception as exc:
+                if offsets is None:
+                    self.bad_chunks += 1
+                    log.warning("%s: chunk at byte %d unreadable (%s): its messages are skipped",
+                                self.path, ci.chunk_start_offset, exc)
+                continue
+            for rec in recs:
                 if isinstance(rec, Message) and rec.channel_id in ids:
                     yield summary.channels[rec.channel_id].topic, ci.chunk_start_offset, rec
 
@@ -380,7 +392,10 @@ class Session:
         """(frame number, host time s, device time s, format, (width, height)) of every frame of a
         camera topic, without reading any pixels."""
         out = []
-        for lt, pt, d in self.require(topic, "for camera frames"):
+        for k, (lt, pt, d) in enumerate(self.require(topic, "for camera frames")):
+            if len(d) < IMAGE_HEADER.size:
+                raise SessionError(f"session {self.path}: {topic} message {k} is {len(d)} bytes, shorter than "
+                                   f"an image header ({IMAGE_HEADER.size})")
             fmt, w, h, fn = IMAGE_HEADER.unpack_from(d, 0)
             out.append((fn, lt / 1e9, pt / 1e9, fmt, (w, h)))
         return out
