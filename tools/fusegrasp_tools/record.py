@@ -65,20 +65,51 @@ def _camera_thread(pipe, q: queue.Queue, stop: threading.Event, errors: list) ->
         q.put(fs)
 
 
+def _raster_thread(arm, waypoints, accel_m_s2: float, cancel: threading.Event, done: threading.Event,
+                   errors: list) -> None:
+    """Drive the arm through ``waypoints`` (already checked against the workspace), one move at a time,
+    until done or ``cancel``; a link error is kept in ``errors`` for the recorder to report."""
+    try:
+        for xyz, v in waypoints:
+            if cancel.is_set():
+                return
+            arm.move_to(xyz, speed_m_s=v, accel_m_s2=accel_m_s2)
+    except LinkError as exc:
+        errors.append(exc)
+    finally:
+        done.set()
+
+
 def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, camera_intrinsics: dict | None = None,
            frames: int | None = None, duration_s: float | None = None, calibration: dict | None = None,
            metadata: dict | None = None, stop: threading.Event | None = None, configure: bool = True,
-           stall_timeout_s: float = 2.0, stop_on_stall: bool = True) -> RecordStats:
-    """Record until ``frames`` radar frames, ``duration_s`` seconds, ``stop`` is set, or the radar stalls.
+           stall_timeout_s: float = 2.0, stop_on_stall: bool = True, scan: bool = False,
+           scan_tail_s: float = 0.3) -> RecordStats:
+    """Record until ``frames`` radar frames, ``duration_s`` seconds, ``stop`` is set, or the radar stalls
+    (with ``scan``: also until the raster is done).
 
     ``radar`` a :class:`fusegrasp.links.radar.RadarLink`, ``arm`` an :class:`~fusegrasp.links.arm.ArmLink`,
     ``camera`` a started :class:`fusegrasp.links.camera.pipeline` (or pyrealsense2's). ``cfg_lines`` are
-    sent to the radar first (default ``to_cfg_lines(cfg)``) when ``configure``. A stall ends the recording
-    (``ended_by='stall'``) with everything before it kept; other link errors are re-raised after the file
-    is closed (and readable)."""
+    sent to the radar first (default ``to_cfg_lines(cfg)``) when ``configure``. ``scan``: once the radar
+    streams, drive the arm through the configuration's serpentine raster
+    (:func:`fusegrasp.links.arm.raster_waypoints`) and end ``scan_tail_s`` after its last move
+    (``ended_by='scan'``); every waypoint is checked against the workspace before the file is opened or
+    anything moves, and a recording that ends early for any reason stops the arm. A stall ends the
+    recording (``ended_by='stall'``) with everything before it kept; other link errors are re-raised after
+    the file is closed (and readable)."""
     from fusegrasp.config import to_cfg_lines
     from fusegrasp.session import TOPIC_COLOR, TOPIC_DEPTH, TOPIC_INTRINSICS, TOPIC_RECORD_STATS, SessionWriter
 
+    waypoints = None
+    if scan:
+        from fusegrasp.links.arm import check_target, raster_waypoints
+
+        if arm is None:
+            raise ValueError("record(scan=True) needs the arm: it drives the raster")
+        waypoints = raster_waypoints(cfg)
+        accel = cfg.workspace.max_accel_m_s2
+        for i, (xyz, v) in enumerate(waypoints):      # WorkspaceError before anything is written or moves
+            check_target(xyz, cfg.workspace, speed_m_s=v, accel_m_s2=accel, label=f"raster waypoint {i}")
     stats = RecordStats()
     stop = stop or threading.Event()
     lines = list(cfg_lines) if cfg_lines is not None else to_cfg_lines(cfg)
@@ -129,16 +160,30 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
                 stats.camera_frames += 1
 
         last_rx = t_start
+        cancel, scan_done, scan_errors = threading.Event(), threading.Event(), []
+        raster = None
         try:
             if radar is not None and configure:
                 radar.reset_stream()
                 radar.configure(lines)
             last_rx = time.monotonic()
+            if waypoints is not None:
+                raster = threading.Thread(target=_raster_thread, daemon=True, name="raster",
+                                          args=(arm, waypoints, accel, cancel, scan_done, scan_errors))
+                raster.start()
+            done_at = None
             while not stop.is_set():
                 now = time.monotonic()
                 if duration_s is not None and now - t_start >= duration_s:
                     stats.ended_by = "duration"
                     break
+                if scan_done.is_set():
+                    if scan_errors:
+                        raise scan_errors[0]
+                    done_at = done_at or now
+                    if now - done_at >= scan_tail_s:
+                        stats.ended_by = "scan"
+                        break
                 if radar is not None:
                     got = radar.read(0.1)
                     for rx in got:
@@ -167,6 +212,13 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
             err = exc
         finally:
             cam_stop.set()
+            if raster is not None and raster.is_alive():       # ended early: the arm must not go on alone
+                cancel.set()
+                try:
+                    arm.stop()
+                except LinkError as exc:
+                    log.error("could not stop the arm after the recording ended: %s", exc)
+                raster.join(timeout=5.0)
             try:
                 drain_side()
             except Exception:

@@ -87,6 +87,14 @@ def _cmd_record(args) -> int:
     if args.cfg:
         lines = [ln for ln in open(args.cfg).read().splitlines()]
         cfg = read_cfg(args.cfg, base=cfg).config
+    if args.scan and not args.arm:
+        raise SystemExit("record --scan drives the arm through the raster: give --arm INTERFACE:CHANNEL")
+    if args.scan:
+        from fusegrasp.links.arm import check_target, raster_waypoints
+
+        for i, (xyz, v) in enumerate(raster_waypoints(cfg)):        # before any link is opened
+            check_target(xyz, cfg.workspace, speed_m_s=v, accel_m_s2=cfg.workspace.max_accel_m_s2,
+                         label=f"raster waypoint {i}")
     radar = open_radar(args.radar) if args.radar else None
     arm = None
     if args.arm:
@@ -106,7 +114,8 @@ def _cmd_record(args) -> int:
     signal.signal(signal.SIGTERM, lambda *a: stop.set())
     try:
         st = record(args.out, cfg, radar=radar, cfg_lines=lines, arm=arm, camera=cam, camera_intrinsics=intr,
-                    frames=args.frames, duration_s=args.seconds, stop=stop, stall_timeout_s=args.stall_timeout)
+                    frames=args.frames, duration_s=args.seconds, stop=stop, stall_timeout_s=args.stall_timeout,
+                    scan=args.scan)
     except KeyboardInterrupt:
         return 130
     finally:
@@ -147,6 +156,9 @@ def add_subcommands(sub) -> None:
     r.add_argument("--frames", type=int, help="stop after this many radar frames")
     r.add_argument("--seconds", type=float, help="stop after this long")
     r.add_argument("--stall-timeout", type=float, default=2.0, help="end when the radar sends nothing this long (s)")
+    r.add_argument("--scan", action="store_true",
+                   help="drive the arm through the configured raster (every waypoint checked against the workspace "
+                        "before anything moves) and end when it is done")
     r.add_argument("--out", default="out/record/session.mcap")
     r.set_defaults(func=_cmd_record)
 

@@ -1,0 +1,61 @@
+"""``record(scan=True)`` / ``fusegrasp record --scan``: the recorder drives the arm through the raster,
+every waypoint checked against the workspace before anything moves, and stops the arm when it ends early."""
+import time
+
+import can
+import numpy as np
+import pytest
+
+from fusegrasp.config import default_config
+from fusegrasp.links.arm import SimArm, WorkspaceError, open_arm, raster_waypoints
+from fusegrasp.session import open_session
+from fusegrasp_tools.record import record
+
+
+def _arm(channel, cfg):
+    return SimArm(can.Bus(interface="virtual", channel=channel), cfg.workspace).start()
+
+
+def test_the_raster_is_driven_and_the_recording_ends_with_it(tmp_path):
+    cfg = default_config().replace(scan={"nx": 21, "passes": 2})
+    sim = _arm("rec-scan", cfg)
+    try:
+        with open_arm("virtual:rec-scan", config=cfg) as arm:
+            st = record(tmp_path / "s.mcap", cfg, arm=arm, scan=True)
+    finally:
+        sim.close()
+    assert st.ended_by == "scan" and not st.error
+    poses = open_session(tmp_path / "s.mcap").poses()
+    for xyz, _ in raster_waypoints(cfg):                 # every waypoint reached, in the recording
+        assert np.min(np.linalg.norm(poses["xyz_m"] - xyz, axis=1)) < 1e-4
+    t, x = poses["arm_time_s"], poses["xyz_m"][:, 0]
+    on_pass = np.abs(poses["xyz_m"][:, 1] - raster_waypoints(cfg)[1][0][1]) < 1e-5
+    v = np.abs(np.diff(x[on_pass]) / np.diff(t[on_pass]))
+    assert v.max() == pytest.approx(raster_waypoints(cfg)[1][1], rel=0.02)      # cruising at scan speed
+
+
+def test_a_raster_outside_the_workspace_moves_nothing_and_writes_nothing(tmp_path):
+    cfg = default_config().replace(scan={"nx": 21, "passes": 2}, workspace={"x_m": (-0.005, 0.005)})
+    spy = can.Bus(interface="virtual", channel="rec-ws")
+    with open_arm("virtual:rec-ws", config=cfg) as arm:
+        with pytest.raises(WorkspaceError, match=r"raster waypoint 0 .* is below workspace.x_m minimum -0.005"):
+            record(tmp_path / "s.mcap", cfg, arm=arm, scan=True)
+    assert spy.recv(0.1) is None and not (tmp_path / "s.mcap").exists()
+    spy.shutdown()
+    with pytest.raises(ValueError, match="needs the arm"):
+        record(tmp_path / "s.mcap", cfg, scan=True)
+
+
+def test_a_recording_that_ends_early_stops_the_arm(tmp_path):
+    cfg = default_config()                                # the full raster: minutes
+    sim = _arm("rec-stop", cfg)
+    try:
+        with open_arm("virtual:rec-stop", config=cfg) as arm:
+            st = record(tmp_path / "s.mcap", cfg, arm=arm, scan=True, duration_s=0.6)
+            assert st.ended_by == "duration"
+            a = arm.latest().xyz_m
+            time.sleep(0.3)
+            assert np.allclose(arm.latest().xyz_m, a, atol=1e-6)      # not moving any more
+            assert not np.allclose(a, (0.0, 0.0, 0.4), atol=1e-3)     # it had moved
+    finally:
+        sim.close()
