@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     worst = 0.0
     for name in a.models.split(","):
         model = load_depth_model(ONNX_DIR / f"{name}.onnx")
-        pred = np.concatenate([model.predict_inputs(stack_inputs(inputs[i:i + 8]))[:, 0]
+        pred = np.concatenate([model.predict_inputs(stack_inputs(inputs[i:i + 8])).reshape(-1, 240, 320)
                                for i in tqdm(range(0, len(inputs), 8), desc=name, unit="batch")])
         now = evaluate_predictions(pred, ds)
         card = card_metrics(ONNX_DIR / f"{name}.md")
