@@ -6,7 +6,7 @@ The datasets are not committed, only the command that makes them, so a new check
 This checks that the regenerated set is the one the shipped models were scored on (and that the ONNX
 graph, read by the host's loader, scores as the checkpoint did): every split of the card's table is
 printed beside the metrics computed now. Exit status 1 if any RMSE or MAE differs by more than
-0.1 mm, the card's last printed digit.
+0.15 mm (the card prints 0.1 mm), or a card split is missing from the set.
 """
 from __future__ import annotations
 
@@ -47,10 +47,13 @@ def main(argv=None) -> int:
                                for i in tqdm(range(0, len(inputs), 8), desc=name, unit="batch")])
         now = evaluate_predictions(pred, ds)
         card = card_metrics(ONNX_DIR / f"{name}.md")
+        if not card:
+            raise SystemExit(f"{ONNX_DIR / (name + '.md')}: no test-metrics table found")
         print(f"\n{name}: split, RMSE now / card (m), MAE now / card (m)")
         for split, c in card.items():
             if split not in now:
-                print(f"  {split}: not in this test set")
+                print(f"  {split}: not in this test set   DIFFERS")
+                worst = float("inf")
                 continue
             d = max(abs(now[split]["rmse"] - c["rmse"]), abs(now[split]["mae"] - c["mae"]))
             worst = max(worst, d)

@@ -82,3 +82,24 @@ def test_missing_stream_and_bad_files(tmp_path):
     (tmp_path / "junk.mcap").write_bytes(b"hello world, not mcap")
     with pytest.raises(SessionError, match="not an MCAP file"):
         open_session(tmp_path / "junk.mcap")
+
+
+def test_camera_frames_read_back_from_the_middle_of_shared_chunks(tmp_path):
+    from fusegrasp.session import TOPIC_COLOR, TOPIC_DEPTH
+
+    path = tmp_path / "cam.mcap"
+    with SessionWriter(path, default_config()) as w:           # 64 KiB chunks: ~80 of these frames each
+        for i in range(300):
+            w.write_image(TOPIC_DEPTH, np.full((16, 24), i, np.uint16), b"Z16 ", 1000 + i, i / 30, i / 30)
+            if i % 3 == 0:
+                w.write_image(TOPIC_COLOR, np.full((16, 24, 3), i % 256, np.uint8), b"RGB8", i, i / 30, i / 30)
+    s = open_session(path)
+    assert len(set(s._chunk_of[TOPIC_DEPTH])) < 10                 # frames share chunks
+    got = list(s.images(TOPIC_DEPTH, [257, 3, -1, 100]))          # any order asked; file order given
+    assert [f[0] for f in got] == [1003, 1100, 1257, 1299]
+    assert [int(f[4][0, 0]) for f in got] == [3, 100, 257, 299]
+    assert int(s.image(TOPIC_COLOR, 40)[4][0, 0, 0]) == 120 and s.image(TOPIC_COLOR, 40)[0] == 120
+    with pytest.raises(SessionError, match="has 300 frames; no frame 300"):
+        s.image(TOPIC_DEPTH, 300)
+    with pytest.raises(SessionError, match="/arm/pose is not a camera topic"):
+        s.image_headers("/arm/pose")

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import filecmp
 import glob
+import hashlib
 import json
 from pathlib import Path
 
@@ -225,24 +226,35 @@ def _seed_key(seed: str):
     return (seed.rstrip("0123456789"), int(digits) if digits else -1, seed)
 
 
+def data_fingerprint(ds: DepthSet) -> str:
+    """sha256 (16 hex digits) of every network input and label array of the set: the test data itself,
+    radar inputs included, so results computed on other data are told apart."""
+    h = hashlib.sha256()
+    for name in DepthSet.ARRAYS:
+        a = getattr(ds, name)
+        if a is not None:
+            h.update(name.encode() + str(a.shape).encode() + str(a.dtype).encode())
+            h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
 def merge_stored(results: dict, path, models: set[str]) -> dict:
     """Add to ``results`` the per-seed results of the models in ``models`` (FINAL keys; a variant's
     ``LABEL:model`` by its model) stored in the results.json at ``path``. The raw sensor's metrics
-    (the first entry of every results.json) fingerprint the test data: they must agree with the ones
-    just computed. A model and seed already in ``results`` is an error (a seed counts once)."""
+    (the first entry of every results.json) and, where both files have it, the fingerprint of every
+    input array (:func:`data_fingerprint`, radar included) must agree with the ones just computed. A model
+    and seed already in ``results`` is an error (a seed counts once)."""
     try:
         stored = json.loads(Path(path).read_text())
         old = stored["sensor"]["-"]
+        new = results["sensor"]["-"]
+        same = all(split in old and all(np.isclose(old[split][k], m[k], rtol=1e-6, atol=1e-9) for k in DEPTH_METRIC_KEYS)
+                   for split, m in new.items() if isinstance(m, dict) and "rmse" in m)
     except (OSError, ValueError, KeyError, TypeError) as e:
-        raise SystemExit(f"--with {path}: not an evaluation's results.json ({e})")
-    new = results["sensor"]["-"]
-    for split, metrics in new.items():
-        if not isinstance(metrics, dict) or "rmse" not in metrics:
-            continue
-        if split not in old or not all(np.isclose(old[split][k], metrics[k], rtol=1e-6, atol=1e-9)
-                                       for k in DEPTH_METRIC_KEYS):
-            raise SystemExit(f"--with {path}: computed on other test data (its raw-sensor {split} metrics "
-                             f"differ from this test set's)")
+        raise SystemExit(f"--with {path}: not an evaluation's results.json ({type(e).__name__}: {e})")
+    if not same or old.get("data_sha256", new["data_sha256"]) != new["data_sha256"]:
+        raise SystemExit(f"--with {path}: computed on other test data (its raw-sensor metrics or input "
+                         f"fingerprint differ from this test set's)")
     for model, per_seed in stored.items():
         if model == "sensor" or model.split(":")[-1] not in models:
             continue
@@ -273,6 +285,7 @@ def main(argv=None) -> int:
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     results = {"sensor": {"-": evaluate_predictions(ds.depth_mm.astype(np.float32) / 1000, ds)}}
+    results["sensor"]["-"]["data_sha256"] = data_fingerprint(ds)
     fig_preds = {}
     runs = [run for r in a.runs for run in _labelled_runs(r)]
     seen: dict = {}

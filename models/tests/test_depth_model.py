@@ -430,10 +430,13 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
     with pytest.raises(SystemExit, match="counts once"):
         main(["--test", str(root), "--split", "train", "--out", str(out2), "--runs", str(tmp_path / "study" / "seed0"),
               "--with", str(out / "results.json")])
+    radar_only = json.loads(json.dumps(stored))
+    radar_only["sensor"]["-"]["data_sha256"] = "0" * 16                  # same depth, other radar inputs
     stored["sensor"]["-"]["all"]["rmse"] *= 1.01                             # another test set's results
-    (tmp_path / "other.json").write_text(json.dumps(stored))
-    with pytest.raises(SystemExit, match="other test data"):
-        main(["--test", str(root), "--split", "train", "--out", str(out2), "--with", str(tmp_path / "other.json")])
+    for name, bad in (("other.json", stored), ("radar.json", radar_only)):
+        (tmp_path / name).write_text(json.dumps(bad))
+        with pytest.raises(SystemExit, match="other test data"):
+            main(["--test", str(root), "--split", "train", "--out", str(out2), "--with", str(tmp_path / name)])
     (tmp_path / "bad.json").write_text("{")
     with pytest.raises(SystemExit, match="bad.json: not an evaluation"):
         main(["--test", str(root), "--split", "train", "--out", str(out2), "--with", str(tmp_path / "bad.json")])

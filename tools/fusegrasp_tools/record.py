@@ -59,22 +59,18 @@ def _camera_thread(pipe, q: queue.Queue, stop: threading.Event, errors: list) ->
     while not stop.is_set():
         try:
             fs = pipe.wait_for_frames(2000)
-        except LinkError as exc:
-            errors.append(str(exc))
+        except Exception as exc:          # noqa: BLE001 — a link error or a backend's own: kept in the stats
+            errors.append(str(exc) if isinstance(exc, LinkError) else f"{type(exc).__name__}: {exc}")
             return
         q.put(fs)
 
 
-def _raster_thread(arm, waypoints, accel_m_s2: float, cancel: threading.Event, done: threading.Event,
-                   errors: list) -> None:
-    """Drive the arm through ``waypoints`` (already checked against the workspace), one move at a time,
-    until done or ``cancel``; a link error is kept in ``errors`` for the recorder to report."""
+def _raster_thread(arm, cfg, waypoints, cancel: threading.Event, done: threading.Event, errors: list) -> None:
+    """Drive the arm through ``waypoints`` (already checked) until done or ``cancel``; any failure is
+    kept in ``errors`` for the recorder to report."""
     try:
-        for xyz, v in waypoints:
-            if cancel.is_set():
-                return
-            arm.move_to(xyz, speed_m_s=v, accel_m_s2=accel_m_s2)
-    except LinkError as exc:
+        arm.run_raster(cfg, waypoints=waypoints, cancel=cancel)
+    except BaseException as exc:          # noqa: BLE001 — reported by the recorder, whatever it is
         errors.append(exc)
     finally:
         done.set()
@@ -102,14 +98,11 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
 
     waypoints = None
     if scan:
-        from fusegrasp.links.arm import check_target, raster_waypoints
+        from fusegrasp.links.arm import check_raster
 
         if arm is None:
             raise ValueError("record(scan=True) needs the arm: it drives the raster")
-        waypoints = raster_waypoints(cfg)
-        accel = cfg.workspace.max_accel_m_s2
-        for i, (xyz, v) in enumerate(waypoints):      # WorkspaceError before anything is written or moves
-            check_target(xyz, cfg.workspace, speed_m_s=v, accel_m_s2=accel, label=f"raster waypoint {i}")
+        waypoints = check_raster(cfg)          # WorkspaceError before anything is written or moves
     stats = RecordStats()
     stop = stop or threading.Event()
     lines = list(cfg_lines) if cfg_lines is not None else to_cfg_lines(cfg)
@@ -124,9 +117,11 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
             w.write_calibration(calibration)
         if camera is not None and camera_intrinsics is not None:
             w.write_json(TOPIC_INTRINSICS, camera_intrinsics)
+        cam_thread = None
         if camera is not None:
-            threading.Thread(target=_camera_thread, args=(camera, cam_q, cam_stop, stats.camera_errors),
-                             daemon=True).start()
+            cam_thread = threading.Thread(target=_camera_thread, args=(camera, cam_q, cam_stop, stats.camera_errors),
+                                          daemon=True, name="camera")
+            cam_thread.start()
         last_stats = time.monotonic()
 
         def flush_stats():
@@ -169,7 +164,7 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
             last_rx = time.monotonic()
             if waypoints is not None:
                 raster = threading.Thread(target=_raster_thread, daemon=True, name="raster",
-                                          args=(arm, waypoints, accel, cancel, scan_done, scan_errors))
+                                          args=(arm, cfg, waypoints, cancel, scan_done, scan_errors))
                 raster.start()
             done_at = None
             while not stop.is_set():
@@ -179,7 +174,9 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
                     break
                 if scan_done.is_set():
                     if scan_errors:
-                        raise scan_errors[0]
+                        err = scan_errors[0]
+                        stats.ended_by, stats.error = "error", f"arm raster: {type(err).__name__}: {err}"
+                        break
                     done_at = done_at or now
                     if now - done_at >= scan_tail_s:
                         stats.ended_by = "scan"
@@ -212,13 +209,17 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
             err = exc
         finally:
             cam_stop.set()
-            if raster is not None and raster.is_alive():       # ended early: the arm must not go on alone
-                cancel.set()
+            if cam_thread is not None:
+                cam_thread.join(timeout=3.0)      # its last wait ends within 2 s; the caller then stops the camera
+            if raster is not None and stats.ended_by != "scan":   # ended early: the arm must not go on alone
+                cancel.set()                                      # before stop(): no move is sent after it
                 try:
                     arm.stop()
-                except LinkError as exc:
-                    log.error("could not stop the arm after the recording ended: %s", exc)
-                raster.join(timeout=5.0)
+                except Exception as exc:                          # noqa: BLE001 — go on closing the file
+                    log.error("could not stop the arm after the recording ended (%s): STOP IT BY HAND", exc)
+                raster.join(timeout=2.0)
+                if raster.is_alive():
+                    log.error("the raster thread did not end within 2 s of the stop")
             try:
                 drain_side()
             except Exception:

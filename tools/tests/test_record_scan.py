@@ -59,3 +59,24 @@ def test_a_recording_that_ends_early_stops_the_arm(tmp_path):
             assert not np.allclose(a, (0.0, 0.0, 0.4), atol=1e-3)     # it had moved
     finally:
         sim.close()
+
+
+def test_an_arm_that_refuses_a_move_ends_the_recording_with_the_error(tmp_path):
+    from fusegrasp.links.errors import LinkIOError
+
+    cfg = default_config().replace(scan={"nx": 21, "passes": 2})
+    narrow = cfg.replace(workspace={"y_m": (-0.005, 0.35)}).workspace   # the controller's own, narrower limits
+    sim = SimArm(can.Bus(interface="virtual", channel="rec-refuse"), narrow).start()
+    try:
+        with open_arm("virtual:rec-refuse", config=cfg) as arm:
+            with pytest.raises(LinkIOError, match="rejected command .*outside_workspace"):
+                record(tmp_path / "s.mcap", cfg, arm=arm, scan=True)
+            a = arm.latest().xyz_m
+            time.sleep(0.2)
+            assert np.allclose(arm.latest().xyz_m, a, atol=1e-6)      # stopped
+    finally:
+        sim.close()
+    s = open_session(tmp_path / "s.mcap")                             # the file is closed and readable
+    stats = s.json("/record/stats")
+    assert stats["ended_by"] == "error" and "arm raster: LinkIOError" in stats["error"]
+    assert len(s.poses()) > 10

@@ -28,6 +28,7 @@ crash but the last partial chunk is lost).
 """
 from __future__ import annotations
 
+import io
 import json
 import logging
 import struct
@@ -253,7 +254,8 @@ class Session:
             self.truncated = self._linear = True
             self._read(seeking=False)
         if TOPIC_CONFIG not in self._msgs:
-            raise SessionError(f"session {self.path} has no {TOPIC_CONFIG} message: not a FuseGrasp session?")
+            raise SessionError(f"session {self.path} has no {TOPIC_CONFIG} message: not a FuseGrasp session?"
+                               + (f" ({self.bad_chunks} corrupt chunks were skipped)" if self.bad_chunks else ""))
         text = self._msgs[TOPIC_CONFIG][0][2].decode()
         self.config: Config = config_from_dict(tomllib.loads(text))
 
@@ -301,9 +303,10 @@ class Session:
         for ci in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
             if offsets is not None and ci.chunk_start_offset not in offsets:
                 continue
-            fh.seek(ci.chunk_start_offset + 1 + 8)       # past the record's opcode and length
+            fh.seek(ci.chunk_start_offset)
+            raw = fh.read(ci.chunk_length)               # the whole record, as the index sizes it
             try:
-                recs = breakup_chunk(Chunk.read(ReadDataStream(fh)), validate_crc=True)
+                recs = breakup_chunk(Chunk.read(ReadDataStream(io.BytesIO(raw[1 + 8:]))), validate_crc=True)
             except Exception as exc:
                 if offsets is None:
                     self.bad_chunks += 1
@@ -364,6 +367,8 @@ class Session:
         return {t: len(v) for t, v in self._msgs.items()}
 
     def require(self, topic: str, why: str = "") -> list:
+        """The (log time ns, publish time ns, payload) messages of ``topic``; for the camera topics the
+        payload is the image header only (pixels: :meth:`images`)."""
         msgs = self._msgs.get(topic)
         if not msgs:
             have = ", ".join(sorted(self._msgs)) or "nothing"
@@ -391,6 +396,8 @@ class Session:
     def image_headers(self, topic: str = TOPIC_DEPTH) -> list[tuple[int, float, float, bytes, tuple[int, int]]]:
         """(frame number, host time s, device time s, format, (width, height)) of every frame of a
         camera topic, without reading any pixels."""
+        if topic not in LAZY_TOPICS:
+            raise SessionError(f"{topic} is not a camera topic ({', '.join(sorted(LAZY_TOPICS))})")
         out = []
         for k, (lt, pt, d) in enumerate(self.require(topic, "for camera frames")):
             if len(d) < IMAGE_HEADER.size:
@@ -405,7 +412,13 @@ class Session:
         from the file one chunk at a time, in recording order; ``indices``: only those frames (positions
         in the topic, negative from the end)."""
         heads = self.image_headers(topic)
-        want = None if indices is None else {range(len(heads))[i] for i in indices}
+        want = None
+        if indices is not None:
+            try:
+                want = {range(len(heads))[i] for i in indices}
+            except IndexError:
+                raise SessionError(f"session {self.path}: {topic} has {len(heads)} frames; no frame "
+                                   f"{[i for i in indices if not -len(heads) <= i < len(heads)][0]}") from None
         for k, d in self._payloads(topic, want):
             fn, lt, pt, fmt, (w, h) = heads[k]
             if fmt not in IMAGE_FORMATS:

@@ -141,14 +141,21 @@ def radar_cache(cfg, cache) -> Path:
 
     from fusegrasp.config import dumps_config
 
+    from ..radar_image.zstack import BANK_HEIGHTS_M
+
     cache = Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
-    fp = hashlib.sha256(dumps_config(cfg).encode()).hexdigest()[:16]
+    # the configuration and the constants the banks are made with (heights, planes, seeds)
+    made_with = dumps_config(cfg) + repr((tuple(BANK_HEIGHTS_M), tuple(RADAR_PLANES_M), 0.005, 7, 8))
+    fp = hashlib.sha256(made_with.encode()).hexdigest()[:16]
     stamp = cache / "radar-config.sha256"
     if stamp.is_file() and stamp.read_text().strip() != fp:
         raise ValueError(f"{cache}: its PSF banks were made with another radar configuration (fingerprint "
                          f"{stamp.read_text().strip()}, this run's {fp}); give another --cache folder or delete it")
     if not stamp.is_file():
+        if any(cache.glob("psf_bank*.npz")) or (cache / "background.mcap").is_file():
+            print(f"warning: {cache} holds PSF banks made before caches were stamped: they are taken as made "
+                  "with this configuration (delete them if the radar configuration changed since)")
         stamp.write_text(fp + "\n")
     return cache
 

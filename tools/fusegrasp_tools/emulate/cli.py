@@ -90,11 +90,9 @@ def _cmd_record(args) -> int:
     if args.scan and not args.arm:
         raise SystemExit("record --scan drives the arm through the raster: give --arm INTERFACE:CHANNEL")
     if args.scan:
-        from fusegrasp.links.arm import check_target, raster_waypoints
+        from fusegrasp.links.arm import check_raster
 
-        for i, (xyz, v) in enumerate(raster_waypoints(cfg)):        # before any link is opened
-            check_target(xyz, cfg.workspace, speed_m_s=v, accel_m_s2=cfg.workspace.max_accel_m_s2,
-                         label=f"raster waypoint {i}")
+        check_raster(cfg)                                    # before any link is opened
     radar = open_radar(args.radar) if args.radar else None
     arm = None
     if args.arm:

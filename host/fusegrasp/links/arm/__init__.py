@@ -9,8 +9,8 @@ Interfaces are python-can's (``socketcan``, ``virtual``, ``udp_multicast``, ``pc
 own interface table imports the backend lazily, so a missing driver only fails when it is used.
 """
 from .codec import DBC_PATH, PoseSample, bus_load, load_dbc
-from .link import ArmLink, WorkspaceError, check_target, open_arm, raster_waypoints
+from .link import ArmLink, WorkspaceError, check_raster, check_target, open_arm, raster_waypoints
 from .sim import SimArm
 
-__all__ = ["DBC_PATH", "PoseSample", "bus_load", "load_dbc", "ArmLink", "WorkspaceError", "check_target", "open_arm",
+__all__ = ["DBC_PATH", "PoseSample", "bus_load", "load_dbc", "ArmLink", "WorkspaceError", "check_raster", "check_target", "open_arm",
            "raster_waypoints", "SimArm"]

@@ -14,7 +14,7 @@ from .codec import CMD_EXEC, CMD_TARGET, ERRORS, STATES, STATUS, PoseAssembler, 
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ArmLink", "WorkspaceError", "check_target", "open_arm", "raster_waypoints"]
+__all__ = ["ArmLink", "WorkspaceError", "check_raster", "check_target", "open_arm", "raster_waypoints"]
 
 
 class WorkspaceError(ValueError):
@@ -61,6 +61,16 @@ def raster_waypoints(cfg) -> list[tuple[tuple[float, float, float], float]]:
     return out
 
 
+def check_raster(cfg, waypoints=None, accel_m_s2: float | None = None) -> list:
+    """The raster's (target, speed) moves (default :func:`raster_waypoints`), every one checked against
+    ``cfg.workspace`` before any is sent: :class:`WorkspaceError` names the first that breaks a limit."""
+    wps = list(waypoints) if waypoints is not None else raster_waypoints(cfg)
+    accel = accel_m_s2 or cfg.workspace.max_accel_m_s2
+    for i, (xyz, v) in enumerate(wps):
+        check_target(xyz, cfg.workspace, speed_m_s=v, accel_m_s2=accel, label=f"raster waypoint {i}")
+    return wps
+
+
 def _open_bus(interface: str, channel, bitrate: int | None, **kw):
     import can
 
@@ -94,6 +104,7 @@ class ArmLink:
         self._new: deque[PoseSample] = deque()
         self.raw: deque | None = deque(maxlen=keep * 3) if raw_log else None
         self._cv = threading.Condition()
+        self._cmd_lock = threading.Lock()      # a stop and a raster's next move never interleave
         self._cmd_seq = 0
         self.status = {"CMD_SEQ_ACK": -1, "STATE": 0, "ERROR": 0, "MOVES_DONE": 0}
         self._status_n = 0
@@ -180,12 +191,15 @@ class ArmLink:
             {"CMD_SEQ": s, "Z": xyz[2], "SPEED": speed_m_s, "ACCEL": accel_m_s2}))
         return s
 
-    def wait_done(self, cmd_seq: int, timeout_s: float) -> dict:
-        """Wait until the arm acknowledged ``cmd_seq`` and is idle again; raise if it refused it."""
+    def wait_done(self, cmd_seq: int, timeout_s: float, cancel: threading.Event | None = None) -> dict:
+        """Wait until the arm acknowledged ``cmd_seq`` and is idle again; raise if it refused it. Returns
+        early (the last status) once ``cancel`` is set."""
         deadline = time.monotonic() + timeout_s
         with self._cv:
             while True:
                 st = self.status
+                if cancel is not None and cancel.is_set():
+                    return dict(st)
                 if st["CMD_SEQ_ACK"] == cmd_seq:
                     if STATES.get(st["STATE"]) in ("rejected", "fault"):
                         raise LinkIOError(f"arm {self.name} {STATES[st['STATE']]} command {cmd_seq}: "
@@ -200,28 +214,37 @@ class ArmLink:
                 self._cv.wait(min(left, 0.05))
 
     def move_to(self, xyz, *, speed_m_s: float | None = None, accel_m_s2: float | None = None,
-                timeout_s: float | None = None) -> dict:
+                timeout_s: float | None = None, cancel: threading.Event | None = None) -> dict:
+        """Move and wait until done. With ``cancel``: nothing is sent once it is set (checked under the
+        command lock that :meth:`stop` takes, so no move follows a stop), and the wait ends when it is set."""
         speed = speed_m_s or self.workspace.max_speed_m_s
         accel = accel_m_s2 or self.workspace.max_accel_m_s2
         cur = self.latest().xyz_m
         dist = float(np.linalg.norm(np.subtract(xyz, cur)))
         t_est = dist / speed + speed / accel
-        s = self.send_move(xyz, speed_m_s=speed, accel_m_s2=accel)
-        return self.wait_done(s, timeout_s or 2.0 + 2.0 * t_est)
+        with self._cmd_lock:
+            if cancel is not None and cancel.is_set():
+                return dict(self.status)
+            s = self.send_move(xyz, speed_m_s=speed, accel_m_s2=accel)
+        return self.wait_done(s, timeout_s or 2.0 + 2.0 * t_est, cancel=cancel)
 
-    def run_raster(self, cfg, *, waypoints=None, accel_m_s2: float | None = None) -> int:
-        """Execute the serpentine raster; every waypoint is checked before the first is sent."""
-        wps = waypoints if waypoints is not None else raster_waypoints(cfg)
+    def run_raster(self, cfg, *, waypoints=None, accel_m_s2: float | None = None,
+                   cancel: threading.Event | None = None) -> int:
+        """Execute the serpentine raster (:func:`check_raster` first: every waypoint is checked before the
+        first is sent) until done or ``cancel`` is set; returns the number of moves sent."""
         accel = accel_m_s2 or self.workspace.max_accel_m_s2
+        wps = check_raster(cfg, waypoints, accel)
         for i, (xyz, v) in enumerate(wps):
-            check_target(xyz, self.workspace, speed_m_s=v, accel_m_s2=accel, label=f"raster waypoint {i}")
-        for xyz, v in wps:
-            self.move_to(xyz, speed_m_s=v, accel_m_s2=accel)
+            if cancel is not None and cancel.is_set():
+                return i
+            self.move_to(xyz, speed_m_s=v, accel_m_s2=accel, cancel=cancel)
         return len(wps)
 
     def stop(self) -> None:
+        """Stop where the arm is (MODE 2), after any move being sent has gone out."""
         cur = self.latest().xyz_m
-        self.send_move(cur, speed_m_s=self.workspace.max_speed_m_s, accel_m_s2=self.workspace.max_accel_m_s2, mode=2)
+        with self._cmd_lock:
+            self.send_move(cur, speed_m_s=self.workspace.max_speed_m_s, accel_m_s2=self.workspace.max_accel_m_s2, mode=2)
 
     # ------------------------------------------------------------------
     @property

@@ -35,7 +35,7 @@ from urllib.parse import parse_qs, urlparse
 
 import numpy as np
 
-from ..errors import DeviceNotFound, LinkTimeout, OpenFailed
+from ..errors import DeviceNotFound, LinkIOError, LinkTimeout, OpenFailed
 
 __all__ = ["stream", "format", "config", "pipeline", "align", "intrinsics", "Frame", "Frameset", "BACKENDS",
            "load_intrinsics", "save_intrinsics", "realsense_available"]
@@ -234,11 +234,15 @@ class _ReplayBackend(_Backend):
                 self.t0 = time.monotonic() - times[0]
             time.sleep(max(0.0, self.t0 + times[self.i] - time.monotonic()))
         out = {}
-        if self.i < len(self.depth_t):
-            out[stream.depth] = (next(self._depth)[4], format.z16)
-        if self.i < len(self.color_t):
-            _, _, _, fmt, img = next(self._color)
-            out[stream.color] = (img, fmt.decode().strip().lower())
+        try:
+            if self.i < len(self.depth_t):
+                out[stream.depth] = (next(self._depth)[4], format.z16)
+            if self.i < len(self.color_t):
+                _, _, _, fmt, img = next(self._color)
+                out[stream.color] = (img, fmt.decode().strip().lower())
+        except (ValueError, StopIteration) as exc:      # SessionError is a ValueError
+            raise LinkIOError(f"camera replay {self.url.geturl()}: frame {self.i} unreadable: "
+                              f"{exc or 'the recording ended early'}") from exc
         self.i += 1
         return out
 
