@@ -209,8 +209,6 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
             err = exc
         finally:
             cam_stop.set()
-            if cam_thread is not None:
-                cam_thread.join(timeout=3.0)      # its last wait ends within 2 s; the caller then stops the camera
             if raster is not None and stats.ended_by != "scan":   # ended early: the arm must not go on alone
                 cancel.set()                                      # before stop(): no move is sent after it
                 try:
@@ -220,6 +218,8 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
                 raster.join(timeout=2.0)
                 if raster.is_alive():
                     log.error("the raster thread did not end within 2 s of the stop")
+            if cam_thread is not None:
+                cam_thread.join(timeout=3.0)      # its last wait ends within 2 s; the caller then stops the camera
             try:
                 drain_side()
             except Exception:

@@ -53,6 +53,11 @@ def test_a_recording_that_ends_early_stops_the_arm(tmp_path):
         with open_arm("virtual:rec-stop", config=cfg) as arm:
             st = record(tmp_path / "s.mcap", cfg, arm=arm, scan=True, duration_s=0.6)
             assert st.ended_by == "duration"
+            deadline = time.monotonic() + 1.0                        # the stop is on the bus: it lands in ms
+            while sim.move is not None and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert sim.move is None                                  # the controller has the stop
+            time.sleep(0.3)                                          # pose samples still in flight on a busy host
             a = arm.latest().xyz_m
             time.sleep(0.3)
             assert np.allclose(arm.latest().xyz_m, a, atol=1e-6)      # not moving any more
@@ -71,9 +76,7 @@ def test_an_arm_that_refuses_a_move_ends_the_recording_with_the_error(tmp_path):
         with open_arm("virtual:rec-refuse", config=cfg) as arm:
             with pytest.raises(LinkIOError, match="rejected command .*outside_workspace"):
                 record(tmp_path / "s.mcap", cfg, arm=arm, scan=True)
-            a = arm.latest().xyz_m
-            time.sleep(0.2)
-            assert np.allclose(arm.latest().xyz_m, a, atol=1e-6)      # stopped
+            assert sim.move is None                                  # it never moved: the first move was refused
     finally:
         sim.close()
     s = open_session(tmp_path / "s.mcap")                             # the file is closed and readable
