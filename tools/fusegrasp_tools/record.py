@@ -102,7 +102,7 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
 
         if arm is None:
             raise ValueError("record(scan=True) needs the arm: it drives the raster")
-        waypoints = check_raster(cfg)          # WorkspaceError before anything is written or moves
+        waypoints = check_raster(cfg, workspace=arm.workspace)   # the link's limits; before anything is written or moves
     stats = RecordStats()
     stop = stop or threading.Event()
     lines = list(cfg_lines) if cfg_lines is not None else to_cfg_lines(cfg)

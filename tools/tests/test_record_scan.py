@@ -41,6 +41,13 @@ def test_a_raster_outside_the_workspace_moves_nothing_and_writes_nothing(tmp_pat
         with pytest.raises(WorkspaceError, match=r"raster waypoint 0 .* is below workspace.x_m minimum -0.005"):
             record(tmp_path / "s.mcap", cfg, arm=arm, scan=True)
     assert spy.recv(0.1) is None and not (tmp_path / "s.mcap").exists()
+    wide = default_config().replace(scan={"nx": 21, "passes": 2})      # the arm link opened with the narrow limits
+    with open_arm("virtual:rec-ws", config=cfg) as arm:
+        with pytest.raises(WorkspaceError, match=r"raster waypoint 0 .* below workspace.x_m minimum -0.005"):
+            record(tmp_path / "s.mcap", wide, arm=arm, scan=True)
+        with pytest.raises(WorkspaceError, match="raster waypoint 0"):
+            arm.run_raster(wide)
+    assert spy.recv(0.1) is None and not (tmp_path / "s.mcap").exists()
     spy.shutdown()
     with pytest.raises(ValueError, match="needs the arm"):
         record(tmp_path / "s.mcap", cfg, scan=True)

@@ -61,13 +61,15 @@ def raster_waypoints(cfg) -> list[tuple[tuple[float, float, float], float]]:
     return out
 
 
-def check_raster(cfg, waypoints=None, accel_m_s2: float | None = None) -> list:
+def check_raster(cfg, waypoints=None, accel_m_s2: float | None = None, workspace=None) -> list:
     """The raster's (target, speed) moves (default :func:`raster_waypoints`), every one checked against
-    ``cfg.workspace`` before any is sent: :class:`WorkspaceError` names the first that breaks a limit."""
+    ``workspace`` (default ``cfg.workspace``) before any is sent: :class:`WorkspaceError` names the first
+    that breaks a limit."""
+    ws = workspace if workspace is not None else cfg.workspace
     wps = list(waypoints) if waypoints is not None else raster_waypoints(cfg)
-    accel = accel_m_s2 or cfg.workspace.max_accel_m_s2
+    accel = accel_m_s2 or ws.max_accel_m_s2
     for i, (xyz, v) in enumerate(wps):
-        check_target(xyz, cfg.workspace, speed_m_s=v, accel_m_s2=accel, label=f"raster waypoint {i}")
+        check_target(xyz, ws, speed_m_s=v, accel_m_s2=accel, label=f"raster waypoint {i}")
     return wps
 
 
@@ -233,7 +235,7 @@ class ArmLink:
         """Execute the serpentine raster (:func:`check_raster` first: every waypoint is checked before the
         first is sent) until done or ``cancel`` is set; returns the number of moves sent."""
         accel = accel_m_s2 or self.workspace.max_accel_m_s2
-        wps = check_raster(cfg, waypoints, accel)
+        wps = check_raster(cfg, waypoints, accel, workspace=self.workspace)   # the limits every move is sent under
         for i, (xyz, v) in enumerate(wps):
             if cancel is not None and cancel.is_set():
                 return i
