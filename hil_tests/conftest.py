@@ -95,6 +95,11 @@ class Target:
         self.data_tap.faults = f
         return base
 
+    def state(self) -> str:
+        """What the taps saw, for a failure message: the last CLI lines forwarded, frames passed."""
+        return (f"{self.kind}: CLI lines the tap forwarded (last 5): {self.cli_tap.lines[-5:]}; "
+                f"data frames in/out: {self.data_tap.n_in}/{self.data_tap.n_out}")
+
     def unplug(self, seconds: float) -> None:
         self.cli_tap.disappear(seconds)
         self.data_tap.disappear(seconds)
@@ -173,6 +178,11 @@ class QemuTarget(Target):
         self._boot()
         self._retry(lambda: self.cli_tap.retarget(("127.0.0.1", self.cp)))
         self._retry(lambda: self.data_tap.retarget(("127.0.0.1", self.dp)))
+
+    def state(self) -> str:
+        rc = self.proc.poll()
+        return super().state() + (f"; QEMU running (pid {self.proc.pid})" if rc is None else
+                                  f"; QEMU exited with {rc}: {self.proc.stderr.read()[-300:]!r}")
 
     def _stop_qemu(self) -> None:
         if self.proc.poll() is None:

@@ -116,7 +116,10 @@ def test_restart_mid_stream(target):
         target.restart()
         with pytest.raises(LinkTimeout):
             r.read_frames(1000)               # the reset board sends nothing until configured again
-        r.configure(target.lines)
+        try:
+            r.configure(target.lines)
+        except LinkTimeout as exc:
+            raise AssertionError(f"{exc}\n{target.state()}\nCLI transcript tail: {bytes(r.transcript[-300:])!r}")
         frames = r.read_frames(10, timeout_s=10)
         r.stop()
     assert frames[0].frame.frame_number < 5   # a fresh stream: the counter restarted at sensorStart

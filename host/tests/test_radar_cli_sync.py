@@ -62,3 +62,20 @@ def test_sync_names_the_port_when_no_prompt_follows():
     link = RadarLink(cli, None, cli_name="fake-cli", data_name="fake-data")
     with pytest.raises(LinkTimeout, match="fake-cli.*%sync 1"):
         link.sync_prompt(timeout_s=0.3)
+
+
+def test_sync_sends_again_when_the_whole_line_is_lost():
+    cli = DroppingCli(len(b"\r\n%sync 1\r\n"))   # a board still booting: the first line never arrives
+    link = RadarLink(cli, None, cli_name="fake-cli", data_name="fake-data")
+    link.sync_prompt(timeout_s=2.0, resend_after_s=0.2)
+    assert link._syncs == 2 and not cli.out
+    link.command("%sync by hand")                 # the next reply is read cleanly after it
+    assert not cli.out
+
+
+def test_sync_gives_up_after_its_timeout_naming_every_line_sent():
+    cli = DroppingCli(10_000)                     # nothing ever arrives
+    cli.out.clear()
+    link = RadarLink(cli, None, cli_name="fake-cli", data_name="fake-data")
+    with pytest.raises(LinkTimeout, match=r"fake-cli.*within 1\.0 s.*'%sync 1' \(sent again up to '%sync [3-9]'\)"):
+        link.sync_prompt(timeout_s=1.0, resend_after_s=0.2)

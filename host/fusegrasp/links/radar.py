@@ -108,6 +108,10 @@ def split_frames(region: bytes, frames: list) -> list[bytes]:
     return out
 
 
+class _CliSilent(Exception):
+    """The CLI sent nothing at all within the quiet interval (sync_prompt then sends again)."""
+
+
 def _read_available(ser, wait_s: float) -> bytes:
     """Block up to ``wait_s`` for the first byte, then take whatever else is already there."""
     ser.timeout = wait_s
@@ -139,11 +143,18 @@ class RadarLink:
         self._nb: list[int] = []
 
     # ------------------------------------------------------------------ CLI
-    def _cli_read_until_prompt(self, timeout_s: float, what: str, done=None) -> bytes:
-        """Read the CLI until it ends in the prompt (and ``done(buf)`` holds, when given)."""
+    def _cli_read_until_prompt(self, timeout_s: float, what: str, done=None, quiet_s: float | None = None,
+                               total_s: float | None = None) -> bytes:
+        """Read the CLI until it ends in the prompt (and ``done(buf)`` holds, when given).
+
+        With ``quiet_s``: ``_CliSilent`` once that long has passed with not one byte received.
+        ``total_s`` is the wait the error names (the caller's whole budget, when it read in parts)."""
         buf = bytearray()
-        deadline = time.monotonic() + timeout_s
+        start = time.monotonic()
+        deadline = start + timeout_s
         while not (buf.endswith(PROMPT) and (done is None or done(buf))):
+            if quiet_s is not None and not buf and time.monotonic() - start > quiet_s:
+                raise _CliSilent()
             try:
                 chunk = _read_available(self.cli, min(0.05, max(deadline - time.monotonic(), 0.001)))
             except Exception as exc:      # serial.SerialException, OSError: the port vanished
@@ -153,32 +164,46 @@ class RadarLink:
             self.transcript += chunk
             if not chunk and time.monotonic() > deadline:
                 got = bytes(buf[-200:])
-                raise LinkTimeout(f"radar CLI {self.cli_name}: no prompt {PROMPT.decode()!r} within {timeout_s:.1f} s "
+                raise LinkTimeout(f"radar CLI {self.cli_name}: no prompt {PROMPT.decode()!r} within {total_s or timeout_s:.1f} s "
                                   f"after {what} (got {got!r}); check that this is the CLI port (the "
                                   f"'Enhanced'/'User UART' one), the board is powered and in functional mode "
                                   f"(SOP switches 001 on the ISK), and that the firmware is flashed")
         return bytes(buf)
 
-    def sync_prompt(self, timeout_s: float = 3.0) -> None:
+    def sync_prompt(self, timeout_s: float = 3.0, resend_after_s: float = 0.5) -> None:
         """Drain stray bytes, then send a line end and a numbered comment line (``%sync N``: the CLI
         echoes it and says "Skipped") and read up to the prompt after it. A prompt that was already on
         its way (a boot banner's, a reply half-read) comes before the echo, so it cannot be taken for
-        the next reply, however slow the board or the host."""
+        the next reply, however slow the board or the host.
+
+        A board that says nothing at all for ``resend_after_s`` gets a new, higher-numbered line, until
+        ``timeout_s`` is spent: one that is still booting when the line arrives loses all of it (QEMU's
+        PL011 empties its FIFO when the firmware enables the UART; a real board just after reset)."""
         self.cli.reset_input_buffer()
         stray = _read_available(self.cli, 0.05)
         while stray:
             self.transcript += stray
             stray = _read_available(self.cli, 0.02)
-        self._syncs += 1
-        token = f"%sync {self._syncs}".encode()
-        # a line end first: a UART that comes up while the line is on its way drops its first byte
-        # (QEMU's PL011 resets its FIFO when the firmware enables it; a board still booting): losing
-        # the CR costs an empty line, losing the '%' would turn the comment into an unknown command
-        self.cli.write(b"\r\n" + token + b"\r\n")
-        self.cli.flush()
-        # done once the prompt follows the echo of this very token
-        self._cli_read_until_prompt(timeout_s, repr(token.decode()),
-                                    done=lambda buf: len(buf) - len(PROMPT) > buf.rfind(token) >= 0)
+        deadline = time.monotonic() + timeout_s
+        first = self._syncs + 1
+        while True:
+            self._syncs += 1
+            token = f"%sync {self._syncs}".encode()
+            # a line end first: a UART that comes up while the line is on its way drops its first
+            # byte; losing the CR costs an empty line, losing the '%' would turn the comment into an
+            # unknown command
+            self.cli.write(b"\r\n" + token + b"\r\n")
+            self.cli.flush()
+            sent = f"'%sync {first}'" + (f" (sent again up to {token.decode()!r})" if self._syncs > first else "")
+            left = max(deadline - time.monotonic(), 0.001)
+            try:
+                # done once the prompt follows the echo of this very token (the last one sent: an
+                # earlier token's echo may still come first, and its prompt is not the last)
+                self._cli_read_until_prompt(left, sent, total_s=timeout_s, quiet_s=resend_after_s if left > resend_after_s else None,
+                                            done=lambda buf, t=token: len(buf) - len(PROMPT) > buf.rfind(t) >= 0)
+                return
+            except _CliSilent:
+                continue
 
     def command(self, line: str, timeout_s: float = 3.0, *, check: bool = True) -> str:
         """Send one CLI line; its reply without the echo and the prompt. ``CliError`` if it failed."""

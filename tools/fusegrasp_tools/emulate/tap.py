@@ -221,8 +221,8 @@ class CliTap(_Tap):
                         self.on_line(line)
             try:
                 self._up.sendall(d)
-            except OSError:
-                return
+            except OSError:       # the device is resetting (retarget comes next): the bytes are lost,
+                continue          # as a USB-UART bridge loses them, but the port stays up
 
     def close(self) -> None:
         super().close()
