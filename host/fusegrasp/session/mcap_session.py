@@ -246,11 +246,12 @@ class Session:
         self._linear = False
         self._msgs: dict[str, list] = {}
         self._chunk_of: dict[str, list] = {}     # lazy topics: each message's chunk offset (indexed files)
+        self._summary = None                     # the summary read on opening (indexed files), reused
         self.metadata: dict[str, str] = {}
         try:
             self._read(seeking=True)
         except Exception:
-            self._msgs, self._chunk_of, self.metadata, self.bad_chunks = {}, {}, {}, 0
+            self._msgs, self._chunk_of, self.metadata, self.bad_chunks, self._summary = {}, {}, {}, 0, None
             self.truncated = self._linear = True
             self._read(seeking=False)
         if TOPIC_CONFIG not in self._msgs:
@@ -278,6 +279,7 @@ class Session:
                     raise SessionError("no chunk index")      # read linearly instead
                 for topic, off, msg in self._indexed(fh, summary):
                     self._keep(topic, msg, off)
+                self._summary = summary
                 for md in reader.iter_metadata():
                     self.metadata.update(md.metadata)
                 return
@@ -336,7 +338,7 @@ class Session:
                 for i, off in enumerate(where):
                     first.setdefault(off, i)
                 chunk, k = None, 0
-                for _t, off, m in self._indexed(fh, make_reader(fh).get_summary(), topic, {where[i] for i in want}):
+                for _t, off, m in self._indexed(fh, self._summary, topic, {where[i] for i in want}):
                     if off != chunk:
                         chunk, k = off, first.get(off, n)
                     if k in want:
