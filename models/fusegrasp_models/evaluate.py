@@ -241,8 +241,8 @@ def data_fingerprint(ds: DepthSet) -> str:
 def merge_stored(results: dict, path, models: set[str]) -> dict:
     """Add to ``results`` the per-seed results of the models in ``models`` (FINAL keys; a variant's
     ``LABEL:model`` by its model) stored in the results.json at ``path``. The raw sensor's metrics
-    (the first entry of every results.json) and, where both files have it, the fingerprint of every
-    input array (:func:`data_fingerprint`, radar included) must agree with the ones just computed. A model
+    (the first entry of every results.json) and the fingerprint of every input array
+    (:func:`data_fingerprint`, radar included) must agree with the ones just computed. A model
     and seed already in ``results`` is an error (a seed counts once)."""
     try:
         stored = json.loads(Path(path).read_text())
@@ -252,7 +252,10 @@ def merge_stored(results: dict, path, models: set[str]) -> dict:
                    for split, m in new.items() if isinstance(m, dict) and "rmse" in m)
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise SystemExit(f"--with {path}: not an evaluation's results.json ({type(e).__name__}: {e})")
-    if not same or old.get("data_sha256", new["data_sha256"]) != new["data_sha256"]:
+    if "data_sha256" not in old:
+        raise SystemExit(f"--with {path}: has no input fingerprint (sensor/-/data_sha256), so its radar inputs "
+                         f"cannot be checked against this test set's; evaluate its checkpoints again")
+    if not same or old["data_sha256"] != new["data_sha256"]:
         raise SystemExit(f"--with {path}: computed on other test data (its raw-sensor metrics or input "
                          f"fingerprint differ from this test set's)")
     for model, per_seed in stored.items():

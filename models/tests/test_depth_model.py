@@ -437,6 +437,11 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
         (tmp_path / name).write_text(json.dumps(bad))
         with pytest.raises(SystemExit, match="other test data"):
             main(["--test", str(root), "--split", "train", "--out", str(out2), "--with", str(tmp_path / name)])
+    unstamped = json.loads(json.dumps(radar_only))
+    del unstamped["sensor"]["-"]["data_sha256"]                           # written without a fingerprint
+    (tmp_path / "unstamped.json").write_text(json.dumps(unstamped))
+    with pytest.raises(SystemExit, match="no input fingerprint"):
+        main(["--test", str(root), "--split", "train", "--out", str(out2), "--with", str(tmp_path / "unstamped.json")])
     (tmp_path / "bad.json").write_text("{")
     with pytest.raises(SystemExit, match="bad.json: not an evaluation"):
         main(["--test", str(root), "--split", "train", "--out", str(out2), "--with", str(tmp_path / "bad.json")])
