@@ -104,6 +104,12 @@ class FakeCap:
     def set(self, k, v):
         self.props[k] = v
 
+    def get(self, k):
+        import cv2
+
+        # the V4L2 buffer time of the frame last read (0 before the first, as OpenCV answers)
+        return self.buffer_ms.pop(0) if k == cv2.CAP_PROP_POS_MSEC and getattr(self, "buffer_ms", None) else 0.0
+
     def read(self):
         return (True, self.frames.pop(0)) if self.frames else (False, None)
 
@@ -129,6 +135,28 @@ def test_v4l2_backend_reads_z16_and_times_out(tmp_path):
         b.read(0.1)
     with pytest.raises(DeviceNotFound, match="intrinsics file"):
         rs.load_intrinsics(tmp_path / "missing.json")
+
+
+def test_v4l2_frames_carry_the_buffer_time_else_the_receive_time(tmp_path):
+    import time
+    from urllib.parse import parse_qs, urlparse
+
+    from fusegrasp.links import camera as rs
+
+    d = rs.default_intrinsics(8, 4)
+    rs.save_intrinsics(tmp_path / "i.json", d, d)
+    frame = np.zeros((4, 8), "<u2").view(np.uint8).reshape(1, -1)
+    cap = FakeCap([frame, frame])
+    cap.buffer_ms = [123456.5]             # the first frame has a driver time, the second none (0)
+    u = urlparse(f"v4l2:///dev/video2?intrinsics={tmp_path / 'i.json'}")
+    p = rs.pipeline()
+    p.b = rs._V4L2Backend(u, parse_qs(u.query), {rs.stream.depth: (8, 4, rs.format.z16, 30)}, videocapture=lambda _: cap)
+    f1 = p.wait_for_frames().get_depth_frame()
+    assert f1.get_timestamp() == 123456.5 and f1.host_time_s != 123.4565     # camera time; receive time kept apart
+    before = time.monotonic()
+    f2 = p.wait_for_frames().get_depth_frame()
+    assert before * 1e3 <= f2.get_timestamp() <= time.monotonic() * 1e3     # no driver time: the receive time
+    assert f2.get_timestamp() == pytest.approx(f2.host_time_s * 1e3)
 
 
 def test_camera_pipeline_sim_align_and_errors():

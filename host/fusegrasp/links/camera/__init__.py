@@ -169,6 +169,8 @@ class _Backend:
         self.intr: dict = {}
 
     def read(self, timeout_s: float) -> dict:
+        """{stream: (array, format[, device time in ms or None])}: without a device time, the frame's
+        timestamp is the time it was received."""
         raise NotImplementedError
 
     def close(self) -> None:
@@ -331,15 +333,18 @@ class _V4L2Backend(_Backend):
                                       f"cable and port (USB 2 cannot carry {w}x{h} depth), that the node is the "
                                       f"{s} one ({_video_nodes()}), and that nothing else streams from it")
                 time.sleep(0.005)
+            # the driver's buffer time (uvcvideo: CLOCK_MONOTONIC at the frame's capture), in ms; OpenCV
+            # answers 0 before the first frame and where the backend has none: then the receive time
+            buffer_ms = float(cap.get(self.cv2.CAP_PROP_POS_MSEC) or 0.0)
             if s == stream.depth:
                 raw = np.ascontiguousarray(img).view(np.uint8).ravel()
                 if raw.size < w * h * 2:
                     raise OpenFailed(f"camera depth node {node} delivers {raw.size} B frames, not Z16 {w}x{h} "
                                      f"({w * h * 2} B): is it the depth node?")
-                out[s] = (raw[:w * h * 2].view("<u2").reshape(h, w), format.z16)
+                out[s] = (raw[:w * h * 2].view("<u2").reshape(h, w), format.z16, buffer_ms or None)
             else:
                 rgb = img[..., ::-1] if fmt == format.rgb8 else img
-                out[s] = (np.ascontiguousarray(rgb), fmt)
+                out[s] = (np.ascontiguousarray(rgb), fmt, buffer_ms or None)
         return out
 
     def close(self):
@@ -427,7 +432,11 @@ class pipeline:    # noqa: N801
         got = self.b.read(timeout_ms / 1000.0)
         t = time.monotonic()
         self.n += 1
-        return Frameset({s: Frame(a, self.n, t * 1e3, s, f, t) for s, (a, f) in got.items()})
+        frames = {}
+        for s, (a, f, *device_ms) in got.items():
+            ms = device_ms[0] if device_ms and device_ms[0] is not None else t * 1e3
+            frames[s] = Frame(a, self.n, ms, s, f, t)
+        return Frameset(frames)
 
     def stop(self) -> None:
         if self.b is not None:
