@@ -112,6 +112,7 @@ class _Tap:
         self._stop = threading.Event()
         self._gone_until = 0.0
         self.connects = 0
+        self._up: socket.socket | None = None     # the device's end (retarget)
         threading.Thread(target=self._accept_loop, daemon=True, name=f"{name}-accept").start()
 
     def _accept_loop(self) -> None:
@@ -134,6 +135,19 @@ class _Tap:
 
     def _on_client(self, c: socket.socket) -> None:
         pass
+
+    def retarget(self, upstream: tuple[str, int]) -> None:
+        """Connect to a (new) device: a board reset keeps the USB port, so the host's connection stays."""
+        old, self._up = self._up, socket.create_connection(upstream, timeout=5)
+        if old is not None:
+            old.close()
+        self._up.settimeout(None)
+        threading.Thread(target=self._from_device, args=(self._up,), daemon=True,
+                         name=f"{self.name}-from-device").start()
+
+    def _from_device(self, up: socket.socket) -> None:
+        """What the device sends, until its connection ends."""
+        raise NotImplementedError
 
     def send(self, data: bytes) -> bool:
         with self._lock:
@@ -166,6 +180,8 @@ class _Tap:
         self._stop.set()
         self.drop_client()
         self._ls.close()
+        if self._up is not None:
+            self._up.close()
 
 
 class CliTap(_Tap):
@@ -174,19 +190,10 @@ class CliTap(_Tap):
     def __init__(self, upstream: tuple[str, int], on_line=None):
         self.on_line = on_line
         self.lines: list[str] = []
-        self._up: socket.socket | None = None
         super().__init__("cli")
         self.retarget(upstream)
 
-    def retarget(self, upstream: tuple[str, int]) -> None:
-        """Connect to a (new) device: a board reset keeps the USB port, so the host's connection stays."""
-        old, self._up = self._up, socket.create_connection(upstream, timeout=5)
-        if old is not None:
-            old.close()
-        self._up.settimeout(None)
-        threading.Thread(target=self._down_loop, args=(self._up,), daemon=True, name="cli-down").start()
-
-    def _down_loop(self, up: socket.socket) -> None:
+    def _from_device(self, up: socket.socket) -> None:
         while not self._stop.is_set():
             try:
                 d = up.recv(4096)
@@ -197,9 +204,9 @@ class CliTap(_Tap):
             self.send(d)
 
     def _on_client(self, c: socket.socket) -> None:
-        threading.Thread(target=self._up_loop, args=(c,), daemon=True, name="cli-up").start()
+        threading.Thread(target=self._from_host, args=(c,), daemon=True, name="cli-from-host").start()
 
-    def _up_loop(self, c: socket.socket) -> None:
+    def _from_host(self, c: socket.socket) -> None:
         pending = bytearray()
         while not self._stop.is_set():
             try:
@@ -224,11 +231,6 @@ class CliTap(_Tap):
             except OSError:       # the device is resetting (retarget comes next): the bytes are lost,
                 continue          # as a USB-UART bridge loses them, but the port stays up
 
-    def close(self) -> None:
-        super().close()
-        if self._up is not None:
-            self._up.close()
-
 
 class DataTap(_Tap):
     """The data port: frames from the device (or a replay), paced at the baud rate, faults applied."""
@@ -248,20 +250,12 @@ class DataTap(_Tap):
         self._deliver_last = 0.0
         self._hold_until = 0.0
         self._jump = 0
-        self._up: socket.socket | None = None
         super().__init__("data")
         threading.Thread(target=self._send_loop, daemon=True, name="data-send").start()
         if upstream is not None:
             self.retarget(upstream)
 
-    def retarget(self, upstream: tuple[str, int]) -> None:
-        old, self._up = self._up, socket.create_connection(upstream, timeout=5)
-        if old is not None:
-            old.close()
-        self._up.settimeout(None)
-        threading.Thread(target=self._up_loop, args=(self._up,), daemon=True, name="data-up").start()
-
-    def _up_loop(self, up: socket.socket) -> None:
+    def _from_device(self, up: socket.socket) -> None:
         buf = bytearray()
         while not self._stop.is_set():
             try:
@@ -351,11 +345,6 @@ class DataTap(_Tap):
 
     def idle(self) -> bool:
         return not self._q
-
-    def close(self) -> None:
-        super().close()
-        if self._up is not None:
-            self._up.close()
 
 
 def frame_ticks(wire: bytes) -> tuple[int, int] | None:
