@@ -151,8 +151,10 @@ def test_v4l2_frames_carry_the_buffer_time_else_the_receive_time(tmp_path):
     u = urlparse(f"v4l2:///dev/video2?intrinsics={tmp_path / 'i.json'}")
     p = rs.pipeline()
     p.b = rs._V4L2Backend(u, parse_qs(u.query), {rs.stream.depth: (8, 4, rs.format.z16, 30)}, videocapture=lambda _: cap)
+    before = time.monotonic()
     f1 = p.wait_for_frames().get_depth_frame()
-    assert f1.get_timestamp() == 123456.5 and f1.host_time_s != 123.4565     # camera time; receive time kept apart
+    assert f1.get_timestamp() == 123456.5                                    # the driver's time
+    assert before <= f1.host_time_s <= time.monotonic()                      # the receive time kept beside it
     before = time.monotonic()
     f2 = p.wait_for_frames().get_depth_frame()
     assert before * 1e3 <= f2.get_timestamp() <= time.monotonic() * 1e3     # no driver time: the receive time

@@ -132,6 +132,12 @@ def grasp_rectangles(placed, intr, pose, n_angles: int = 4, jaw_m: float = 0.02,
     return out
 
 
+# what the cached radar sources are made with besides the configuration (part of the cache's stamp)
+BANK_HEIGHT_STEP_M = 0.005     # the table-plane PSF bank's heights: 0 to 16 cm in these steps
+BANK_NODE_STEP_M = 0.08        # its lateral nodes
+BANK_SEED, BACKGROUND_SEED = 7, 8
+
+
 def radar_cache(cfg, cache) -> Path:
     """The folder of the radar sources' PSF banks and background scan. They depend only on the radar
     configuration (and fixed seeds), so sets made with one configuration can share one folder (``--cache``):
@@ -146,7 +152,9 @@ def radar_cache(cfg, cache) -> Path:
     cache = Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
     # the configuration and the constants the banks are made with (heights, planes, seeds)
-    made_with = dumps_config(cfg) + repr((tuple(BANK_HEIGHTS_M), tuple(RADAR_PLANES_M), 0.005, 7, 8))
+    # (the node step is left out so that caches stamped before it was named stay valid: it never changed)
+    made_with = dumps_config(cfg) + repr((tuple(BANK_HEIGHTS_M), tuple(RADAR_PLANES_M), BANK_HEIGHT_STEP_M,
+                                          BANK_SEED, BACKGROUND_SEED))
     fp = hashlib.sha256(made_with.encode()).hexdigest()[:16]
     stamp = cache / "radar-config.sha256"
     if stamp.is_file() and stamp.read_text().strip() != fp:
@@ -165,8 +173,7 @@ class _Radar:
     the full path (empty-table background scanned once per run); with ``height`` also the z-stack
     planes of the height channel (``radar_image.zstack``)."""
 
-    def __init__(self, mode, out: Path, workers: int, heights_step_m: float = 0.005, height: bool = True,
-                 cache=None):
+    def __init__(self, mode, out: Path, workers: int, height: bool = True, cache=None):
         from fusegrasp.config import default_config
 
         self.mode, self.cfg, self.workers = mode, default_config(), workers
@@ -183,8 +190,10 @@ class _Radar:
         if bf.is_file():
             self.bank = PSFBank.load(bf)
         else:
-            heights, nodes = ((0.0,), None) if centre_only else (np.arange(0, 0.1601, heights_step_m), 0.08)
-            self.bank = make_psf_bank(self.cfg, heights, np.random.default_rng(7), workers=workers, node_step_m=nodes)
+            heights, nodes = (((0.0,), None) if centre_only else
+                              (np.arange(0, 0.1601, BANK_HEIGHT_STEP_M), BANK_NODE_STEP_M))
+            self.bank = make_psf_bank(self.cfg, heights, np.random.default_rng(BANK_SEED), workers=workers,
+                                      node_step_m=nodes)
             tmp = cache / f"{bf.stem}.{os.getpid()}.tmp.npz"       # one per process: shards may share the cache
             self.bank.save(tmp)
             tmp.replace(bf)
@@ -204,7 +213,7 @@ class _Radar:
 
             self.bg = cache / "background.mcap"
             if not self.bg.is_file():
-                _, p = image_scan(self.cfg, Scene(), np.random.default_rng(8), workdir=cache, name="background",
+                _, p = image_scan(self.cfg, Scene(), np.random.default_rng(BACKGROUND_SEED), workdir=cache, name="background",
                                   workers=workers)
 
     def image(self, scene, rng, height_rng):
