@@ -21,7 +21,7 @@ import torch
 from torch import nn
 import torch.nn.functional as F
 
-__all__ = ["NetConfig", "conv_block", "deconv_block", "CameraCVAE", "RadarEncoder", "DecoderCorrection",
+__all__ = ["NetConfig", "conv_block", "deconv_block", "CameraCVAE", "RadarEncoder", "DecoderCorrection", "RadarBlend",
            "FuseGraspNet", "DirectFusionNet", "UNetDFNet", "build_model", "MODEL_KINDS"]
 
 
@@ -48,6 +48,13 @@ class NetConfig:
     radar_planes : the radar encoders also see this many focus planes of the radar's z-stack (the
         ``radar_planes`` input: each plane's magnitude, normalised like ``radar``), so they can learn
         the height themselves instead of reading the hand-made top map; 0 = none
+    radar_blend : FuseGrasp only, needs ``decoder_fusion`` ≥ 3 (a probe, not the paper). Where the radar
+        has a top, the output moves towards the depth that top implies, ``camera height − top height``,
+        by a per-pixel weight in (−1, 1) learnt from the decoder's last features, the radar's 120 × 160
+        features and both depths (zero-initialised: stage 2 still starts at the stage-1 model). The
+        radar's height reaches the output without passing through a learnt mapping, so a top of a
+        height the training set never had still lands where it is. ``radar_blend_camera_height_m``: the
+        camera's height over the table in the training views (top-down), which this probe assumes.
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -61,6 +68,8 @@ class NetConfig:
     radar_height_scale_m: float = 0.16
     decoder_fusion: int = 0
     radar_planes: int = 0
+    radar_blend: bool = False
+    radar_blend_camera_height_m: float = 0.6
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -210,6 +219,32 @@ class DecoderCorrection(nn.Module):
         return h + self.net(torch.cat([h, r], 1))
 
 
+class RadarBlend(nn.Module):
+    """Per-pixel weight ``a = tanh(conv1×1(ReLU(conv3×3(features))))`` with the last convolution at zero
+    (``a`` = 0: the identity before training), and the blended depth ``d + a · valid · (d_radar − d)``."""
+
+    def __init__(self, cfg: NetConfig, ch: int = 4, radar_ch: int = 8, hidden: int = 8):
+        super().__init__()
+        self.cfg = cfg
+        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch + 3, hidden, 3, 1, 1), nn.ReLU(inplace=True),
+                                 nn.Conv2d(hidden, 1, 1))
+        nn.init.zeros_(self.net[2].weight)
+        nn.init.zeros_(self.net[2].bias)
+
+    def forward(self, depth, h, r, radar_height, radar_mask):
+        c = self.cfg
+        H, W = depth.shape[-2:]
+        valid = ((radar_height > 0).to(depth.dtype) * radar_mask)
+        d_r = (c.radar_blend_camera_height_m - radar_height) * valid
+        valid = F.interpolate(valid, size=(H, W), mode="nearest")
+        d_r = F.interpolate(d_r, size=(H, W), mode="nearest")
+        r = F.interpolate(r, size=(H, W), mode="bilinear", align_corners=False)
+        x = torch.cat([h, r, (depth - c.depth_centre_m) / c.depth_scale_m,
+                       (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid], 1)
+        a = torch.tanh(self.net(x)) * valid
+        return depth + a * (d_r - depth)
+
+
 class FuseGraspNet(nn.Module):
     """CVAE + radar fusion: ``[mu, logvar, E_r(radar)]`` → 3 × 3 conv – ReLU – 1 × 1 conv → (Δmu, Δlogvar).
 
@@ -239,6 +274,10 @@ class FuseGraspNet(nn.Module):
         # decoder block i's output channels (64, 32, 16, 4) and the radar features of that scale (32, 16, 8, 8)
         self.decoder_corrections = nn.ModuleList(
             DecoderCorrection(c, r) for c, r in list(zip((64, 32, 16, 4), (32, 16, 8, 8)))[:k])
+        if self.cfg.radar_blend:
+            if k < 3 or not self.cfg.radar_height:
+                raise ValueError("radar_blend needs decoder_fusion ≥ 3 (the 120 × 160 radar features) and radar_height")
+            self.blend = RadarBlend(self.cfg)
 
     def camera_parameters(self):
         """The stage-1 parameters (frozen in stage 2)."""
@@ -246,7 +285,8 @@ class FuseGraspNet(nn.Module):
 
     def radar_parameters(self):
         """The stage-2 parameters: radar encoder, fusion layer and decoder corrections."""
-        return [*self.radar_encoder.parameters(), *self.fusion.parameters(), *self.decoder_corrections.parameters()]
+        return [*self.radar_encoder.parameters(), *self.fusion.parameters(), *self.decoder_corrections.parameters(),
+                *(self.blend.parameters() if self.cfg.radar_blend else ())]
 
     def forward(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None, generator=None,
                 sample: bool | None = None):
@@ -257,11 +297,14 @@ class FuseGraspNet(nn.Module):
         mu, logvar = mu0 + d_mu, lv0 + d_lv
         z = self.cvae.sample(mu, logvar, generator, self.training if sample is None else sample)
         h = z
-        for i, block in enumerate(self.cvae.decoder):
+        for i, block in enumerate(self.cvae.decoder[:-1]):
             h = block(h)
             if i < len(self.decoder_corrections):
                 h = self.decoder_corrections[i](h, skips[i])
-        return {"depth": depth_head(h, self.cfg), "mu": mu, "logvar": logvar}
+        out = depth_head(self.cvae.decoder[-1](h), self.cfg)
+        if self.cfg.radar_blend:
+            out = self.blend(out, h, skips[2], radar_height, radar_mask)
+        return {"depth": out, "mu": mu, "logvar": logvar}
 
 
 class DirectFusionNet(nn.Module):

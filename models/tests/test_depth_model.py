@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")
+F = torch.nn.functional
 
 from fusegrasp_models.data import batch_tensors, synthetic_set  # noqa: E402
 from fusegrasp_models.losses import (LossConfig, check_depth_range, kl_loss, kl_warmup_scale, normal_loss,  # noqa: E402
@@ -94,6 +95,46 @@ def test_radar_only_fusion_input(tiny):
         assert torch.equal(fused(**x)["depth"], fused.cvae(**x)["depth"])
     with pytest.raises(ValueError, match="fusion_input"):
         FuseGraspNet(NetConfig(fusion_input="rgb"))
+
+
+def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny):
+    from fusegrasp_models.nets import NetConfig
+
+    torch.manual_seed(0)
+    cvae = CameraCVAE().eval()
+    cfg = NetConfig(decoder_fusion=3, radar_height=True, radar_blend=True)
+    fused = FuseGraspNet(cvae=CameraCVAE(cfg))
+    fused.cvae.load_state_dict(cvae.state_dict())
+    fused.eval()
+    x, gt, _ = _inputs(tiny)
+    assert float(x["radar_height"].max()) > 0                     # the synthetic set has tops
+    with torch.no_grad():
+        assert torch.equal(fused(**x)["depth"], cvae(**x)["depth"])
+    blend = list(fused.blend.parameters())
+    assert all(any(p is q for q in fused.radar_parameters()) for p in blend)
+    opt = torch.optim.Adam(fused.radar_parameters(), lr=1e-2)
+    fused.train()
+    fused.cvae.eval()
+    before = [p.detach().clone() for p in blend]
+    for _ in range(3):
+        loss, _ = total_loss(fused(**x), gt, LossConfig())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert all(not torch.equal(a, p) for a, p in zip(before, blend))
+    fused.eval()
+    with torch.no_grad():
+        # where the blend weight is not zero, a higher top pulls the output nearer by that weight's share
+        ref = fused(**x)["depth"]
+        x2 = dict(x, radar_height=torch.where(x["radar_height"] > 0, x["radar_height"] + 0.02, x["radar_height"]))
+        moved = ref - fused(**x2)["depth"]
+        assert float(moved.abs().max()) > 1e-6
+        no_top = F.interpolate((x["radar_height"] == 0).float(), size=ref.shape[-2:], mode="nearest") > 0
+        assert float(moved[no_top].abs().max()) < float(moved.abs().max())
+    with pytest.raises(ValueError, match="radar_blend"):
+        FuseGraspNet(NetConfig(decoder_fusion=2, radar_height=True, radar_blend=True))
+    specs = recipe_runs("fused_unfrozen", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=3, radar_blend=True)
+    assert [s.net.get("radar_blend") for s in specs] == [None, True]        # the stage-1 CVAE is unchanged
 
 
 @pytest.mark.parametrize("k", [3, 4])
