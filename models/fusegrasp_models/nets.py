@@ -220,28 +220,29 @@ class DecoderCorrection(nn.Module):
 
 
 class RadarBlend(nn.Module):
-    """Per-pixel weight ``a = tanh(conv1×1(ReLU(conv3×3(features))))`` with the last convolution at zero
-    (``a`` = 0: the identity before training), and the blended depth ``d + a · valid · (d_radar − d)``."""
+    """Per-pixel weight ``a = tanh(conv1×1(ReLU(conv1×1(features))))`` with the last convolution at zero
+    (``a`` = 0: the identity before training), and the blended depth ``d + a · valid · (d_radar − d)``.
+    The weight is computed at the radar's 120 × 160 (the decoder's features and depth averaged 2 × 2)
+    and doubled, with 1 × 1 layers (the features already carry their neighbourhood): at 240 × 320 it
+    would cost a fifth more compute per training step."""
 
     def __init__(self, cfg: NetConfig, ch: int = 4, radar_ch: int = 8, hidden: int = 8):
         super().__init__()
         self.cfg = cfg
-        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch + 3, hidden, 3, 1, 1), nn.ReLU(inplace=True),
+        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch + 3, hidden, 1), nn.ReLU(inplace=True),
                                  nn.Conv2d(hidden, 1, 1))
         nn.init.zeros_(self.net[2].weight)
         nn.init.zeros_(self.net[2].bias)
 
     def forward(self, depth, h, r, radar_height, radar_mask):
         c = self.cfg
-        H, W = depth.shape[-2:]
-        valid = ((radar_height > 0).to(depth.dtype) * radar_mask)
+        valid = (radar_height > 0).to(depth.dtype) * radar_mask
         d_r = (c.radar_blend_camera_height_m - radar_height) * valid
-        valid = F.interpolate(valid, size=(H, W), mode="nearest")
-        d_r = F.interpolate(d_r, size=(H, W), mode="nearest")
-        r = F.interpolate(r, size=(H, W), mode="bilinear", align_corners=False)
-        x = torch.cat([h, r, (depth - c.depth_centre_m) / c.depth_scale_m,
+        x = torch.cat([F.avg_pool2d(h, 2), r, (F.avg_pool2d(depth, 2) - c.depth_centre_m) / c.depth_scale_m,
                        (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid], 1)
         a = torch.tanh(self.net(x)) * valid
+        a = F.interpolate(a, scale_factor=2.0, mode="nearest")
+        d_r = F.interpolate(d_r, scale_factor=2.0, mode="nearest")
         return depth + a * (d_r - depth)
 
 
