@@ -54,7 +54,8 @@ class NetConfig:
         features and both depths (zero-initialised: stage 2 still starts at the stage-1 model). The
         radar's height reaches the output without passing through a learnt mapping, so a top of a
         height the training set never had still lands where it is. ``radar_blend_camera_height_m``: the
-        camera's height over the table in the training views (top-down), which this probe assumes.
+        camera's height over the table in the training views (top-down), which this probe assumes;
+        ``radar_blend_gain``: see :class:`RadarBlend`.
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -70,6 +71,7 @@ class NetConfig:
     radar_planes: int = 0
     radar_blend: bool = False
     radar_blend_camera_height_m: float = 0.6
+    radar_blend_gain: float = 10.0
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -224,7 +226,10 @@ class RadarBlend(nn.Module):
     (``a`` = 0: the identity before training), and the blended depth ``d + a · valid · (d_radar − d)``.
     The weight is computed at the radar's 120 × 160 (the decoder's features and depth averaged 2 × 2)
     and doubled, with 1 × 1 layers (the features already carry their neighbourhood): at 240 × 320 it
-    would cost a fifth more compute per training step."""
+    would cost a fifth more compute per training step. ``NetConfig.radar_blend_gain`` scales the last
+    layer's output: Adam moves each weight by about its learning rate a step, and with a gain of 1 the
+    weight stayed within ±0.2 over the 174 stage-2 steps (seed 0), too slow to learn where to trust the
+    radar."""
 
     def __init__(self, cfg: NetConfig, ch: int = 4, radar_ch: int = 8, hidden: int = 8):
         super().__init__()
@@ -240,7 +245,7 @@ class RadarBlend(nn.Module):
         d_r = (c.radar_blend_camera_height_m - radar_height) * valid
         x = torch.cat([F.avg_pool2d(h, 2), r, (F.avg_pool2d(depth, 2) - c.depth_centre_m) / c.depth_scale_m,
                        (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid], 1)
-        a = torch.tanh(self.net(x)) * valid
+        a = torch.tanh(c.radar_blend_gain * self.net(x)) * valid
         a = F.interpolate(a, scale_factor=2.0, mode="nearest")
         d_r = F.interpolate(d_r, scale_factor=2.0, mode="nearest")
         return depth + a * (d_r - depth)
