@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from fusegrasp.config import default_config, derive
-from fusegrasp.infer import RADAR_PLANES_M, prepare_inputs, radar_inputs
+from fusegrasp.infer import RADAR_PLANES_M, prepare_inputs, radar_inputs, radar_top_depth
 from fusegrasp.infer.radar_view import plane_homography, scale_intrinsics, to_camera_view
 from fusegrasp.radar.aperture import Aperture
 from fusegrasp.radar.imaging import image_from_aperture
@@ -67,7 +67,7 @@ def test_radar_inputs_from_a_z_stack_put_a_top_where_the_camera_sees_it():
     img = _stack_image([p], (0.0,) + RADAR_PLANES_M)
     fs = float(np.abs(img.stack).max())
     x = radar_inputs(img, K=K640, image_size=(640, 480), R_wc=R_WC, position_m=CAM_POS, full_scale=fs)
-    assert set(x) == {"radar01", "radar_valid", "radar_height_m", "radar_planes01"}
+    assert set(x) == {"radar01", "radar_valid", "radar_height_m", "radar_planes01", "radar_top_depth_m"}
     u, v = _project(p, scale_intrinsics(K640, (640, 480), (160, 120)))
     r, c = int(round(v)), int(round(u))
     assert x["radar_valid"][r, c] and not x["radar_valid"][0, 0]
@@ -79,8 +79,34 @@ def test_radar_inputs_from_a_z_stack_put_a_top_where_the_camera_sees_it():
     assert x["radar_planes01"][:, ~x["radar_valid"]].max() == 0 and x["radar01"][~x["radar_valid"]].max() == 0
     # the table plane sees the point out of focus but there: brighter at its pixel than at the grid's edge
     assert x["radar01"][r, c] > x["radar01"][x["radar_valid"]].min()
+    # its top's depth is the camera's 45 cm less the height read there
+    assert abs(x["radar_top_depth_m"][r, c] - (0.45 - x["radar_height_m"][r, c])) < 1e-6
+    assert not x["radar_top_depth_m"][x["radar_height_m"] == 0].any()
     net = prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.full((240, 320), 0.45), **x)
     assert net["radar_planes"].shape == (len(RADAR_PLANES_M), 120, 160) and net["radar_height"][0, r, c] > 0.07
+    assert net["radar_top_depth"][0, r, c] == pytest.approx(x["radar_top_depth_m"][r, c])
+
+
+def test_radar_top_depth_is_the_camera_depth_of_the_top_for_a_tilted_camera():
+    """A camera tilted 15° about x and 5° about y, 0.55 m up: for points at 4 and 12 cm above the
+    table, the pixel they project to gets their camera-frame depth (to the pixel's quantisation)."""
+    K = scale_intrinsics(K640, (640, 480), (160, 120))
+    from scipy.spatial.transform import Rotation
+    R = R_WC @ Rotation.from_euler("xy", [15.0, 5.0], degrees=True).as_matrix()
+    C = np.array([0.02, -0.01, 0.55])
+    for h in (0.04, 0.12):
+        for p in ((0.03, 0.02, h), (-0.05, 0.04, h)):
+            pc = R.T @ (np.asarray(p) - C)
+            u, v = K[0, 0] * pc[0] / pc[2] + K[0, 2], K[1, 1] * pc[1] / pc[2] + K[1, 2]
+            r, c = int(round(v)), int(round(u))
+            top = np.zeros((120, 160), np.float32)
+            top[r, c] = h
+            d = radar_top_depth(top, K, R, C)
+            # the ray through the pixel centre meets the plane z = h within a fraction of a pixel of p
+            assert abs(d[r, c] - pc[2]) < 0.002
+            assert np.count_nonzero(d) == 1
+    with pytest.raises(ValueError, match="do not point down"):
+        radar_top_depth(np.zeros((120, 160)), K, np.eye(3), C)
 
 
 def test_radar_inputs_refuse_an_image_without_the_planes_the_networks_take():

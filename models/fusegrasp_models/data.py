@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fusegrasp.infer.preprocess import IMAGE_SIZE, RADAR_PLANES_M, RADAR_SIZE, view_inputs
+from fusegrasp.infer.preprocess import IMAGE_SIZE, RADAR_PLANES_M, RADAR_SIZE, radar_top_depth, view_camera, view_inputs
 
-__all__ = ["DepthSet", "load_set", "synthetic_set", "batch_tensors"]
+__all__ = ["DepthSet", "load_set", "synthetic_set", "batch_tensors", "top_depth"]
 
 
 @dataclass
@@ -34,7 +34,9 @@ class DepthSet:
     mask : (N, 240, 320) bool, transparent pixels
     radar : (N, 120, 160) float16 normalised radar magnitude (0…1); radar_mask (N, 120, 160) bool
     instance : (N, 240, 320) int8, object index (−1 = table) or None
-    meta : list of per-sample dicts (``path``, ``lighting``, ``group``, ``objects``)
+    meta : list of per-sample dicts (``path``, ``lighting``, ``group``, ``objects``, and for radar views
+        ``camera``: ``fusegrasp.infer.view_camera`` of the view's labels, which turns the height channel
+        into ``radar_top_depth`` in :func:`batch_tensors`)
     radar_height : (N, 120, 160) float16, the radar's top height above the table in metres (0 = no
         top), or None where the set has no height channel (the networks then get zeros)
     radar_planes : (N, P, 120, 160) float16, the z-stack's focus planes (``radar_planes_input``), or
@@ -119,7 +121,11 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
     tag = ("-h" if has_height else "") + ("-p" if has_planes else "")
     cf = root / "_cache" / f"depthset-{split}-{len(views)}{tag}.npz"
     if cache and cf.is_file():
-        return DepthSet.load(cf)
+        ds = DepthSet.load(cf)
+        if has_height and any("camera" not in m for m in ds.meta):      # caches written before the field
+            for m in ds.meta:
+                m["camera"] = view_camera(json.loads((Path(m["path"]) / "labels1.json").read_text()))
+        return ds
     W, H = IMAGE_SIZE
     rw, rh = RADAR_SIZE
     n = len(views)
@@ -146,11 +152,33 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
         objs = [{"name": o.get("name"), "material": o.get("material"), "class": o.get("class"),
                  "transparent": o.get("transparent"), "height_m": o.get("height_m"), "mask_id": o.get("mask_id")}
                 for o in lab.get("objects", [])]
-        ds.meta.append({"path": str(v), "lighting": lab.get("lighting"), "group": lab.get("group"), "objects": objs})
+        ds.meta.append({"path": str(v), "lighting": lab.get("lighting"), "group": lab.get("group"), "objects": objs,
+                        **({"camera": view_camera(lab)} if has_height else {})})
     if cache:
         cf.parent.mkdir(parents=True, exist_ok=True)
         ds.save(cf)
     return ds
+
+
+#: the synthetic set's camera: straight down from 0.6 m (its table depth), radar grid 160 × 120
+SYNTHETIC_CAMERA = {"R_wc": [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]], "position_m": [0.0, 0.0, 0.6],
+                    "K_radar": [[153.0, 0.0, 79.5], [0.0, 153.0, 59.5], [0.0, 0.0, 1.0]]}
+
+
+def top_depth(ds: DepthSet, idx) -> np.ndarray:
+    """(B, 1, 120, 160) float32 ``radar_top_depth`` of samples ``idx`` from their height channel and the
+    view's camera (zeros where the set has no height channel)."""
+    rh, rw = ds.radar.shape[-2:]
+    out = np.zeros((len(idx), 1, rh, rw), np.float32)
+    if ds.radar_height is None:
+        return out
+    for j, i in enumerate(idx):
+        cam = ds.meta[i].get("camera")
+        if cam is None:
+            raise ValueError(f"{ds.meta[i].get('path')}: a radar height channel without the view's camera pose")
+        out[j, 0] = radar_top_depth(ds.radar_height[i].astype(np.float32), cam["K_radar"], cam["R_wc"],
+                                    cam["position_m"])
+    return out
 
 
 def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_share: float = 0.3) -> DepthSet:
@@ -206,7 +234,7 @@ def synthetic_set(n: int, rng: np.random.Generator, *, radar: bool = True, dim_s
             ds.radar_mask[i] = True
             ds.radar_planes[i] = np.clip(0.2 + stack + rng.normal(0, 0.02, stack.shape), 0, 1)
         ds.meta.append({"path": f"synthetic/{i}", "lighting": "dark" if dim else "indoor", "group": "dim" if dim else
-                        "normal", "objects": objs})
+                        "normal", "objects": objs, **({"camera": SYNTHETIC_CAMERA} if radar else {})})
     return ds
 
 
@@ -222,5 +250,6 @@ def batch_tensors(ds: DepthSet, idx) -> tuple[dict, torch.Tensor, torch.Tensor]:
         torch.from_numpy(ds.radar_height[idx].astype(np.float32)[:, None])
     x["radar_planes"] = torch.zeros(len(idx), len(RADAR_PLANES_M), *x["radar"].shape[-2:]) if ds.radar_planes is None \
         else torch.from_numpy(ds.radar_planes[idx].astype(np.float32))
+    x["radar_top_depth"] = torch.from_numpy(top_depth(ds, idx)) * x["radar_mask"]
     gt = torch.from_numpy(ds.gt_mm[idx].astype(np.float32)[:, None] / 1000.0)
     return x, gt, torch.from_numpy(ds.mask[idx][:, None])

@@ -29,27 +29,30 @@ INPUT_DOCS = {
                      "radar_height_scale_m and clips to 0…1"},
     "radar_planes": {"units": "normalised dB", "normalisation": "the z-stack's focus planes at RADAR_PLANES_M above "
                      "the table (radar_planes_input), each like radar: −60…0 dB of full_scale → 0…1, 0 where invalid"},
+    "radar_top_depth": {"units": "m", "normalisation": "the camera depth of each radar top (radar_top_depth of "
+                        "radar_height with the camera's pose and the 160 × 120 intrinsics), 0 = no top or invalid"},
 }
 
 
 class InferenceGraph(torch.nn.Module):
-    """(rgb, depth, radar, radar_mask, radar_height, radar_planes) → depth (N, 1, 240, 320), eval mode,
-    latent mean."""
+    """(rgb, depth, radar, radar_mask, radar_height, radar_planes, radar_top_depth) → depth (N, 1, 240, 320),
+    eval mode, latent mean."""
 
     def __init__(self, model: torch.nn.Module):
         super().__init__()
         self.model = model.eval()
 
-    def forward(self, rgb, depth, radar, radar_mask, radar_height, radar_planes):
-        return self.model(rgb, depth, radar, radar_mask, radar_height, radar_planes, sample=False)["depth"]
+    def forward(self, rgb, depth, radar, radar_mask, radar_height, radar_planes, radar_top_depth):
+        return self.model(rgb, depth, radar, radar_mask, radar_height, radar_planes, radar_top_depth=radar_top_depth,
+                          sample=False)["depth"]
 
 
 def _example(batch=1, seed=0):
     g = torch.Generator().manual_seed(seed)
+    top = 0.16 * torch.rand(batch, 1, 120, 160, generator=g)
     return (torch.rand(batch, 3, 240, 320, generator=g), 0.3 + 0.3 * torch.rand(batch, 1, 240, 320, generator=g),
-            torch.rand(batch, 1, 120, 160, generator=g), torch.ones(batch, 1, 120, 160),
-            0.16 * torch.rand(batch, 1, 120, 160, generator=g),
-            torch.rand(batch, len(RADAR_PLANES_M), 120, 160, generator=g))
+            torch.rand(batch, 1, 120, 160, generator=g), torch.ones(batch, 1, 120, 160), top,
+            torch.rand(batch, len(RADAR_PLANES_M), 120, 160, generator=g), 0.6 - top)
 
 
 def export_onnx(model: torch.nn.Module, path, *, name: str, card: dict | None = None, opset: int = 17) -> dict:

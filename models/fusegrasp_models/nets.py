@@ -6,7 +6,8 @@ Every network takes the host's inputs (``fusegrasp.infer.preprocess``), all floa
 (B, 1, 120, 160) in [0, 1], ``radar_mask`` (B, 1, 120, 160) in {0, 1}, ``radar_height`` (B, 1, 120, 160)
 metres above the table of the radar's top echo (0 = none; used where ``NetConfig.radar_height``),
 ``radar_planes`` (B, P, 120, 160) the z-stack's focus planes in [0, 1] (used where
-``NetConfig.radar_planes`` = P); and returns a dict with
+``NetConfig.radar_planes`` = P), ``radar_top_depth`` (B, 1, 120, 160) the camera depth of each radar top
+(m, 0 = none; used where ``NetConfig.radar_blend``); and returns a dict with
 ``depth`` (B, 1, 240, 320) in metres and, for the CVAE, ``mu`` / ``logvar`` (B, 128, 15, 20).
 
 Depth normalisation inside the graph: the raw depth enters as ``(d − centre) / scale`` where it is
@@ -48,14 +49,14 @@ class NetConfig:
     radar_planes : the radar encoders also see this many focus planes of the radar's z-stack (the
         ``radar_planes`` input: each plane's magnitude, normalised like ``radar``), so they can learn
         the height themselves instead of reading the hand-made top map; 0 = none
-    radar_blend : FuseGrasp only, needs ``decoder_fusion`` ≥ 3 (a probe, not the paper). Where the radar
-        has a top, the output moves towards the depth that top implies, ``camera height − top height``,
-        by a per-pixel weight in (−1, 1) learnt from the decoder's last features, the radar's 120 × 160
+    radar_blend : FuseGrasp only, needs ``decoder_fusion`` ≥ 3 and ``radar_height`` (not the paper).
+        Where the radar has a top, the output moves towards the depth that top implies (the
+        ``radar_top_depth`` input: ``fusegrasp.infer.radar_top_depth``, from the camera's pose) by a
+        per-pixel weight in (−1, 1) learnt from the decoder's last features, the radar's 120 × 160
         features and both depths (zero-initialised: stage 2 still starts at the stage-1 model). The
         radar's height reaches the output without passing through a learnt mapping, so a top of a
-        height the training set never had still lands where it is. ``radar_blend_camera_height_m``: the
-        camera's height over the table in the training views (top-down), which this probe assumes;
-        ``radar_blend_gain``: see :class:`RadarBlend`.
+        height the training set never had still lands where it is. ``radar_blend_gain``: see
+        :class:`RadarBlend`.
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -70,7 +71,6 @@ class NetConfig:
     decoder_fusion: int = 0
     radar_planes: int = 0
     radar_blend: bool = False
-    radar_blend_camera_height_m: float = 0.6
     radar_blend_gain: float = 10.0
 
     def to_dict(self) -> dict:
@@ -166,7 +166,7 @@ class CameraCVAE(nn.Module):
         return mu + torch.exp(0.5 * logvar.clamp(-20, 10)) * eps
 
     def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, radar_planes=None, generator=None,
-                sample: bool | None = None):
+                sample: bool | None = None, radar_top_depth=None):
         mu, logvar = self.encode(rgb, depth)
         z = self.sample(mu, logvar, generator, self.training if sample is None else sample)
         return {"depth": self.decode(z), "mu": mu, "logvar": logvar}
@@ -239,10 +239,12 @@ class RadarBlend(nn.Module):
         nn.init.zeros_(self.net[2].weight)
         nn.init.zeros_(self.net[2].bias)
 
-    def forward(self, depth, h, r, radar_height, radar_mask):
+    def forward(self, depth, h, r, radar_height, radar_mask, radar_top_depth):
         c = self.cfg
+        if radar_top_depth is None:
+            raise ValueError("this network takes a radar_top_depth input (NetConfig.radar_blend)")
         valid = (radar_height > 0).to(depth.dtype) * radar_mask
-        d_r = (c.radar_blend_camera_height_m - radar_height) * valid
+        d_r = radar_top_depth * valid
         x = torch.cat([F.avg_pool2d(h, 2), r, (F.avg_pool2d(depth, 2) - c.depth_centre_m) / c.depth_scale_m,
                        (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid], 1)
         a = torch.tanh(c.radar_blend_gain * self.net(x)) * valid
@@ -295,7 +297,7 @@ class FuseGraspNet(nn.Module):
                 *(self.blend.parameters() if self.cfg.radar_blend else ())]
 
     def forward(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None, generator=None,
-                sample: bool | None = None):
+                sample: bool | None = None, radar_top_depth=None):
         mu0, lv0 = self.cvae.encode(rgb, depth)
         r, skips = self.radar_encoder.features(radar, radar_mask, radar_height, radar_planes)
         f_in = torch.cat([mu0, lv0, r], 1) if self.cfg.fusion_input == "camera+radar" else r
@@ -309,7 +311,7 @@ class FuseGraspNet(nn.Module):
                 h = self.decoder_corrections[i](h, skips[i])
         out = depth_head(self.cvae.decoder[-1](h), self.cfg)
         if self.cfg.radar_blend:
-            out = self.blend(out, h, skips[2], radar_height, radar_mask)
+            out = self.blend(out, h, skips[2], radar_height, radar_mask, radar_top_depth)
         return {"depth": out, "mu": mu, "logvar": logvar}
 
 
@@ -327,7 +329,8 @@ class DirectFusionNet(nn.Module):
         self.decoder = nn.Sequential(deconv_block(c.latent, 64), deconv_block(64, 32), deconv_block(32, 16),
                                      deconv_block(16, 4), nn.Conv2d(4, 1, 3, 1, 1))
 
-    def forward(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None, generator=None, sample=None):
+    def forward(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None, generator=None, sample=None,
+                radar_top_depth=None):
         H, W = rgb.shape[-2:]
         rad = F.interpolate(radar_channels(self.cfg, radar, radar_mask, radar_height, radar_planes), size=(H, W), mode="nearest")
         x = torch.cat([camera_channels(self.cfg, rgb, depth), rad], 1)
@@ -353,7 +356,7 @@ class UNetDFNet(nn.Module):
         self.head = nn.Conv2d(w, 1, 3, 1, 1)
 
     def forward(self, rgb, depth, radar=None, radar_mask=None, radar_height=None, radar_planes=None, generator=None,
-                sample=None):
+                sample=None, radar_top_depth=None):
         x0 = self.e0(camera_channels(self.cfg, rgb, depth))
         x1 = self.e1(x0)
         x2 = self.e2(x1)

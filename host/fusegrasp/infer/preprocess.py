@@ -27,7 +27,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["IMAGE_SIZE", "RADAR_SIZE", "RADAR_DB_RANGE", "radar_db_from_complex", "radar_db_from_png",
-           "radar_height_input", "RADAR_PLANES_M", "radar_planes_input", "prepare_inputs", "stack_inputs"]
+           "radar_height_input", "RADAR_PLANES_M", "radar_planes_input", "radar_top_depth", "view_camera", "prepare_inputs",
+           "stack_inputs"]
 
 #: (width, height) of the camera inputs and of the predicted depth
 IMAGE_SIZE = (320, 240)
@@ -107,12 +108,37 @@ def radar_planes_input(magnitude: np.ndarray, heights_m, full_scale: float,
     return np.stack([radar_db_from_complex(p, full_scale, valid) for p in m])
 
 
+def radar_top_depth(top_m: np.ndarray, K, R_wc, position_m) -> np.ndarray:
+    """The camera depth (m, along its optical axis) of each radar top, 0 where there is none.
+
+    A pixel's ray ``K⁻¹ (u, v, 1)`` (pixel centres at whole ``u, v``, as the radar views are resampled)
+    meets the plane ``top_m`` above the table (z = 0) at depth ``(top − C_z) / r_z`` with ``r = R_wc K⁻¹
+    (u, v, 1)`` and ``C`` the camera centre: ``C_z − top`` for a camera looking straight down.
+
+    Parameters
+    ----------
+    top_m : (H, W) output of :func:`radar_height_input` (m above the table, 0 = none)
+    K : (3, 3) intrinsics of that H × W grid (the radar inputs' 160 × 120)
+    R_wc, position_m : the camera's pose in the world (table at z = 0)
+    """
+    top = np.asarray(top_m, np.float64)
+    h, w = top.shape
+    v, u = np.mgrid[0:h, 0:w].astype(np.float64)
+    rays = np.stack([u, v, np.ones_like(u)], -1) @ np.linalg.inv(np.asarray(K, float)).T
+    rz = rays @ np.asarray(R_wc, float)[2]
+    if np.any(rz >= 0):
+        raise ValueError("radar_top_depth: some pixels' rays do not point down at the table (camera pose)")
+    depth = (top - float(np.asarray(position_m, float)[2])) / rz
+    return np.where(top > 0, depth, 0.0).astype(np.float32)
+
+
 def _check_shape(a, shape, name):
     if a.shape != shape:
         raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
 
 
-def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=None, radar_planes01=None) -> dict:
+def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=None, radar_planes01=None,
+                   radar_top_depth_m=None) -> dict:
     """One sample's network inputs (see the module docstring for shapes and units).
 
     Parameters
@@ -128,11 +154,13 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=
         Output of :func:`radar_height_input` (m above the table, 0 = none); None = zeros.
     radar_planes01 : (P, 120, 160) float in [0, 1], optional
         Output of :func:`radar_planes_input`; None = zeros (P = ``len(RADAR_PLANES_M)``).
+    radar_top_depth_m : (120, 160) float, optional
+        Output of :func:`radar_top_depth` of ``radar_height_m`` (m, 0 = no top); None = zeros.
 
     Returns
     -------
     dict of float32 arrays ``rgb`` (3, 240, 320), ``depth`` (1, 240, 320), ``radar``, ``radar_mask``,
-    ``radar_height`` (each 1, 120, 160), ``radar_planes`` (P, 120, 160).
+    ``radar_height``, ``radar_top_depth`` (each 1, 120, 160), ``radar_planes`` (P, 120, 160).
     """
     W, H = IMAGE_SIZE
     rw, rh = RADAR_SIZE
@@ -160,6 +188,14 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=
         if not np.all(np.isfinite(h)):
             raise ValueError("radar_height: not finite (pass the map through radar_height_input)")
         h = np.where(m > 0, np.clip(h, 0, None), 0).astype(np.float32)
+    if radar_top_depth_m is None:
+        td = np.zeros((rh, rw), np.float32)
+    else:
+        td = np.asarray(radar_top_depth_m, np.float32)
+        _check_shape(td, (rh, rw), "radar_top_depth")
+        if not np.all(np.isfinite(td)):
+            raise ValueError("radar_top_depth: not finite")
+        td = np.where((m > 0) & (h > 0), np.clip(td, 0, None), 0).astype(np.float32)
     P = len(RADAR_PLANES_M)
     if radar_planes01 is None:
         zp = np.zeros((P, rh, rw), np.float32)
@@ -168,14 +204,17 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=
         _check_shape(zp, (P, rh, rw), "radar_planes")
         zp = np.clip(np.where(m[None] > 0, zp, 0), 0, 1).astype(np.float32)
     return {"rgb": np.ascontiguousarray(rgb.transpose(2, 0, 1), np.float32) / np.float32(255),
-            "depth": d[None], "radar": r[None], "radar_mask": m[None], "radar_height": h[None], "radar_planes": zp}
+            "depth": d[None], "radar": r[None], "radar_mask": m[None], "radar_height": h[None], "radar_planes": zp,
+            "radar_top_depth": td[None]}
 
 
 def view_inputs(view: dict, where: str = "view") -> dict:
     """:func:`prepare_inputs` of one dataset view as ``fusegrasp_tools.dataset.io.read_view`` returns
     it (320 × 240): the radar in dB of the view's stored full scale (``labels["radar"]["full_scale"]``),
-    its height channel and focus planes where the view has them. ``where`` names the view in errors."""
-    r01 = rv = h = zp = None
+    its height channel (with its tops' depth from ``labels["camera_pose"]`` and the radar view's
+    ``labels["radar"]["intrinsics"]``) and focus planes where the view has them. ``where`` names the
+    view in errors."""
+    r01 = rv = h = zp = td = None
     if "radar" in view:
         fs = view.get("labels", {}).get("radar", {}).get("full_scale")
         if fs is None:
@@ -186,7 +225,20 @@ def view_inputs(view: dict, where: str = "view") -> dict:
             zp = radar_planes_input(view["radar_planes"], view["radar_plane_heights_m"], fs, rv)
     if "radar_height" in view:
         h = radar_height_input(view["radar_height"], rv)
-    return prepare_inputs(view["rgb"], view["depth"], r01, rv, h, zp)
+        cam = view_camera(view.get("labels", {}))
+        if cam is None:
+            raise ValueError(f"{where}: a radar height channel without labels1.json camera_pose and radar.intrinsics")
+        td = radar_top_depth(h, cam["K_radar"], cam["R_wc"], cam["position_m"])
+    return prepare_inputs(view["rgb"], view["depth"], r01, rv, h, zp, td)
+
+
+def view_camera(labels: dict) -> dict | None:
+    """``{"R_wc", "position_m", "K_radar"}`` of a dataset view's ``labels1.json`` (the camera pose and the
+    radar view's 160 × 120 intrinsics), or None where it has not both."""
+    pose, K = labels.get("camera_pose"), labels.get("radar", {}).get("intrinsics")
+    if not pose or K is None:
+        return None
+    return {"R_wc": pose["R_wc"], "position_m": pose["position_m"], "K_radar": K}
 
 
 def stack_inputs(samples: list[dict]) -> dict:

@@ -17,7 +17,8 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 
 from ..radar.imaging import top_height_map
-from .preprocess import RADAR_PLANES_M, RADAR_SIZE, radar_db_from_complex, radar_height_input, radar_planes_input
+from .preprocess import (RADAR_PLANES_M, RADAR_SIZE, radar_db_from_complex, radar_height_input, radar_planes_input,
+                         radar_top_depth)
 
 __all__ = ["TOP_FLOOR_DB", "scale_intrinsics", "plane_homography", "to_camera_view", "camera_plane_stack",
            "camera_top_map", "radar_inputs"]
@@ -109,8 +110,8 @@ def camera_top_map(table_view, plane_mags, heights_m, *, full_scale: float, floo
 
 
 def radar_inputs(image, *, K, image_size, R_wc, position_m, full_scale: float) -> dict:
-    """The keyword arguments ``radar01``, ``radar_valid``, ``radar_height_m``, ``radar_planes01`` of
-    :func:`~fusegrasp.infer.prepare_inputs` from a z-stack radar image.
+    """The keyword arguments ``radar01``, ``radar_valid``, ``radar_height_m``, ``radar_planes01``,
+    ``radar_top_depth_m`` of :func:`~fusegrasp.infer.prepare_inputs` from a z-stack radar image.
 
     Parameters
     ----------
@@ -141,7 +142,7 @@ def radar_inputs(image, *, K, image_size, R_wc, position_m, full_scale: float) -
     Kr = scale_intrinsics(K, image_size, RADAR_SIZE)
     table, valid = to_camera_view(stack[0], image.x_m, image.y_m, Kr, RADAR_SIZE, R_wc, position_m)
     mags, heights = camera_plane_stack(stack[1:], want[1:], image.x_m, image.y_m, Kr, RADAR_SIZE, R_wc, position_m)
-    top = camera_top_map(table, mags, heights, full_scale=full_scale)
+    top = radar_height_input(camera_top_map(table, mags, heights, full_scale=full_scale), valid)
     return {"radar01": radar_db_from_complex(table, full_scale, valid), "radar_valid": valid,
-            "radar_height_m": radar_height_input(top, valid),
-            "radar_planes01": radar_planes_input(mags, heights, full_scale, valid)}
+            "radar_height_m": top, "radar_planes01": radar_planes_input(mags, heights, full_scale, valid),
+            "radar_top_depth_m": radar_top_depth(top, Kr, R_wc, position_m)}

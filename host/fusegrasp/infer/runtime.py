@@ -28,7 +28,7 @@ _RW, _RH = RADAR_SIZE
 #: input name → shape the host feeds (batch first)
 EXPECTED_INPUTS = {"rgb": ["N", 3, _H, _W], "depth": ["N", 1, _H, _W], "radar": ["N", 1, _RH, _RW],
                    "radar_mask": ["N", 1, _RH, _RW], "radar_height": ["N", 1, _RH, _RW],
-                   "radar_planes": ["N", len(RADAR_PLANES_M), _RH, _RW]}
+                   "radar_planes": ["N", len(RADAR_PLANES_M), _RH, _RW], "radar_top_depth": ["N", 1, _RH, _RW]}
 EXPECTED_OUTPUT = ("depth_out", ["N", 1, _H, _W])
 
 
@@ -86,10 +86,11 @@ class DepthModel:
         #: the inputs the graph takes (a camera-only model has no radar inputs; the host may pass them)
         self.input_names = [i.name for i in session.get_inputs()]
 
-    def predict(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None) -> np.ndarray:
+    def predict(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None,
+                radar_top_depth=None) -> np.ndarray:
         """Depth in metres, (N, 240, 320), from batched inputs of :func:`fusegrasp.infer.stack_inputs`."""
         given = {"rgb": rgb, "depth": depth, "radar": radar, "radar_mask": radar_mask, "radar_height": radar_height,
-                 "radar_planes": radar_planes}
+                 "radar_planes": radar_planes, "radar_top_depth": radar_top_depth}
         missing = [k for k in self.input_names if given[k] is None]
         if missing:
             raise ValueError(f"{self.path}: the model needs input(s) {missing} (its manifest lists them)")
@@ -104,7 +105,7 @@ class DepthModel:
     def predict_inputs(self, batch: dict) -> np.ndarray:
         """:meth:`predict` on a dict of stacked inputs."""
         return self.predict(batch["rgb"], batch["depth"], batch["radar"], batch["radar_mask"],
-                            batch.get("radar_height"), batch.get("radar_planes"))
+                            batch.get("radar_height"), batch.get("radar_planes"), batch.get("radar_top_depth"))
 
 
 def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1) -> DepthModel:
