@@ -112,10 +112,10 @@ def test_preprocess_radar_planes():
 
 @pytest.mark.skipif(not (MODELS / "fusegrasp.onnx").is_file(), reason="no committed model")
 def test_committed_model_loads_and_bad_files_are_refused(tmp_path):
-    from fusegrasp.infer import RADAR_PLANES_M, radar_planes_input
+    from fusegrasp.infer import RADAR_PLANES_M, radar_planes_input, radar_top_depth
 
     dm = load_depth_model(MODELS / "fusegrasp.onnx")
-    assert dm.input_names == ["rgb", "depth", "radar", "radar_mask", "radar_height", "radar_planes"]
+    assert dm.input_names == ["rgb", "depth", "radar", "radar_mask", "radar_height", "radar_planes", "radar_top_depth"]
     # an object-like view: a 10 cm top where the radar is bright in the planes up to 10 cm and the
     # sensor depth has a hole
     top = np.full((120, 160), np.nan)
@@ -127,11 +127,17 @@ def test_committed_model_loads_and_bad_files_are_refused(tmp_path):
         mags[k, 50:70, 70:90] = 0.3 if z <= 0.10 else 0.01
     depth = np.full((240, 320), 0.6, np.float32)
     depth[100:140, 140:180] = 0
-    z = prepare_inputs(np.full((240, 320, 3), 100, np.uint8), depth, radar, None, radar_height_input(top),
-                       radar_planes_input(mags, RADAR_PLANES_M, 1.0))
+    h = radar_height_input(top)
+    down = [[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]]                 # the training views' camera: 0.6 m, looking down
+    z = prepare_inputs(np.full((240, 320, 3), 100, np.uint8), depth, radar, None, h,
+                       radar_planes_input(mags, RADAR_PLANES_M, 1.0),
+                       radar_top_depth(h, [[153.0, 0, 79.5], [0, 153.0, 59.5], [0, 0, 1]], down, [0, 0, 0.6]))
     out = dm.predict_inputs({k: v[None] for k, v in z.items()})
     assert out.shape == (1, 240, 320) and np.isfinite(out).all()
-    for k in ("radar_height", "radar_planes"):      # the shipped model uses both radar height inputs (> 1 mm)
+    with pytest.raises(ValueError, match=r"needs input\(s\) \['radar_top_depth'\]"):
+        dm.predict_inputs({k: v[None] for k, v in z.items() if k != "radar_top_depth"})
+    # the shipped model uses all three radar height inputs (> 1 mm)
+    for k in ("radar_height", "radar_planes", "radar_top_depth"):
         flat = dm.predict_inputs({n: v[None] for n, v in dict(z, **{k: np.zeros_like(z[k])}).items()})
         assert np.abs(out - flat).max() > 1e-3, k
     shutil.copy(MODELS / "fusegrasp.onnx", tmp_path / "fusegrasp.onnx")
