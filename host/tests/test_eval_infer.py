@@ -86,6 +86,18 @@ def test_preprocess_radar_height_channel():
     with pytest.raises(ValueError, match="radar_height"):
         prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.zeros((120, 160)), None,
                        np.zeros((60, 80)))
+    # the tops' camera depth: kept where there is a top inside the radar field, else 0; bad maps refused
+    td = np.full((120, 160), 0.51, np.float32)
+    x = prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.full((120, 160), 0.5), valid, h,
+                       None, td)
+    assert x["radar_top_depth"][0, 50, 60] == pytest.approx(0.51) and x["radar_top_depth"][0, 0, 0] == 0
+    assert not x["radar_top_depth"][0][~valid].any()
+    with pytest.raises(ValueError, match="radar_top_depth: not finite"):
+        prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.zeros((120, 160)), None, h, None,
+                       np.full((120, 160), np.nan))
+    with pytest.raises(ValueError, match="radar_top_depth: expected shape"):
+        prepare_inputs(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320)), np.zeros((120, 160)), None, h, None,
+                       np.zeros((60, 80)))
 
 
 def test_preprocess_radar_planes():

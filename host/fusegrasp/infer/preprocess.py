@@ -137,6 +137,17 @@ def _check_shape(a, shape, name):
         raise ValueError(f"{name}: expected shape {shape}, got {a.shape}")
 
 
+def _finite_map(a, shape, name: str, hint: str) -> np.ndarray:
+    """``a`` as float32 of ``shape`` (zeros where None); an error naming ``name`` if it has non-finite values."""
+    if a is None:
+        return np.zeros(shape, np.float32)
+    a = np.asarray(a, np.float32)
+    _check_shape(a, shape, name)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: not finite{hint}")
+    return a
+
+
 def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=None, radar_planes01=None,
                    radar_top_depth_m=None) -> dict:
     """One sample's network inputs (see the module docstring for shapes and units).
@@ -180,22 +191,10 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=
         m = np.ones((rh, rw), np.float32) if radar_valid is None else np.asarray(radar_valid, bool).astype(np.float32)
         _check_shape(m, (rh, rw), "radar_mask")
         r = np.clip(np.where(m > 0, r, 0), 0, 1).astype(np.float32)
-    if radar_height_m is None:
-        h = np.zeros((rh, rw), np.float32)
-    else:
-        h = np.asarray(radar_height_m, np.float32)
-        _check_shape(h, (rh, rw), "radar_height")
-        if not np.all(np.isfinite(h)):
-            raise ValueError("radar_height: not finite (pass the map through radar_height_input)")
-        h = np.where(m > 0, np.clip(h, 0, None), 0).astype(np.float32)
-    if radar_top_depth_m is None:
-        td = np.zeros((rh, rw), np.float32)
-    else:
-        td = np.asarray(radar_top_depth_m, np.float32)
-        _check_shape(td, (rh, rw), "radar_top_depth")
-        if not np.all(np.isfinite(td)):
-            raise ValueError("radar_top_depth: not finite")
-        td = np.where((m > 0) & (h > 0), np.clip(td, 0, None), 0).astype(np.float32)
+    h = _finite_map(radar_height_m, (rh, rw), "radar_height", " (pass the map through radar_height_input)")
+    h = np.where(m > 0, np.clip(h, 0, None), 0).astype(np.float32)
+    td = _finite_map(radar_top_depth_m, (rh, rw), "radar_top_depth", " (pass the map through radar_top_depth)")
+    td = np.where((m > 0) & (h > 0), np.clip(td, 0, None), 0).astype(np.float32)
     P = len(RADAR_PLANES_M)
     if radar_planes01 is None:
         zp = np.zeros((P, rh, rw), np.float32)
