@@ -206,3 +206,23 @@ def test_a_long_recording_is_read_a_frame_at_a_time(tmp_path):
     assert sc.truncated and 10 < kept < n
     assert [f[0] for f in sc.images(TOPIC_DEPTH)] == list(range(kept))
     assert int(sc.image(TOPIC_DEPTH, kept - 1)[4][0, 0]) == 600 + kept - 1
+
+
+def test_a_capture_far_from_the_training_views_pose_is_flagged():
+    from scipy.spatial.transform import Rotation
+
+    from fusegrasp.infer.capture import Capture
+    from fusegrasp.infer.complete import pose_warning
+
+    down = np.diag([1.0, -1.0, -1.0])
+
+    def cap(R, z):
+        return Capture(np.zeros((240, 320, 3), np.uint8), np.zeros((240, 320), np.float32), np.eye(3), R,
+                       np.array([0.01, -0.02, z]), 0.0, 0)
+
+    assert pose_warning(cap(down, 0.6)) is None
+    assert pose_warning(cap(down @ Rotation.from_euler("x", 4, degrees=True).as_matrix(), 0.63)) is None
+    low = pose_warning(cap(down, 0.45))
+    assert low and "0.45 m over the table, tilted 0°" in low
+    tilted = pose_warning(cap(down @ Rotation.from_euler("y", 10, degrees=True).as_matrix(), 0.6))
+    assert tilted and "tilted 10°" in tilted

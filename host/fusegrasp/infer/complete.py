@@ -18,6 +18,25 @@ from .radar_view import radar_inputs
 
 log = logging.getLogger(__name__)
 
+#: the camera pose of the depth networks' training views (docs/datasets.md: 0.6 m over the table,
+#: looking straight down; the stage-1 views tilt by up to a few degrees) and how far a capture may be
+#: from it before the result is flagged as outside what the networks were trained on
+TRAINING_CAMERA_HEIGHT_M = 0.6
+MAX_HEIGHT_OFF_M = 0.05
+MAX_TILT_DEG = 5.0
+
+
+def pose_warning(capture: Capture) -> str | None:
+    """A sentence saying how the capture's camera pose differs from the training views', or None."""
+    height = float(capture.position_m[2])
+    down = np.asarray(capture.R_wc, float)[:, 2]             # the optical axis in the world
+    tilt = float(np.degrees(np.arccos(np.clip(-down[2], -1.0, 1.0))))
+    if abs(height - TRAINING_CAMERA_HEIGHT_M) <= MAX_HEIGHT_OFF_M and tilt <= MAX_TILT_DEG:
+        return None
+    return (f"the camera is {height:.2f} m over the table, tilted {tilt:.0f}° from straight down; the depth "
+            f"networks were trained on views from {TRAINING_CAMERA_HEIGHT_M} m looking straight down (within "
+            f"{MAX_HEIGHT_OFF_M * 100:.0f} cm and {MAX_TILT_DEG:.0f}°): expect larger errors")
+
 
 @dataclass
 class Completion:
@@ -34,6 +53,9 @@ def complete_capture(scan, capture: Capture, calibration, model, *, background=N
     from ..radar.full_scale import full_scale_for
     from ..radar.imaging import image_session
 
+    warning = pose_warning(capture)
+    if warning:
+        log.warning("%s", warning)
     x = {}
     if "radar" in model.input_names:
         full_scale = full_scale_for(calibration, scan.config)     # refused before the imaging
