@@ -56,7 +56,8 @@ class NetConfig:
         features and both depths (zero-initialised: stage 2 still starts at the stage-1 model). The
         radar's height reaches the output without passing through a learnt mapping, so a top of a
         height the training set never had still lands where it is. ``radar_blend_gain``: see
-        :class:`RadarBlend`.
+        :class:`RadarBlend`; ``radar_blend_kernel``: its first layer's kernel (1; 3 lets the weight see
+        the cell's neighbours: a probe).
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -72,6 +73,7 @@ class NetConfig:
     radar_planes: int = 0
     radar_blend: bool = False
     radar_blend_gain: float = 10.0
+    radar_blend_kernel: int = 1
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -234,7 +236,8 @@ class RadarBlend(nn.Module):
     def __init__(self, cfg: NetConfig, ch: int = 4, radar_ch: int = 8, hidden: int = 8):
         super().__init__()
         self.cfg = cfg
-        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch + 3, hidden, 1), nn.ReLU(inplace=True),
+        k = cfg.radar_blend_kernel
+        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch + 3, hidden, k, 1, k // 2), nn.ReLU(inplace=True),
                                  nn.Conv2d(hidden, 1, 1))
         nn.init.zeros_(self.net[2].weight)
         nn.init.zeros_(self.net[2].bias)
