@@ -224,14 +224,14 @@ class DecoderCorrection(nn.Module):
 
 
 class RadarBlend(nn.Module):
-    """Per-pixel weight ``a = tanh(conv1×1(ReLU(conv1×1(features))))`` with the last convolution at zero
-    (``a`` = 0: the identity before training), and the blended depth ``d + a · valid · (d_radar − d)``.
-    The weight is computed at the radar's 120 × 160 (the decoder's features and depth averaged 2 × 2)
-    and doubled, with 1 × 1 layers (the features already carry their neighbourhood): at 240 × 320 it
-    would cost a fifth more compute per training step. ``NetConfig.radar_blend_gain`` scales the last
-    layer's output: Adam moves each weight by about its learning rate a step, and with a gain of 1 the
-    weight stayed within ±0.2 over the 174 stage-2 steps (seed 0), too slow to learn where to trust the
-    radar."""
+    """Per-pixel weight ``a = tanh(gain · conv1×1(ReLU(convk×k(features))))`` (k =
+    ``cfg.radar_blend_kernel``) with the last convolution at zero (``a`` = 0: the identity before
+    training), and the blended depth ``d + a · valid · (d_radar − d)``. The weight is computed at the
+    radar's 120 × 160 (the decoder's features and depth averaged 2 × 2) and doubled, with small layers
+    (the features already carry their neighbourhood): at 240 × 320 a 3 × 3 layer would cost a fifth more
+    compute per training step. ``NetConfig.radar_blend_gain`` scales the last layer's output: Adam moves
+    each weight by about its learning rate a step, and with a gain of 1 the weight stayed within ±0.2
+    over the 174 stage-2 steps (seed 0), too slow to learn where to trust the radar."""
 
     def __init__(self, cfg: NetConfig, ch: int = 4, radar_ch: int = 8, hidden: int = 8):
         super().__init__()
