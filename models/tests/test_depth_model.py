@@ -97,6 +97,22 @@ def test_radar_only_fusion_input(tiny):
         FuseGraspNet(NetConfig(fusion_input="rgb"))
 
 
+def _stage2_steps_move(fused, params, x, gt, *, steps: int, lr: float) -> bool:
+    """Train ``fused``'s radar parameters (stage 1 frozen in eval mode) for ``steps`` steps; True if every
+    one of ``params`` changed."""
+    opt = torch.optim.Adam(fused.radar_parameters(), lr=lr)
+    fused.train()
+    fused.cvae.eval()
+    before = [p.detach().clone() for p in params]
+    for _ in range(steps):
+        loss, _ = total_loss(fused(**x), gt, LossConfig())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    fused.eval()
+    return all(not torch.equal(a, p) for a, p in zip(before, params))
+
+
 def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny):
     from fusegrasp_models.nets import NetConfig
 
@@ -112,17 +128,7 @@ def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny):
         assert torch.equal(fused(**x)["depth"], cvae(**x)["depth"])
     blend = list(fused.blend.parameters())
     assert all(any(p is q for q in fused.radar_parameters()) for p in blend)
-    opt = torch.optim.Adam(fused.radar_parameters(), lr=1e-2)
-    fused.train()
-    fused.cvae.eval()
-    before = [p.detach().clone() for p in blend]
-    for _ in range(3):
-        loss, _ = total_loss(fused(**x), gt, LossConfig())
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-    assert all(not torch.equal(a, p) for a, p in zip(before, blend))
-    fused.eval()
+    assert _stage2_steps_move(fused, blend, x, gt, steps=3, lr=1e-2)
     with torch.no_grad():
         # where the blend weight is not zero, a higher top pulls the output nearer by that weight's share
         ref = fused(**x)["depth"]
@@ -153,17 +159,7 @@ def test_decoder_fusion_starts_at_stage1_and_its_corrections_train(tiny, k):
         assert torch.equal(fused(**x)["depth"], cvae(**x)["depth"])
     corr = list(fused.decoder_corrections.parameters())
     assert len(fused.decoder_corrections) == k and all(any(p is q for q in fused.radar_parameters()) for p in corr)
-    opt = torch.optim.Adam(fused.radar_parameters(), lr=1e-3)
-    fused.train()
-    fused.cvae.eval()
-    before = [p.detach().clone() for p in corr]
-    for _ in range(2):
-        loss, _ = total_loss(fused(**x), gt, LossConfig())
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-    assert all(not torch.equal(a, p) for a, p in zip(before, corr))
-    fused.eval()
+    assert _stage2_steps_move(fused, corr, x, gt, steps=2, lr=1e-3)
     with torch.no_grad():
         x2 = dict(x, radar=torch.rand_like(x["radar"]))
         assert float((fused(**x2)["depth"] - fused(**x)["depth"]).abs().max()) > 1e-7
