@@ -295,7 +295,7 @@ class FuseGraspNet(nn.Module):
         return self.cvae.parameters()
 
     def radar_parameters(self):
-        """The stage-2 parameters: radar encoder, fusion layer and decoder corrections."""
+        """The stage-2 parameters: radar encoder, fusion layer, decoder corrections and (where built) the blend."""
         return [*self.radar_encoder.parameters(), *self.fusion.parameters(), *self.decoder_corrections.parameters(),
                 *(self.blend.parameters() if self.cfg.radar_blend else ())]
 

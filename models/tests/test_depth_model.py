@@ -130,13 +130,15 @@ def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny):
     assert all(any(p is q for q in fused.radar_parameters()) for p in blend)
     assert _stage2_steps_move(fused, blend, x, gt, steps=3, lr=1e-2)
     with torch.no_grad():
-        # where the blend weight is not zero, a higher top pulls the output nearer by that weight's share
+        # the tops' depth 2 cm nearer: the output moves by the blend weight's share of it where there is a
+        # top (|a| < 1, not zero everywhere after training) and not at all elsewhere
         ref = fused(**x)["depth"]
-        x2 = dict(x, radar_height=torch.where(x["radar_height"] > 0, x["radar_height"] + 0.02, x["radar_height"]))
-        moved = ref - fused(**x2)["depth"]
-        assert float(moved.abs().max()) > 1e-6
-        no_top = F.interpolate((x["radar_height"] == 0).float(), size=ref.shape[-2:], mode="nearest") > 0
-        assert float(moved[no_top].abs().max()) < float(moved.abs().max())
+        top = x["radar_top_depth"] > 0
+        moved = ref - fused(**dict(x, radar_top_depth=torch.where(top, x["radar_top_depth"] - 0.02,
+                                                                  x["radar_top_depth"])))["depth"]
+        at_top = F.interpolate(top.float(), size=ref.shape[-2:], mode="nearest") > 0
+        assert float(moved[~at_top].abs().max()) == 0
+        assert 1e-6 < float(moved[at_top].abs().max()) < 0.02
     with pytest.raises(ValueError, match="radar_blend"):
         FuseGraspNet(NetConfig(decoder_fusion=2, radar_height=True, radar_blend=True))
     specs = recipe_runs("fused_unfrozen", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=3, radar_blend=True)
