@@ -8,12 +8,24 @@ from ..scenes.lighting import LIGHTING_NAMES
 __all__ = ["add_subcommands"]
 
 
+def _height_scale(text: str | None):
+    if text is None:
+        return None
+    try:
+        lo, hi = (float(t) for t in text.split(":"))
+    except ValueError:
+        raise SystemExit(f"--height-scale: expected LO:HI (e.g. 0.6:1.6), not {text!r}") from None
+    if not 0 < lo <= hi:
+        raise SystemExit(f"--height-scale: need 0 < LO <= HI, not {text!r}")
+    return lo, hi
+
+
 def _generate(args) -> int:
     from .generate import generate, parse_shard
 
     meta = generate(args.set, args.out, shard=parse_shard(args.shard), count=args.count, radar=args.radar,
                     workers=args.workers, progress=not args.no_progress, first=args.first, lighting=args.lighting,
-                    skip=args.skip, cache=args.cache)
+                    skip=args.skip, cache=args.cache, height_scale=_height_scale(args.height_scale))
     fg = meta["fusegrasp"]
     print(f"{args.out}: {fg['scenes']} scenes, {fg['views']} views, groups {fg['groups']}, "
           f"backgrounds {fg['backgrounds']} (shards present: {len(fg['shards_present'])})")
@@ -59,6 +71,9 @@ def add_subcommands(sub) -> None:
                    help="leave out the plan's first K scenes (with --first N: scenes K+1 … N)")
     g.add_argument("--lighting", choices=LIGHTING_NAMES,
                    help="every view under this light (stage2, test): the same scenes, another light")
+    g.add_argument("--height-scale", metavar="LO:HI",
+                   help="every object's height times a factor drawn uniformly from LO…HI (clipped to 2–15 cm); "
+                        "the scenes are otherwise the plain set's")
     g.add_argument("--radar", choices=("fast", "full"), default="fast", help="radar path (full: ~1 min a pair)")
     g.add_argument("--workers", type=int, default=2, help="processes for the radar simulator")
     g.add_argument("--cache", help="the radar's PSF banks and background scan (default OUT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")

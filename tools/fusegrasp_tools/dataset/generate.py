@@ -29,7 +29,7 @@ from ..radar_image.view import RADAR_VIEW_SIZE, radar_png, to_camera_view
 from ..rgbd.camera import D435_COLOR_640, capture_pose, project
 from ..rgbd.depth_sensor import artifact_statistics, raw_depth
 from ..rgbd.render import expose, render_view
-from ..scenes import LIGHTING, TRAIN_BACKGROUNDS, TEST_BACKGROUNDS, random_scene, background_texture
+from ..scenes import LIGHTING, TRAIN_BACKGROUNDS, TEST_BACKGROUNDS, background_texture, random_scene, stretch_heights
 from .io import write_scene_metadata, write_top_metadata, write_view
 
 __all__ = ["SetSpec", "SETS", "scene_plan", "generate", "add_height_channel", "grasp_rectangles", "parse_shard"]
@@ -251,10 +251,18 @@ def height_rng(set_seed: int, sid: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([set_seed, sid, 1]))
 
 
-def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
+def heights_rng(set_seed: int, sid: int) -> np.random.Generator:
+    """The stream of scene ``sid``'s height factors (``--height-scale``), apart from the scene's own
+    draws, so a stretched set holds the same layouts, lights and noise as the plain one."""
+    return np.random.default_rng(np.random.SeedSequence([set_seed, sid, 2]))
+
+
+def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed, height_scale=None):
     ss = np.random.SeedSequence([set_seed, sid])
     rng = np.random.default_rng(ss)
     base = random_scene(rng, split=spec.split, background=bg, lighting=lights[0])
+    if height_scale is not None:
+        base = stretch_heights(base, heights_rng(set_seed, sid), height_scale)
     tex = background_texture(base.background, np.random.default_rng(base.texture_seed), size_m=base.table_size_m[0])
     intr = D435_COLOR_640.scaled(*spec.size)
     sdir = out / f"scene{sid}"
@@ -298,14 +306,17 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed):
 
 def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int | None = None,
              radar: str = "fast", workers: int = 1, progress: bool = True, first: int | None = None,
-             lighting: str | None = None, skip: int = 0, cache=None) -> dict:
+             lighting: str | None = None, skip: int = 0, cache=None,
+             height_scale: tuple[float, float] | None = None) -> dict:
     """Generate (this shard of) a set under ``out``; returns the merged manifest.
 
     ``first``: only the plan's first N scenes (pairs of a one-view set) — the same views as the first N
     of the ``count``-sized set (the lighting mix depends on ``count``, so ``count=N`` would differ);
     ``skip``: leave out the plan's first K scenes (with ``first``: scenes K+1 … N), e.g. the scenes of a
     set that ``train --limit2 K`` never read; ``lighting``: every view under that light (:func:`scene_plan`);
-    ``cache``: the radar's PSF banks and background scan (default ``out/_cache``; :func:`radar_cache`)."""
+    ``cache``: the radar's PSF banks and background scan (default ``out/_cache``; :func:`radar_cache`);
+    ``height_scale``: (lo, hi), every object's height times a factor drawn from it
+    (:func:`~fusegrasp_tools.scenes.stretch_heights`), the rest of each scene unchanged."""
     from tqdm import tqdm
 
     if set_name not in SETS:
@@ -323,13 +334,19 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
     if skip < 0 or skip >= len(plan):
         raise ValueError(f"skip must be in 0 … {len(plan) - 1} (the plan has {len(plan)} scenes), not {skip}")
     plan = plan[skip:]
+    hs = None if height_scale is None else list(map(float, height_scale))
+    for f in sorted(out.glob("manifest-shard*.json")):     # shards of one set must share its heights
+        other = json.loads(f.read_text()).get("plan", {}).get("height_scale")
+        if other != hs:
+            raise ValueError(f"{f}: a shard made with height scale {other}, this run's is {hs}; "
+                             "one folder holds one set (use another --out)")
     i, n = shard
     mine = [p for p in plan if (p[0] - 1) % n == i]
     rad = _Radar(radar, out, workers, cache=cache) if spec.radar else None
     t0 = time.time()
     results = []
     for sid, lights, bg in tqdm(mine, desc=f"{set_name} shard {i}/{n}", unit="scene", disable=not progress):
-        results.append(_one_scene(spec, sid, lights, bg, out, rad, SET_SEEDS[set_name]))
+        results.append(_one_scene(spec, sid, lights, bg, out, rad, SET_SEEDS[set_name], height_scale))
     dt = time.time() - t0
     per_light: dict = {}
     for _, _, st, _, _ in results:
@@ -342,7 +359,8 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
                       "objects": {str(r[0]): r[3] for r in results}, "backgrounds": {str(r[0]): r[4] for r in results},
                       "artifacts": per_light, "seconds": dt, "radar": radar if spec.radar else None,
                       "plan": {"count": spec.count if count is None else int(count), "first": first, "skip": skip,
-                               "lighting": lighting}}
+                               "lighting": lighting,
+                               "height_scale": hs}}
     (out / f"manifest-shard{i}of{n}.json").write_text(json.dumps(shard_manifest, indent=1))
     return merge_manifests(out, spec)
 
@@ -351,8 +369,10 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
     """Merge every ``manifest-shard*.json`` under ``out`` into ``metadata.json`` (TransCG keys plus
     counts and statistics under ``"fusegrasp"``)."""
     scenes, objects, bgs, arts, secs, shards = {}, {}, {}, {}, 0.0, []
+    height_scale = None
     for f in sorted(out.glob("manifest-shard*.json")):
         m = json.loads(f.read_text())
+        height_scale = m.get("plan", {}).get("height_scale")
         scenes.update({int(k): v for k, v in m["scenes"].items()})
         objects.update(m["objects"])
         bgs.update(m["backgrounds"])
@@ -379,7 +399,8 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
         bg_counts[b] = bg_counts.get(b, 0) + 1
     extra = {"set": spec.name, "views": int(sum(scenes.values())), "scenes": len(scenes), "lighting_views": lights,
              "groups": groups, "backgrounds": bg_counts, "objects": obj_counts, "artifacts": arts,
-             "generation_seconds_summed": secs, "shards_present": shards, "radar": spec.radar}
+             "generation_seconds_summed": secs, "shards_present": shards, "radar": spec.radar,
+             "height_scale": height_scale}
     return write_top_metadata(out, scenes_by_split={spec.split: list(scenes)}, views_per_scene=scenes,
                               intrinsics=D435_COLOR_640.scaled(*spec.size), extra=extra)
 

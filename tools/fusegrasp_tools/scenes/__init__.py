@@ -5,10 +5,10 @@ for the camera and :meth:`~.placement.TabletopScene.to_radar_scene` turns it int
 :class:`fusegrasp_tools.sim.Scene` (the same geometry and materials). See docs/datasets.md.
 """
 from .backgrounds import BACKGROUNDS, TEST_BACKGROUNDS, TRAIN_BACKGROUNDS, background_texture
-from .catalogue import CATALOGUE, ObjectSpec, catalogue_split, get_entry, optical_properties
+from .catalogue import CATALOGUE, ObjectSpec, catalogue_split, get_entry, optical_properties, with_height
 from .lighting import LIGHTING, Lighting
-from .placement import PlacedObject, TabletopScene, random_scene
+from .placement import HEIGHT_RANGE_M, PlacedObject, TabletopScene, random_scene, stretch_heights
 
 __all__ = ["BACKGROUNDS", "TEST_BACKGROUNDS", "TRAIN_BACKGROUNDS", "background_texture", "CATALOGUE",
            "ObjectSpec", "catalogue_split", "get_entry", "optical_properties", "LIGHTING", "Lighting",
-           "PlacedObject", "TabletopScene", "random_scene"]
+           "PlacedObject", "TabletopScene", "random_scene", "with_height", "stretch_heights", "HEIGHT_RANGE_M"]

@@ -16,11 +16,11 @@ iron oxide is well known; PP is usually hazy).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["ObjectSpec", "CATALOGUE", "get_entry", "catalogue_split", "optical_properties", "TRANSPARENT_KINDS"]
+__all__ = ["ObjectSpec", "CATALOGUE", "get_entry", "with_height", "catalogue_split", "optical_properties", "TRANSPARENT_KINDS"]
 
 TRANSPARENT_KINDS = ("cup", "glass", "bowl", "plate", "vase", "box", "bottle", "cylinder", "cuboid")
 
@@ -117,6 +117,20 @@ class ObjectSpec:
     @property
     def top_m(self) -> float:
         return self.size_m[2] if self.size_m is not None else self.height_m
+
+
+def with_height(spec: ObjectSpec, top_m: float) -> ObjectSpec:
+    """The same object (name, footprint, walls, material) stretched or squeezed to ``top_m`` tall.
+
+    For training sets whose objects should not all come at the catalogue's few heights; the name is
+    kept, so a scene records the height beside it (:meth:`PlacedObject.to_dict`)."""
+    top_m = float(top_m)
+    wall = spec.wall_m or 0.0
+    if not 2 * wall < top_m:
+        raise ValueError(f"{spec.name}: {top_m * 100:.1f} cm is not taller than two walls ({wall * 1000:.1f} mm)")
+    if spec.size_m is not None:
+        return replace(spec, size_m=(spec.size_m[0], spec.size_m[1], top_m))
+    return replace(spec, height_m=top_m)
 
 
 def _pair(key, shape, split, geom_glass, geom_plastic, glass="soda_lime_glass", plastic="polypropylene"):

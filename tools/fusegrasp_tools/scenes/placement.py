@@ -5,15 +5,19 @@ World frame (DESIGN.md §3): origin at the table centre, table top z = 0, z up.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .backgrounds import BACKGROUNDS, TEST_BACKGROUNDS, TRAIN_BACKGROUNDS
-from .catalogue import ObjectSpec, catalogue_split, get_entry
+from .catalogue import ObjectSpec, catalogue_split, get_entry, with_height
 from .lighting import LIGHTING
 
-__all__ = ["PlacedObject", "TabletopScene", "random_scene", "objects_overlap"]
+__all__ = ["PlacedObject", "TabletopScene", "random_scene", "objects_overlap", "stretch_heights", "HEIGHT_RANGE_M"]
+
+#: Heights a stretched object may take: the catalogue's own span (plates 2.5 cm … 15 cm), which is also
+#: the span the radar's focus planes (3–15 cm) and the fast path's PSF bank (0–16 cm) cover.
+HEIGHT_RANGE_M = (0.02, 0.15)
 
 
 @dataclass(frozen=True)
@@ -45,7 +49,17 @@ class PlacedObject:
         raise ValueError(f"no simulator shape for {s.shape!r}")
 
     def to_dict(self) -> dict:
-        return {"name": self.spec.name, "centre_xy_m": list(map(float, self.centre_xy_m)), "yaw_rad": float(self.yaw_rad)}
+        d = {"name": self.spec.name, "centre_xy_m": list(map(float, self.centre_xy_m)), "yaw_rad": float(self.yaw_rad)}
+        if self.spec != get_entry(self.spec.name):      # stretched to another height (with_height)
+            d["top_m"] = float(self.spec.top_m)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "PlacedObject":
+        spec = get_entry(d["name"])
+        if "top_m" in d:
+            spec = with_height(spec, d["top_m"])
+        return cls(spec, tuple(d["centre_xy_m"]), d.get("yaw_rad", 0.0))
 
 
 def objects_overlap(a: PlacedObject, b: PlacedObject, gap_m: float = 0.0) -> bool:
@@ -94,8 +108,7 @@ class TabletopScene:
 
     @classmethod
     def from_dict(cls, d: dict) -> "TabletopScene":
-        objs = tuple(PlacedObject(get_entry(o["name"]), tuple(o["centre_xy_m"]), o.get("yaw_rad", 0.0))
-                     for o in d["objects"])
+        objs = tuple(PlacedObject.from_dict(o) for o in d["objects"])
         return cls(objs, d["background"], d["texture_seed"], d["lighting"], d.get("light_azimuth_rad", 0.0),
                    tuple(d.get("table_size_m", (0.5, 0.5))))
 
@@ -149,3 +162,17 @@ def random_scene(rng: np.random.Generator, *, split: str = "train", n_objects: i
                 break
         # an object that does not fit is left out (the scene keeps ≥ 1 transparent object)
     return TabletopScene(tuple(placed), bg, int(rng.integers(2**31)), light, float(rng.uniform(0, 2 * np.pi)))
+
+
+def stretch_heights(scene: TabletopScene, rng: np.random.Generator, scale: tuple[float, float]) -> TabletopScene:
+    """The same scene with every object's height times a factor drawn uniformly from ``scale``
+    (clipped to :data:`HEIGHT_RANGE_M`); footprints, places, materials and lighting stay.
+
+    A training set whose objects come at many heights keeps a network from learning the catalogue's
+    few heights by sight, which held-out objects of other heights then defeat (docs/depth-model.md)."""
+    lo, hi = map(float, scale)
+    if not 0 < lo <= hi:
+        raise ValueError(f"height scale must be 0 < lo <= hi, not {lo}:{hi}")
+    objs = tuple(replace(o, spec=with_height(o.spec, float(np.clip(o.spec.top_m * rng.uniform(lo, hi), *HEIGHT_RANGE_M))))
+                 for o in scene.objects)
+    return replace(scene, objects=objs)
