@@ -228,3 +228,47 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     monkeypatch.setattr(fusegrasp.config, "default_config", lambda: other_cfg)
     with pytest.raises(ValueError, match="_cache: its PSF banks were made with another radar configuration"):
         generate("test", tmp_path / "t2", count=1, progress=False, workers=1, cache=out / "_cache")
+
+
+def test_height_scale_stretches_only_the_heights_and_a_folder_holds_one_scale(tmp_path):
+    import json as _json
+
+    from fusegrasp_tools.scenes import HEIGHT_RANGE_M, TabletopScene, with_height, get_entry
+
+    plain, tall = tmp_path / "plain", tmp_path / "tall"
+    generate("stage1", plain, count=8, first=2, progress=False)
+    meta = generate("stage1", tall, count=8, first=2, progress=False, height_scale=(0.6, 1.6))
+    assert meta["fusegrasp"]["height_scale"] == [0.6, 1.6]
+    moved = 0
+    for sid in (1, 2):
+        a, b = (_json.loads((r / f"scene{sid}" / "0" / "labels1.json").read_text()) for r in (plain, tall))
+        assert a["camera_pose"] == b["camera_pose"] and a["lighting"] == b["lighting"]
+        for oa, ob in zip(a["objects"], b["objects"]):
+            assert (oa["name"], oa["centre_xy_m"]) == (ob["name"], ob["centre_xy_m"])
+            r = ob["height_m"] / oa["height_m"]
+            assert HEIGHT_RANGE_M[0] - 1e-9 <= ob["height_m"] <= HEIGHT_RANGE_M[1] + 1e-9
+            assert 0.6 - 1e-9 <= r <= 1.6 + 1e-9 or ob["height_m"] in HEIGHT_RANGE_M
+            moved += abs(r - 1) > 0.02
+        # the scene written beside the view reads back with its stretched heights (add-height rebuilds it)
+        scene = TabletopScene.from_dict(b["scene"])
+        assert [o.spec.top_m for o in scene.objects] == pytest.approx([o["height_m"] for o in b["objects"]])
+        # the ground truth follows the stretched object: its top is nearer the camera by the change
+        gta, gtb = (np.array(Image.open(r / f"scene{sid}" / "0" / "depth1-gt.png")).astype(float) for r in (plain, tall))
+        top = [o for o in b["objects"] if o["shape"] in ("cylinder", "box", "cuboid", "block", "bottle", "can")]
+        if top:
+            inst = np.array(Image.open(tall / f"scene{sid}" / "0" / "instance1.png"))
+            m = inst == top[0]["mask_id"]
+            ia = np.array(Image.open(plain / f"scene{sid}" / "0" / "instance1.png")) == top[0]["mask_id"]
+            both = m & ia
+            dh = (top[0]["height_m"] - a["objects"][top[0]["index"]]["height_m"]) * 1000
+            assert np.median(gta[both] - gtb[both]) == pytest.approx(dh, abs=2.0)
+    assert moved >= 3
+    # one folder, one height scale: a shard with another one is refused before anything is written
+    with pytest.raises(ValueError, match="height scale"):
+        generate("stage1", tall, count=8, first=2, progress=False)
+    # stretching keeps the footprint and refuses a height below two walls
+    cup = get_entry("cup_b_glass")
+    tall_cup = with_height(cup, 0.15)
+    assert tall_cup.top_m == 0.15 and tall_cup.footprint_radius_m == cup.footprint_radius_m
+    with pytest.raises(ValueError, match="two walls"):
+        with_height(cup, 0.003)
