@@ -7,7 +7,8 @@ folder, predicts the test set (eval mode: latent mean) and writes ``results.json
 ``depth_examples.png``. Metrics are :func:`fusegrasp.eval.depth_metrics` (transparent region, valid
 GT, per image then averaged). "sensor" is the raw depth itself (0 where the sensor gave none).
 A run given as ``LABEL@folder`` (a variant study beside the one it varies) names its models
-``LABEL:model``; each is compared with the camera-only baselines of the unlabelled runs and with the
+``LABEL:model``; each is compared with the camera-only baselines of the unlabelled runs, with the
+variant's own camera-only models (``LABEL:camera`` …: baselines trained on the variant's data), and with the
 unlabelled model of the same name (a checkpoint byte-identical to the unlabelled run's of the same
 seed folder name, such as a copied stage-1 run, is not listed twice).
 ``--with RESULTS.json`` adds the seeds of an earlier evaluation on the same test set (checkpoints
@@ -164,6 +165,13 @@ def seed_by_seed(results: dict, a: str, b: str, split: str = "all") -> dict:
             out[k] = {"ahead": int((g > 0).sum()), "seeds": len(g), "gain": float(g.mean()),
                       "std": float(g.std(ddof=1)) if len(g) > 1 else 0.0}
     return out
+
+
+def _camera_only_for(model: str) -> list[str]:
+    """The camera-only baselines a model is judged against: the study's, and for a variant
+    (``LABEL:model``) also the variant's own camera-only runs (trained on the variant's data)."""
+    label = model.split(":")[0] if ":" in model else None
+    return list(CAMERA_ONLY) + ([f"{label}:{b}" for b in CAMERA_ONLY] if label else [])
 
 
 def _verdict(v: dict) -> str:
@@ -351,7 +359,7 @@ def main(argv=None) -> int:
         # the small set only) and against the study's model it varies
         own_wo = [f"{a.split(':')[0]}:wo_finetune"] if a != base and base != "direct" else []
         for split, tab in tabs.items():
-            for b in (list(CAMERA_ONLY) + (["wo_finetune"] if base != "direct" else []) + own_wo
+            for b in (_camera_only_for(a) + (["wo_finetune"] if base != "direct" else []) + own_wo
                       + ([base] if a != base else [])):
                 if a in tab and b in tab:
                     c = compare(tab, a, b)
@@ -362,7 +370,7 @@ def main(argv=None) -> int:
     md.append("### The same pairs seed by seed (seeds ahead / shared seeds; mean ± std of the per-seed gain)\n")
     for a in radar_models:
         for split in ("all", "dim"):
-            for b in CAMERA_ONLY:
+            for b in _camera_only_for(a):
                 ps = seed_by_seed(results, a, b, split)
                 if ps:
                     md.append(f"- {split}: {a} vs {b}: " + ", ".join(

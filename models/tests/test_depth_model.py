@@ -443,6 +443,8 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
     assert "- all: direct vs camera: rmse " in tables                   # the criterion's verdicts
     assert re.search(r"- all: direct vs wo_radar: rmse [01]/1 \(", tables)   # and seed by seed
     assert "- all: v2:fused_unfrozen vs v2:wo_finetune: rmse " in tables   # item 2 within the variant
+    assert "- all: v2:fused_unfrozen vs v2:camera: rmse " in tables        # and against its own-data baselines
+    assert "- all: v2:fused_unfrozen vs camera: rmse " in tables           # beside the study's
     with pytest.raises(SystemExit, match="label"):
         main(["--test", str(root), "--split", "train", "--out", str(out), "--runs", f"a:b@{tmp_path}"])
     with pytest.raises(SystemExit, match="LABEL@"):                    # two studies' seed0 would overwrite each other
