@@ -12,6 +12,7 @@ radar echo depends on their height), so tests run without a generated dataset.
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -70,8 +71,16 @@ class DepthSet:
         return DepthSet(**arrays, meta=[self.meta[i] for i in idx])
 
     def save(self, path) -> None:
+        """Write to a temporary name beside ``path``, then rename: a crash, or two training processes
+        starting at once, never leave a half-written cache under the name the loader reads."""
+        path = Path(path)
         arrays = {k: np.zeros(0) if getattr(self, k) is None else getattr(self, k) for k in self.ARRAYS}
-        np.savez(path, **arrays, meta=np.array(json.dumps(self.meta)))
+        tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.npz")
+        try:
+            np.savez(tmp, **arrays, meta=np.array(json.dumps(self.meta)))
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
 
     @classmethod
     def load(cls, path) -> "DepthSet":

@@ -508,3 +508,27 @@ def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
     write_radar_planes(root / "scene1" / "0", np.ones((5, 120, 160)), [0.03, 0.06, 0.09, 0.12, 0.15])
     with pytest.raises(ValueError, match="scene1/1: no radar_planes1.npz"):
         load_set(root, "train", cache=False)
+
+
+def test_set_cache_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
+    import shutil
+
+    from fusegrasp_models.data import load_set
+
+    root = tmp_path / "tcg"
+    shutil.copytree(Path(__file__).resolve().parents[2] / "tools" / "tests" / "fixtures" / "transcg_tiny", root)
+
+    def crash(path, **arrays):                     # dies part-way through writing
+        Path(path).write_bytes(b"PK\x03\x04 half an npz")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savez", crash)
+    with pytest.raises(KeyboardInterrupt):
+        load_set(root, "train")
+    assert list((root / "_cache").iterdir()) == []            # nothing under any name the loader reads
+    monkeypatch.undo()
+    ds = load_set(root, "train")
+    cached = sorted((root / "_cache").iterdir())
+    assert [p.name for p in cached] == [f"depthset-train-{len(ds)}.npz"]
+    again = load_set(root, "train")                          # read back from the cache
+    assert np.array_equal(again.gt_mm, ds.gt_mm) and again.meta == ds.meta
