@@ -1,4 +1,4 @@
-"""Where the depth models miss δ1.10: the share of transparent pixels with max(p/g, g/p) ≥ 1.10, and
+"""Where the depth models miss δ1.10 (or ``--threshold``, e.g. 1.05): the share of transparent pixels with max(p/g, g/p) ≥ 1.10, and
 their mean signed error, by distance from the object's outline (in 320 × 240 pixels) and by shape.
 
     .venv/bin/python scripts/depth_failure_bands.py --test datasets/testdark \\
@@ -67,6 +67,7 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", nargs="+", required=True)
     ap.add_argument("--models", default="fused_unfrozen,camera")
     ap.add_argument("--out", default="out/depth_failure_bands.png")
+    ap.add_argument("--threshold", type=float, default=1.10, help="the δ threshold (1.10; 1.05 for δ1.05)")
     ap.add_argument("--view", type=int, default=None, help="view for the failure maps (default: the worst for the last model)")
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -86,16 +87,16 @@ def main(argv=None) -> int:
                 print(f"skip {ck}: unfinished run")
                 continue
             p = predict(m, ds)
-            fail = delta_fails(p, gt)
+            fail = delta_fails(p, gt, a.threshold)
             stats.setdefault(model, []).append(band_stats(p, gt, valid, dist, shape, fail))
             fails.append(fail & valid)
-            print(f"{model} {Path(run).name}: δ1.10 failures {stats[model][-1]['all'][0]:.2f} % of pixels", flush=True)
+            print(f"{model} {Path(run).name}: δ{a.threshold:.2f} failures {stats[model][-1]['all'][0]:.2f} % of pixels", flush=True)
         if fails:
             freq[model] = np.mean(fails, 0)
     if not stats:
         raise SystemExit("no finished checkpoints of those models in --runs")
     keys = list(next(iter(stats.values()))[0])
-    print(f"\n{a.test}: δ1.10 failure share (%) and mean signed error (mm, + = too far), mean ± std over seeds")
+    print(f"\n{a.test}: δ{a.threshold:.2f} failure share (%) and mean signed error (mm, + = too far), mean ± std over seeds")
     print(f"| group | pixels | " + " | ".join(f"{m} fail % | {m} bias mm" for m in stats) + " |")
     print("|---|---|" + "---|---|" * len(stats))
     for k in keys:
@@ -128,7 +129,7 @@ def main(argv=None) -> int:
                    yerr=f.std(0, ddof=1) if len(f) > 1 else None, label=f"{m} ({len(f)} seeds)", capsize=2)
     axs[0].set_xticks(range(len(bands)), [b.replace("-inf", "+") for b in bands])
     axs[0].set_xlabel("distance inside the outline")
-    axs[0].set_ylabel("pixels with ratio ≥ 1.10 (%)")
+    axs[0].set_ylabel(f"pixels with ratio ≥ {a.threshold:.2f} (%)")
     axs[0].legend(fontsize=7)
     axs[1].imshow(ds.rgb[i].transpose(1, 2, 0))
     axs[1].set_title(f"view {i} ({ds.meta[i].get('group')})", fontsize=8)
