@@ -12,27 +12,23 @@ import argparse
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from fusegrasp_models.data import load_set
 from fusegrasp_models.evaluate import predict
 from fusegrasp_models.train import load_model
 
 
-def blend_weights(model, ds) -> tuple[np.ndarray, np.ndarray]:
-    """The weight ``a`` (N, 240, 320; 0 where the radar has no top) and the top depth the blend pulls towards."""
+def blend_weights(model, ds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The weight ``a`` (N, 240, 320; 0 where the radar has no top), the tops' depth the blend pulls
+    towards (0 there too) and the model's output, over ``ds``."""
     if not getattr(model.cfg, "radar_blend", False):
         raise SystemExit("not a radar-blend model (NetConfig.radar_blend is off)")
     got_a, got_d = [], []
 
-    def keep(mod, args, out):
-        depth, h, r, radar_height, radar_mask, top = args
-        valid = (radar_height > 0).to(depth.dtype) * radar_mask
-        a = torch.tanh(mod.cfg.radar_blend_gain * mod.net(torch.cat([
-            F.avg_pool2d(h, 2), r, (F.avg_pool2d(depth, 2) - mod.cfg.depth_centre_m) / mod.cfg.depth_scale_m,
-            (top * valid - mod.cfg.depth_centre_m) / mod.cfg.depth_scale_m * valid, valid], 1))) * valid
-        got_a.append(F.interpolate(a, scale_factor=2.0, mode="nearest")[:, 0].numpy())
-        got_d.append(F.interpolate(top * valid, scale_factor=2.0, mode="nearest")[:, 0].numpy())
+    def keep(mod, args, out):          # the blend's own inputs, through its own weight
+        a, d_r = mod.weight(*args)
+        got_a.append(a[:, 0].numpy())
+        got_d.append(d_r[:, 0].numpy())
 
     hook = model.blend.register_forward_hook(keep)
     try:

@@ -1,5 +1,6 @@
-"""Where the depth models miss δ1.10 (or ``--threshold``, e.g. 1.05): the share of transparent pixels with max(p/g, g/p) ≥ 1.10, and
-their mean signed error, by distance from the object's outline (in 320 × 240 pixels) and by shape.
+"""Where the depth models miss δ1.10 (``--threshold 1.05``: δ1.05): the share of transparent pixels
+with max(p/g, g/p) ≥ 1.10, and their mean signed error, by distance from the object's outline (in
+320 × 240 pixels) and by shape.
 
     .venv/bin/python scripts/depth_failure_bands.py --test datasets/testdark \\
         --runs out/models_v13_100/seed* --models fused_unfrozen,camera --out docs/figures/depth_failure_bands.png

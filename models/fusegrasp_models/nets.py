@@ -242,7 +242,8 @@ class RadarBlend(nn.Module):
         nn.init.zeros_(self.net[2].weight)
         nn.init.zeros_(self.net[2].bias)
 
-    def forward(self, depth, h, r, radar_height, radar_mask, radar_top_depth):
+    def weight(self, depth, h, r, radar_height, radar_mask, radar_top_depth):
+        """(``a``, the tops' depth; 0 where the radar has no top), both at the output's size."""
         c = self.cfg
         if radar_top_depth is None:
             raise ValueError("this network takes a radar_top_depth input (NetConfig.radar_blend)")
@@ -251,8 +252,10 @@ class RadarBlend(nn.Module):
         x = torch.cat([F.avg_pool2d(h, 2), r, (F.avg_pool2d(depth, 2) - c.depth_centre_m) / c.depth_scale_m,
                        (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid], 1)
         a = torch.tanh(c.radar_blend_gain * self.net(x)) * valid
-        a = F.interpolate(a, scale_factor=2.0, mode="nearest")
-        d_r = F.interpolate(d_r, scale_factor=2.0, mode="nearest")
+        return F.interpolate(a, scale_factor=2.0, mode="nearest"), F.interpolate(d_r, scale_factor=2.0, mode="nearest")
+
+    def forward(self, depth, h, r, radar_height, radar_mask, radar_top_depth):
+        a, d_r = self.weight(depth, h, r, radar_height, radar_mask, radar_top_depth)
         return depth + a * (d_r - depth)
 
 
