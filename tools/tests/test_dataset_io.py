@@ -230,7 +230,7 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
         generate("test", tmp_path / "t2", count=1, progress=False, workers=1, cache=out / "_cache")
 
 
-def test_height_scale_stretches_only_the_heights_and_a_folder_holds_one_scale(tmp_path):
+def test_height_scale_stretches_only_the_heights_and_a_folder_holds_one_scale(tmp_path, capsys):
     import json as _json
 
     from fusegrasp_tools.scenes import HEIGHT_RANGE_M, TabletopScene, with_height, get_entry
@@ -239,7 +239,7 @@ def test_height_scale_stretches_only_the_heights_and_a_folder_holds_one_scale(tm
     generate("stage1", plain, count=8, first=2, progress=False)
     meta = generate("stage1", tall, count=8, first=2, progress=False, height_scale=(0.6, 1.6))
     assert meta["fusegrasp"]["height_scale"] == [0.6, 1.6]
-    moved = 0
+    moved, tall_heights = 0, []
     for sid in (1, 2):
         a, b = (_json.loads((r / f"scene{sid}" / "0" / "labels1.json").read_text()) for r in (plain, tall))
         assert a["camera_pose"] == b["camera_pose"] and a["lighting"] == b["lighting"]
@@ -249,6 +249,7 @@ def test_height_scale_stretches_only_the_heights_and_a_folder_holds_one_scale(tm
             assert HEIGHT_RANGE_M[0] - 1e-9 <= ob["height_m"] <= HEIGHT_RANGE_M[1] + 1e-9
             assert 0.6 - 1e-9 <= r <= 1.6 + 1e-9 or ob["height_m"] in HEIGHT_RANGE_M
             moved += abs(r - 1) > 0.02
+            tall_heights.append(ob["height_m"])
         # the scene written beside the view reads back with its stretched heights (add-height rebuilds it)
         scene = TabletopScene.from_dict(b["scene"])
         assert [o.spec.top_m for o in scene.objects] == pytest.approx([o["height_m"] for o in b["objects"]])
@@ -263,6 +264,17 @@ def test_height_scale_stretches_only_the_heights_and_a_folder_holds_one_scale(tm
             dh = (top[0]["height_m"] - a["objects"][top[0]["index"]]["height_m"]) * 1000
             assert np.median(gta[both] - gtb[both]) == pytest.approx(dh, abs=2.0)
     assert moved >= 3
+    # `fusegrasp dataset check` counts the heights a set holds (the stretched set has more)
+    from fusegrasp.cli import main as cli
+
+    counts = []
+    for r in (plain, tall):
+        assert cli(["dataset", "check", str(r)]) == 0
+        counts.append(_json.loads(capsys.readouterr().out.strip().splitlines()[-1])["object_heights_m"])
+    assert counts[0]["objects"] == counts[1]["objects"] == 4 * len(tall_heights)     # 4 views a scene
+    assert counts[1]["distinct"] == len(set(np.round(tall_heights, 4)))
+    assert (counts[1]["min"], counts[1]["max"]) == pytest.approx((min(tall_heights), max(tall_heights)), abs=1e-4)
+    assert counts[1]["mean"] != counts[0]["mean"]
     # one folder, one height scale: a shard with another one is refused before anything is written
     with pytest.raises(ValueError, match="height scale"):
         generate("stage1", tall, count=8, first=2, progress=False)

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from ..scenes.lighting import LIGHTING_NAMES
 
 __all__ = ["add_subcommands"]
@@ -46,14 +48,22 @@ def _check(args) -> int:
     from .io import DatasetError, read_view, scan_dataset
 
     views, intr, problems = scan_dataset(args.root, args.split)
+    heights = []
     for v in views[: args.limit] if args.limit else views:
         try:
-            read_view(v, intr)
+            heights += [o["height_m"] for o in read_view(v, intr).get("labels", {}).get("objects", [])
+                        if o.get("height_m") is not None]
         except DatasetError as exc:
             problems.append(str(exc))
     for p in problems:
         print(f"broken: {p}")
-    print(json.dumps({"views": len(views), "problems": len(problems)}))
+    summary = {"views": len(views), "problems": len(problems)}
+    if heights:       # our sets' labels; a real TransCG folder has none
+        h = np.asarray(heights)
+        summary["object_heights_m"] = {"objects": int(h.size), "distinct": int(np.unique(np.round(h, 4)).size),
+                                       "mean": round(float(h.mean()), 4), "min": round(float(h.min()), 4),
+                                       "max": round(float(h.max()), 4)}
+    print(json.dumps(summary))
     return 1 if problems else 0
 
 
