@@ -151,19 +151,25 @@ def compare(tab: dict, a: str, b: str) -> dict:
 
 def seed_by_seed(results: dict, a: str, b: str, split: str = "all") -> dict:
     """Seed by seed (the seeds both models have): ``a``'s gain over ``b`` on each metric, as
-    {metric: {"ahead": seeds where the gain is > 0, "seeds": n, "gain": mean, "std": std}}.
+    {metric: {"ahead": seeds where the gain is > 0, "seeds": n, "gain": mean, "std": std,
+    "pass": mean > 2 × std with ≥ 3 seeds (None where both are 100 % on every seed)}}.
 
-    Not the issue's criterion (that compares each model's own seed spread): a second look for models
-    that share a seed's stage-1 run (the camera CVAE and the stage-1 CVAE share the fused model's),
-    where a seed that is good for one is good for both."""
+    The paired reading of "more than twice the seed-to-seed spread": the spread of the gain itself.
+    Not the reading the results of record use (:func:`compare`: each model's own spread, the larger).
+    Where the two models share a seed's stage-1 run (the camera CVAE and the stage-1 CVAE share the fused
+    model's), a seed good for one is good for both and the gain's spread is the smaller; for runs that
+    shared nothing it would be √(σa² + σb²), no smaller than the larger own spread."""
     seeds = [s for s in results.get(a, {}) if s in results.get(b, {}) and split in results[a][s] and split in results[b][s]]
     out = {}
-    for k in ("rmse", "mae", "d105", "d110"):
-        g = np.array([(results[b][s][split][k] - results[a][s][split][k]) * (1 if k in ("rmse", "mae") else -1)
-                      for s in seeds])
+    for k in ("rmse", "mae", "d105", "d110", "d125"):
+        va = np.array([results[a][s][split][k] for s in seeds])
+        vb = np.array([results[b][s][split][k] for s in seeds])
+        g = (vb - va) * (1 if k in ("rmse", "mae") else -1)
         if len(g):
-            out[k] = {"ahead": int((g > 0).sum()), "seeds": len(g), "gain": float(g.mean()),
-                      "std": float(g.std(ddof=1)) if len(g) > 1 else 0.0}
+            std = float(g.std(ddof=1)) if len(g) > 1 else 0.0
+            ceiling = k.startswith("d") and min(va.min(), vb.min()) >= 100.0 - 1e-9
+            out[k] = {"ahead": int((g > 0).sum()), "seeds": len(g), "gain": float(g.mean()), "std": std,
+                      "pass": None if ceiling else bool(g.mean() > 2 * std and len(g) >= 3)}
     return out
 
 
@@ -367,14 +373,17 @@ def main(argv=None) -> int:
                         f"{k} {_verdict(v)} (gain {v['gain']:.4f} vs 2σ {v['two_spread']:.4f})"
                         for k, v in c.items()))
     md.append("")
-    md.append("### The same pairs seed by seed (seeds ahead / shared seeds; mean ± std of the per-seed gain)\n")
+    md.append("### The same pairs seed by seed (seeds ahead / shared seeds; mean ± std of the per-seed gain; "
+              "paired PASS: mean > 2 × that std)\n")
     for a in radar_models:
         for split in ("all", "dim"):
             for b in _camera_only_for(a):
                 ps = seed_by_seed(results, a, b, split)
                 if ps:
                     md.append(f"- {split}: {a} vs {b}: " + ", ".join(
-                        f"{k} {v['ahead']}/{v['seeds']} ({v['gain']:.4f} ± {v['std']:.4f})" for k, v in ps.items()))
+                        f"{k} {v['ahead']}/{v['seeds']} ({v['gain']:.4f} ± {v['std']:.4f}, "
+                        f"{'both 100 %' if v['pass'] is None else 'PASS' if v['pass'] else 'fail'})"
+                        for k, v in ps.items()))
     (out / "tables.md").write_text("\n".join(md) + "\n")
     if fig_preds:
         figure(ds, fig_preds, out / "depth_examples.png")

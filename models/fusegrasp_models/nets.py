@@ -57,7 +57,8 @@ class NetConfig:
         radar's height reaches the output without passing through a learnt mapping, so a top of a
         height the training set never had still lands where it is. ``radar_blend_gain``: see
         :class:`RadarBlend`; ``radar_blend_kernel``: its first layer's kernel (1; 3 lets the weight see
-        the cell's neighbours: a probe).
+        the cell's neighbours: a probe); ``radar_blend_context``: the weight also sees how much of the
+        cell's surroundings has a top and how level those tops are (a probe: :meth:`RadarBlend.context`).
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -74,6 +75,7 @@ class NetConfig:
     radar_blend: bool = False
     radar_blend_gain: float = 10.0
     radar_blend_kernel: int = 1
+    radar_blend_context: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -237,10 +239,30 @@ class RadarBlend(nn.Module):
         super().__init__()
         self.cfg = cfg
         k = cfg.radar_blend_kernel
-        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch + 3, hidden, k, 1, k // 2), nn.ReLU(inplace=True),
+        cin = ch + radar_ch + 3 + (2 if cfg.radar_blend_context else 0)
+        self.net = nn.Sequential(nn.Conv2d(cin, hidden, k, 1, k // 2), nn.ReLU(inplace=True),
                                  nn.Conv2d(hidden, 1, 1))
         nn.init.zeros_(self.net[2].weight)
         nn.init.zeros_(self.net[2].bias)
+
+    #: windows (120 × 160 cells, ≈ 7 mm each at 0.6 m) of the context channels: coverage over about an
+    #: object's width (≈ 6 cm), level over about a third of it
+    COVER_CELLS = 9
+    LEVEL_CELLS = 5
+    LEVEL_SCALE_M = 0.02
+
+    @classmethod
+    def context(cls, d_r, valid):
+        """(share of the cells around each cell that have a top; spread of those tops' depth / 2 cm, 0
+        where the cell has none). Why: where the radar found a top on only part of a footprint, or a
+        taller neighbour's top spills over it, the tops it gives are off by 15–30 mm (docs/depth-model.md,
+        "Where δ1.05 fails"); a patchy or stepped neighbourhood says so, a single cell does not."""
+        pool = lambda x, k: F.avg_pool2d(x, k, 1, k // 2, count_include_pad=False)
+        cover = pool(valid, cls.COVER_CELLS)
+        n = pool(valid, cls.LEVEL_CELLS).clamp_min(1e-3)
+        mean = pool(d_r, cls.LEVEL_CELLS) / n
+        var = (pool(d_r * d_r, cls.LEVEL_CELLS) / n - mean * mean).clamp_min(0.0)
+        return cover, torch.sqrt(var + 1e-10) / cls.LEVEL_SCALE_M * valid
 
     def weight(self, depth, h, r, radar_height, radar_mask, radar_top_depth):
         """(``a``, the tops' depth; 0 where the radar has no top), both at the output's size."""
@@ -250,7 +272,8 @@ class RadarBlend(nn.Module):
         valid = (radar_height > 0).to(depth.dtype) * radar_mask
         d_r = radar_top_depth * valid
         x = torch.cat([F.avg_pool2d(h, 2), r, (F.avg_pool2d(depth, 2) - c.depth_centre_m) / c.depth_scale_m,
-                       (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid], 1)
+                       (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid,
+                       *(self.context(d_r, valid) if c.radar_blend_context else ())], 1)
         a = torch.tanh(c.radar_blend_gain * self.net(x)) * valid
         return F.interpolate(a, scale_factor=2.0, mode="nearest"), F.interpolate(d_r, scale_factor=2.0, mode="nearest")
 

@@ -324,7 +324,7 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
                 kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True,
                 decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False,
                 steps: dict[str, int] | None = None, radar_blend: bool = False,
-                radar_blend_kernel: int = 1) -> list[RunSpec]:
+                radar_blend_kernel: int = 1, radar_blend_context: bool = False) -> list[RunSpec]:
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
     ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
     channel (``NetConfig.radar_height``); ``radar_planes``: they also take the z-stack's focus planes
@@ -333,8 +333,9 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
     ``transparent_weight``: ``LossConfig.transparent_weight`` of every run on the stage-2 set (stage 1
     keeps the paper's unweighted sum; why 5: docs/depth-model.md, Loss); ``steps``: run name → optimiser-step
     budget, which then replaces the CPU budgets for every run of the model (each run must have one);
-    ``radar_blend``, ``radar_blend_kernel``: ``NetConfig.radar_blend`` (the shipped recipe) and its kernel
-    (1 unless a probe sets it) for every FuseGrasp network."""
+    ``radar_blend``, ``radar_blend_kernel``, ``radar_blend_context``: ``NetConfig.radar_blend`` (the shipped
+    recipe), its kernel (1 unless a probe sets it) and its context channels (a probe) for every FuseGrasp
+    network."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
     budgets = {"B1": budget1_s, "B2": budget2_s,
@@ -351,7 +352,8 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
                **({"decoder_fusion": decoder_fusion} if decoder_fusion and kind == "fused" else {}),
                **({"radar_blend": True} if radar_blend and kind == "fused" else {}),
                **({"radar_blend_kernel": radar_blend_kernel} if radar_blend and radar_blend_kernel != 1
-                  and kind == "fused" else {})}
+                  and kind == "fused" else {}),
+               **({"radar_blend_context": True} if radar_blend and radar_blend_context and kind == "fused" else {})}
         out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init,
                            budget_s=budgets[b] if steps is None else None,
                            budget_steps=None if steps is None else steps[name], epochs=ep,
@@ -404,6 +406,8 @@ def main(argv=None) -> int:
                          "learnt per-pixel weight (the shipped recipe; needs --decoder-fusion 3 or 4)")
     ap.add_argument("--radar-blend-kernel", type=int, default=1, choices=(1, 3),
                     help="kernel of the blend weight's first layer (3: it sees the neighbouring cells; a probe)")
+    ap.add_argument("--radar-blend-context", action="store_true",
+                    help="the blend weight also sees the tops' coverage and level around each cell (a probe)")
     ap.add_argument("--transparent-weight", type=float, default=5.0,
                     help="stage-2 runs: L_d counts transparent pixels W times (default 5; 1 = the paper's plain sum)")
     ap.add_argument("--radar-planes", action="store_true",
@@ -438,7 +442,7 @@ def main(argv=None) -> int:
     kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment,
               radar_height=not a.no_radar_height, decoder_fusion=a.decoder_fusion,
               transparent_weight=a.transparent_weight, radar_planes=a.radar_planes, radar_blend=a.radar_blend,
-              radar_blend_kernel=a.radar_blend_kernel)
+              radar_blend_kernel=a.radar_blend_kernel, radar_blend_context=a.radar_blend_context)
     done = set()
     for m in models:
         for spec in recipe_runs(m, seed=a.seed, **kw):

@@ -113,12 +113,13 @@ def _stage2_steps_move(fused, params, x, gt, *, steps: int, lr: float) -> bool:
     return all(not torch.equal(a, p) for a, p in zip(before, params))
 
 
-def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny):
+@pytest.mark.parametrize("context", [False, True])
+def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny, context):
     from fusegrasp_models.nets import NetConfig
 
     torch.manual_seed(0)
     cvae = CameraCVAE().eval()
-    cfg = NetConfig(decoder_fusion=3, radar_height=True, radar_blend=True)
+    cfg = NetConfig(decoder_fusion=3, radar_height=True, radar_blend=True, radar_blend_context=context)
     fused = FuseGraspNet(cvae=CameraCVAE(cfg))
     fused.cvae.load_state_dict(cvae.state_dict())
     fused.eval()
@@ -141,8 +142,26 @@ def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny):
         assert 1e-6 < float(moved[at_top].abs().max()) < 0.02
     with pytest.raises(ValueError, match="radar_blend"):
         FuseGraspNet(NetConfig(decoder_fusion=2, radar_height=True, radar_blend=True))
-    specs = recipe_runs("fused_unfrozen", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=3, radar_blend=True)
+    specs = recipe_runs("fused_unfrozen", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=3, radar_blend=True,
+                        radar_blend_context=context)
     assert [s.net.get("radar_blend") for s in specs] == [None, True]        # the stage-1 CVAE is unchanged
+    assert [s.net.get("radar_blend_context") for s in specs] == [None, True if context else None]
+
+
+def test_radar_blend_context_sees_patchy_and_stepped_tops():
+    from fusegrasp_models.nets import RadarBlend
+
+    valid = torch.zeros(1, 1, 40, 40)
+    valid[..., 5:25, 5:25] = 1                                   # a full 20 × 20-cell top …
+    valid[..., 28:36:2, 28:36:2] = 1                             # … and a patchy one (one cell in four)
+    d_r = 0.5 * valid
+    d_r[..., 5:25, 15:25] = 0.45 * valid[..., 5:25, 15:25]       # the full top has a 5 cm step at column 15
+    cover, level = RadarBlend.context(d_r, valid)
+    assert float(cover[0, 0, 10, 9]) == pytest.approx(1.0)
+    assert float(cover[0, 0, 31, 31]) < 0.4
+    assert float(level[0, 0, 10, 8]) == pytest.approx(0.0, abs=1e-3)          # level away from the step
+    assert float(level[0, 0, 10, 14]) > 0.5                                   # 5 cm step / 2 cm scale, mixed
+    assert float(level[valid == 0].abs().max()) == 0                          # no top: no level
 
 
 @pytest.mark.parametrize("k", [3, 4])
@@ -397,6 +416,13 @@ def test_evaluation_tables_and_figure(tmp_path, tiny):
     ps = seed_by_seed(mixed, "a", "b")                                     # seed 2 of b is exact: a is behind there
     assert ps["mae"]["ahead"] == 2 and ps["mae"]["seeds"] == 3 and ps["mae"]["std"] > 0
     assert seed_by_seed({"a": res["a"], "b": {"x": bad}}, "a", "b") == {}   # no shared seed
+    assert ps["mae"]["pass"] is False and seed_by_seed(res, "a", "b")["mae"]["pass"] is True
+    # seeds that move both models together (a shared stage 1): 1 mm ahead on each seed, while each model's
+    # own spread is 4 mm, fails the larger-own-spread reading and passes the paired one
+    tied = {m: {f"s{k}": evaluate_predictions(gt + 0.004 * k + off, tiny) for k in range(3)}
+            for m, off in (("a", 0.002), ("b", 0.003))}
+    assert not compare(seed_table(tied), "a", "b")["mae"]["pass"]
+    assert seed_by_seed(tied, "a", "b")["mae"]["pass"] is True
     same = {"a": res["a"], "c": res["a"]}                             # δ1.05 = 100 % for both: a ceiling, not a win
     assert compare(seed_table(same), "a", "c")["d105"] == {"gain": 0.0, "two_spread": 0.0, "pass": None, "ceiling": True}
     from fusegrasp_models.evaluate import latent_use_m
