@@ -283,6 +283,25 @@ def merge_stored(results: dict, path, models: set[str]) -> dict:
     return results
 
 
+def drop_copied_variants(results: dict) -> dict:
+    """Drop a variant's seed (``LABEL:model``) whose metrics equal the plain model's of the same seed on
+    every split: a checkpoint the variant copied from its study (e.g. the stage-1 CVAE), stored by an
+    evaluation from before such copies were skipped. Kept, it would be judged as a model of its own."""
+    for name in [m for m in results if ":" in m]:
+        plain = results.get(name.split(":")[-1], {})
+        per = results[name]
+        for seed in [s for s, r in per.items() if s in plain and _same_metrics(r, plain[s])]:
+            del per[seed]
+        if not per:
+            del results[name]
+    return results
+
+
+def _same_metrics(a: dict, b: dict) -> bool:
+    splits = [k for k, v in a.items() if isinstance(v, dict) and "rmse" in v]
+    return bool(splits) and all(k in b and all(a[k][m] == b[k][m] for m in DEPTH_METRIC_KEYS) for k in splits)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m fusegrasp_models.evaluate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--test", required=True, help="test dataset folder")
@@ -331,6 +350,7 @@ def main(argv=None) -> int:
                 fig_preds[name] = p
     for path in a.stored:
         merge_stored(results, path, set(a.models.split(",")))
+    drop_copied_variants(results)
     results = {m: dict(sorted(per.items(), key=lambda kv: _seed_key(kv[0]))) for m, per in results.items()}
     (out / "results.json").write_text(json.dumps(results, indent=1))
     md = [f"Test set: {a.test}, {len(ds)} views ({sum(m.get('group') == 'dim' for m in ds.meta)} dim).", ""]

@@ -423,6 +423,10 @@ def test_evaluation_tables_and_figure(tmp_path, tiny):
             for m, off in (("a", 0.002), ("b", 0.003))}
     assert not compare(seed_table(tied), "a", "b")["mae"]["pass"]
     assert seed_by_seed(tied, "a", "b")["mae"]["pass"] is True
+    from fusegrasp_models.evaluate import drop_copied_variants
+    copied = drop_copied_variants({"a": dict(res["a"]), "v:a": dict(res["a"]), "v:b": dict(res["b"]),
+                                   "w:a": {"s0": res["a"]["s0"], "s1": res["a"]["s0"]}})
+    assert set(copied) == {"a", "v:b", "w:a"} and list(copied["w:a"]) == ["s1"]   # only exact copies of a seed go
     same = {"a": res["a"], "c": res["a"]}                             # δ1.05 = 100 % for both: a ceiling, not a win
     assert compare(seed_table(same), "a", "c")["d105"] == {"gain": 0.0, "two_spread": 0.0, "pass": None, "ceiling": True}
     from fusegrasp_models.evaluate import latent_use_m
