@@ -324,7 +324,8 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
                 kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True,
                 decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False,
                 steps: dict[str, int] | None = None, radar_blend: bool = False,
-                radar_blend_kernel: int = 1, radar_blend_context: bool = False) -> list[RunSpec]:
+                radar_blend_kernel: int = 1, radar_blend_context: bool = False,
+                depth_norm2: str = "l2") -> list[RunSpec]:
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
     ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
     channel (``NetConfig.radar_height``); ``radar_planes``: they also take the z-stack's focus planes
@@ -335,7 +336,8 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
     budget, which then replaces the CPU budgets for every run of the model (each run must have one);
     ``radar_blend``, ``radar_blend_kernel``, ``radar_blend_context``: ``NetConfig.radar_blend`` (the shipped
     recipe), its kernel (1 unless a probe sets it) and its context channels (a probe) for every FuseGrasp
-    network."""
+    network; ``depth_norm2``: ``LossConfig.depth_norm`` of every run on the stage-2 set (like
+    ``transparent_weight``; "l2" the paper's reading, "l1" a probe)."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
     budgets = {"B1": budget1_s, "B2": budget2_s,
@@ -359,7 +361,8 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
                            budget_steps=None if steps is None else steps[name], epochs=ep,
                            batch=batch1 if s1 else batch2, seed=seed, net=net,
                            loss={**(loss or {}), **({"transparent_weight": transparent_weight}
-                                                     if transparent_weight != 1.0 and not s1 else {})},
+                                                     if transparent_weight != 1.0 and not s1 else {}),
+                                 **({"depth_norm": depth_norm2} if depth_norm2 != "l2" and not s1 else {})},
                            kl_warmup_steps=kl_warmup_steps, augment=augment))
     return out
 
@@ -410,6 +413,8 @@ def main(argv=None) -> int:
                     help="the blend weight also sees the tops' coverage and level around each cell (a probe)")
     ap.add_argument("--transparent-weight", type=float, default=5.0,
                     help="stage-2 runs: L_d counts transparent pixels W times (default 5; 1 = the paper's plain sum)")
+    ap.add_argument("--stage2-depth-norm", choices=("l2", "l1"), default="l2",
+                    help="runs on the stage-2 set: squared (l2, default) or absolute (l1, a probe) depth error in L_d")
     ap.add_argument("--radar-planes", action="store_true",
                     help="radar networks also see the z-stack's focus planes (sets with radar_planes1.npz)")
     ap.add_argument("--steps", type=_step_budgets, metavar="RUN=N,...",
@@ -442,7 +447,8 @@ def main(argv=None) -> int:
     kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment,
               radar_height=not a.no_radar_height, decoder_fusion=a.decoder_fusion,
               transparent_weight=a.transparent_weight, radar_planes=a.radar_planes, radar_blend=a.radar_blend,
-              radar_blend_kernel=a.radar_blend_kernel, radar_blend_context=a.radar_blend_context)
+              radar_blend_kernel=a.radar_blend_kernel, radar_blend_context=a.radar_blend_context,
+              depth_norm2=a.stage2_depth_norm)
     done = set()
     for m in models:
         for spec in recipe_runs(m, seed=a.seed, **kw):

@@ -192,6 +192,8 @@ def test_decoder_fusion_starts_at_stage1_and_its_corrections_train(tiny, k):
     assert [s.loss.get("transparent_weight") for s in specs] == [None, 5.0]  # stage 1 keeps the paper's loss
     specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1, transparent_weight=1.0)
     assert [s.loss.get("transparent_weight") for s in specs] == [None, None]   # the paper's loss throughout
+    specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1, depth_norm2="l1")
+    assert [s.loss.get("depth_norm") for s in specs] == [None, "l1"]          # stage 1 keeps the squared error
 
 
 def test_losses():
@@ -216,6 +218,12 @@ def test_losses():
     assert pw["depth"] == pytest.approx((160 + 3 * 200) * (0.01 / cfg.depth_sigma_m) ** 2, rel=1e-4)
     with pytest.raises(ValueError, match="transparent mask"):
         total_loss(out, gt, LossConfig(transparent_weight=3.0))
+    half = dict(out, depth=gt - 0.005)                                # 5 mm = σ/2 too near
+    _, pl1 = total_loss(half, gt, LossConfig(depth_norm="l1"))
+    _, pl2 = total_loss(half, gt, cfg)
+    assert pl1["depth"] == pytest.approx(360 * 0.5, rel=1e-4) and pl2["depth"] == pytest.approx(360 * 0.25, rel=1e-4)
+    with pytest.raises(ValueError, match="depth_norm"):
+        total_loss(out, gt, LossConfig(depth_norm="l3"))
     assert check_depth_range(cfg, 0.6)                                # table on the edge: a note
     with pytest.raises(ValueError, match="excludes object"):
         check_depth_range(LossConfig(depth_lo_m=0.5), 0.6)
