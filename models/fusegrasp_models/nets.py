@@ -255,8 +255,9 @@ class RadarBlend(nn.Module):
     def context(cls, d_r, valid):
         """(share of the cells around each cell that have a top; spread of those tops' depth / 2 cm, 0
         where the cell has none). Why: where the radar found a top on only part of a footprint, or a
-        taller neighbour's top spills over it, the tops it gives are off by 15–30 mm (docs/depth-model.md,
-        "Where δ1.05 fails"); a patchy or stepped neighbourhood says so, a single cell does not."""
+        taller neighbour's top spills over it, the blend's output came out 15–27 mm off
+        (docs/depth-model.md, "Where δ1.05 fails"); a patchy or stepped neighbourhood says so, a single
+        cell does not. (A probe: it changed nothing on the validation views.)"""
         pool = lambda x, k: F.avg_pool2d(x, k, 1, k // 2, count_include_pad=False)
         cover = pool(valid, cls.COVER_CELLS)
         n = pool(valid, cls.LEVEL_CELLS).clamp_min(1e-3)
