@@ -2,7 +2,7 @@
 PY := .venv/bin/python
 export MPLBACKEND := Agg
 
-.PHONY: setup test demo bench clean hil hil-full firmware-host
+.PHONY: setup test demo bench clean hil hil-full firmware-host fuzz-long
 
 setup:
 	@scripts/setup.sh
@@ -11,6 +11,10 @@ setup:
 test: setup
 	@if [ -f firmware/Makefile ]; then $(MAKE) --no-print-directory -C firmware test; fi
 	$(PY) -m pytest -q
+
+## make fuzz-long: the property-based suites (files named test_fuzz_*.py) with many more examples each
+fuzz-long: setup
+	FUSEGRASP_FUZZ_PROFILE=long $(PY) -m pytest -q -p no:cacheprovider $$(git ls-files '*test_fuzz_*.py')
 
 ## make hil: the HIL suite against real hardware where found (FUSEGRASP_RADAR, USB discovery), else QEMU + the emulator;
 ## the summary says which. make hil-full: the same with the full 161 x 88 scan through the emulator (~1-2 min more).
