@@ -15,8 +15,8 @@ FIX = Path(__file__).parent / "fixtures" / "transcg_tiny"
 
 def test_real_transcg_fixture_crops_to_4_3_and_scales_intrinsics():
     views, intr, problems = scan_dataset(FIX, "train")
-    assert problems == [] and len(views) == 2
-    assert (intr.width, intr.height) == (1280, 720)
+    assert problems == [] and len(views) == 4
+    assert (intr["D435"].width, intr["D435"].height) == (1280, 720)
     s = read_view(views[0], intr, size=(320, 240))
     assert s["rgb"].shape == (240, 320, 3) and s["depth"].shape == (240, 320)
     k = s["intrinsics"]
@@ -25,6 +25,108 @@ def test_real_transcg_fixture_crops_to_4_3_and_scales_intrinsics():
     # the disc (centre pixel 640, 360 in the full frame) lands on the image centre, gt 0.5 m, raw missing
     assert s["mask"][120, 160] and s["depth_gt"][120, 160] == pytest.approx(0.5) and s["depth"][120, 160] == 0
     assert s["depth_gt"][5, 5] == pytest.approx(0.6)
+
+
+def _as_transcg_loads(root: Path, split: str) -> list[dict]:
+    """What TransCG's loader (its datasets/transcg.py and utils/data_preparation.py at 135f9e0) does with
+    a folder, restated: the top-level keys it reads and their types, the metadata of every scene from 1 to
+    ``total_scenes``, both intrinsics files, per listed scene its split and D435 then L515 views, each
+    view's four files named by the camera index, depth ÷ 1000 (D435) or ÷ 4000 (L515), the sample count
+    against ``{split}_samples``, the scene type compared with the string 'cluttered'."""
+    meta = json.loads((root / "metadata.json").read_text())
+    assert all(type(meta[k]) is int for k in ("total_scenes", "perspective_num", "train_samples", "test_samples"))
+    assert all(type(s) is int for k in ("train", "test") for s in meta[k])
+    scenes = {k: json.loads((root / f"scene{k}" / "metadata.json").read_text()) for k in range(1, meta["total_scenes"] + 1)}
+    for sm in scenes.values():
+        assert sm["type"] in ("cluttered", "isolated") and sm["split"] in ("train", "test")
+        assert all(type(p) is int for c in ("D435", "L515") for p in sm[f"{c}_valid_perspective_list"])
+    ks = {c: np.load(root / "camera_intrinsics" / f"{c}-camIntrinsics-{n}.npy") for c, n in ((1, "D435"), (2, "L515"))}
+    assert all(k.shape == (3, 3) for k in ks.values())
+    samples = []
+    for sid in meta[split]:
+        sm = scenes[sid]
+        assert sm["split"] == split
+        for c, name, units in ((1, "D435", 1000), (2, "L515", 4000)):
+            for p in sm[f"{name}_valid_perspective_list"]:
+                d = root / f"scene{sid}" / str(p)
+                rgb, raw, gt, mask = (np.array(Image.open(d / f)) for f in
+                                      (f"rgb{c}.png", f"depth{c}.png", f"depth{c}-gt.png", f"depth{c}-gt-mask.png"))
+                assert rgb.shape[:2] == raw.shape == gt.shape == mask.shape
+                samples.append({"dir": d, "camera": name, "cluttered": sm["type"] == "cluttered", "K": ks[c],
+                                "gt_m": gt / units, "raw_m": raw / units, "mask": mask != 0, "size": rgb.shape[1::-1]})
+    assert len(samples) == meta[f"{split}_samples"]
+    return samples
+
+
+def _transcg_k_at(k, size):
+    """TransCG's intrinsics for an image of ``size`` (its stored matrix is for 1280 × 720)."""
+    sx, sy = size[0] / 1280, size[1] / 720
+    return np.array([[k[0, 0] * sx, 0, k[0, 2] * sx], [0, k[1, 1] * sy, k[1, 2] * sy], [0, 0, 1]])
+
+
+def test_fixture_is_what_transcg_loads_and_the_reader_reads_both_cameras():
+    samples = _as_transcg_loads(FIX, "train")
+    assert [s["camera"] for s in samples] == ["D435", "D435", "L515", "L515"]
+    views, intr, problems = scan_dataset(FIX, "train")
+    assert problems == [] and set(intr) == {"D435", "L515"}
+    assert [(Path(v), v.camera) for v in views] == [(s["dir"], s["camera"]) for s in samples]
+    for v, s in zip(views, samples):
+        got = read_view(v, intr, size=None)                    # the 4:3 centre crop, not resized
+        x0 = (1280 - 960) // 2
+        for key, ref in (("depth_gt", s["gt_m"]), ("depth", s["raw_m"]), ("mask", s["mask"])):
+            np.testing.assert_allclose(got[key], ref[:, x0:x0 + 960], rtol=1e-6)
+        k = got["intrinsics"]
+        assert got["camera"] == s["camera"]
+        assert (k.fx, k.fy, k.cx + x0, k.cy) == pytest.approx((s["K"][0, 0], s["K"][1, 1], s["K"][0, 2], s["K"][1, 2]))
+    # the L515's depth is in 1/4000 m: its disc is 0.45 m, the table 0.6 m (the D435's disc 0.5 m)
+    l515 = read_view(views[2], intr, size=(320, 240))
+    assert l515["depth_gt"][5, 5] == pytest.approx(0.6) and l515["depth_gt"][(410 * 240) // 720, 160] == pytest.approx(0.45)
+    assert read_view(views[0], intr)["depth_gt"][120, 160] == pytest.approx(0.5)
+
+
+def test_generated_shard_is_what_transcg_loads(tmp_path):
+    """A shard holding only scene 2 of a stage-1 set: TransCG opens scene1 … scene{total_scenes}, so
+    scene 1 has metadata without views until its own shard writes it."""
+    out = tmp_path / "s1"
+    generate("stage1", out, count=8, shard=(1, 2), progress=False)
+    samples = _as_transcg_loads(out, "train")
+    assert len(samples) == 4 and {s["dir"].parent.name for s in samples} == {"scene2"}
+    assert json.loads((out / "scene1" / "metadata.json").read_text())["D435_valid_perspective_list"] == []
+    views, intr, problems = scan_dataset(out, "train")
+    assert problems == [] and len(views) == 4
+    for v, s in zip(views, samples):
+        lab = json.loads((s["dir"] / "labels1.json").read_text())
+        # the stored matrix is for 1280 x 720: TransCG's rescaling to the image size gives the true camera
+        np.testing.assert_allclose(_transcg_k_at(s["K"], s["size"]), lab["intrinsics"], rtol=1e-12)
+        assert s["cluttered"] == (len(lab["objects"]) > 1)
+        got = read_view(v, intr, size=None)
+        np.testing.assert_allclose(got["intrinsics"].matrix, lab["intrinsics"], rtol=1e-12)
+        np.testing.assert_array_equal(got["depth_gt"], s["gt_m"].astype(np.float32))
+        assert 0.4 < np.median(s["gt_m"]) < 0.7                      # metres after TransCG's ÷ 1000
+    assert np.isnan(np.load(out / "camera_intrinsics" / "2-camIntrinsics-L515.npy")).all()   # no L515 in our sets
+    generate("stage1", out, count=8, shard=(0, 2), progress=False)
+    samples = _as_transcg_loads(out, "train")
+    assert [s["dir"].parent.name for s in samples] == ["scene1"] * 4 + ["scene2"] * 4
+    assert "absent" not in json.loads((out / "scene1" / "metadata.json").read_text()).get("fusegrasp", {})
+
+
+def test_broken_metadata_and_intrinsics_are_named(tmp_path):
+    root = _copy_fixture(tmp_path)
+    kf = root / "camera_intrinsics" / "2-camIntrinsics-L515.npy"
+    np.save(kf, np.full((3, 3), np.nan))
+    views, intr, problems = scan_dataset(root, "train")
+    assert set(intr) == {"D435"} and len(problems) == 1 and "2-camIntrinsics-L515.npy: expected a finite 3 x 3" in problems[0]
+    kf.write_bytes(b"junk")
+    assert "2-camIntrinsics-L515.npy: unreadable" in scan_dataset(root, "train")[2][0]
+    kf.unlink()
+    assert "2-camIntrinsics-L515.npy: missing (L515 intrinsics" in scan_dataset(root, "train")[2][0]
+    (root / "scene1" / "metadata.json").write_text("{not json")
+    assert scan_dataset(root, "train")[2][0].startswith(f"{root / 'scene1' / 'metadata.json'}: not JSON")
+    (root / "metadata.json").write_text("[1, 2]")
+    with pytest.raises(DatasetError, match=r"metadata.json: top-level metadata must be a JSON object"):
+        scan_dataset(root, "train")
+    with pytest.raises(DatasetError, match="unknown camera 'D415'"):
+        read_view(root / "scene1" / "0", camera="D415")
 
 
 def test_crop_to_aspect():
@@ -42,7 +144,7 @@ def test_broken_folders_are_reported_with_their_path(tmp_path):
     root = _copy_fixture(tmp_path)
     (root / "scene1" / "0" / "depth1-gt.png").unlink()
     views, intr, problems = scan_dataset(root, "train")
-    assert len(views) == 1 and any("scene1/0" in p and "depth1-gt.png" in p for p in problems)
+    assert len(views) == 3 and any("scene1/0" in p and "depth1-gt.png" in p for p in problems)   # its L515 view stays
     with pytest.raises(DatasetError, match=r"scene1/0/depth1-gt.png: missing"):
         read_view(root / "scene1" / "0", intr)
     # wrong type: 8-bit depth
@@ -123,7 +225,7 @@ def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
         ra, rb = (np.array(Image.open(r / "scene2" / str(v) / "rgb1.png")) for r in (a, b))
         assert np.array_equal(ra, rb)
     views, intr, problems = scan_dataset(b, "train")
-    assert problems == [] and len(views) == 8 and (intr.width, intr.height) == (320, 240)
+    assert problems == [] and len(views) == 8 and (intr["D435"].width, intr["D435"].height) == (1280, 720)
     s = read_view(views[0], intr, size=(320, 240))
     lab = s["labels"]
     assert lab["objects"] and all(o["class"] in ("glass", "plastic", "metal", "opaque") for o in lab["objects"])
@@ -142,7 +244,8 @@ def test_plans_match_the_paper_and_shards_tile_the_set(tmp_path):
     # --skip K: the plan's scenes after the first K, the same views as the full set's
     e = tmp_path / "e"
     meta = generate("stage1", e, count=8, skip=1, progress=False)
-    assert meta["fusegrasp"]["scenes"] == 1 and not (e / "scene1").exists()
+    assert meta["fusegrasp"]["scenes"] == 1 and meta["total_scenes"] == 2 and not (e / "scene1" / "0").exists()
+    assert _as_transcg_loads(e, "train")[0]["dir"] == e / "scene2" / "0"     # scene1: metadata without views
     ra, re_ = (np.array(Image.open(r / "scene2" / "1" / "rgb1.png")) for r in (a, e))
     assert np.array_equal(ra, re_)
     with pytest.raises(ValueError, match="skip"):

@@ -299,7 +299,9 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed, height_scale=N
                                "valid_share": float(valid.mean())}
         write_view(sdir / str(v), rgb=rgb, depth_m=raw, depth_gt_m=view.depth_gt_m, transparent_mask=view.transparent,
                    instance=view.instance, labels=labels, **kw)
+    # TransCG's scene types: one object on the table is "isolated", several are "cluttered"
     write_scene_metadata(sdir, split=spec.split, views=range(len(lights)),
+                         scene_type="isolated" if len(base.objects) == 1 else "cluttered",
                          extra={"set": spec.name, "scene": base.to_dict(), "group": LIGHTING[lights[0]].group})
     return sid, len(lights), stats, [o.spec.name for o in base.objects], base.background
 

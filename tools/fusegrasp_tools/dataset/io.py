@@ -1,22 +1,30 @@
 """Writer and loader for the TransCG folder layout (DESIGN.md §6), extended for radar and labels.
 
-Layout (real TransCG: ``metadata.json`` with ``total_scenes``, ``perspective_num``, ``train``,
-``test``, ``train_samples``, ``test_samples``; ``camera_intrinsics/camIntrinsics-D435.npy``;
-``sceneN/metadata.json`` with ``type``, ``split``, ``D435_valid_perspective_list``,
-``L515_valid_perspective_list``; ``sceneN/<view>/rgb1.png`` (8-bit RGB), ``depth1.png`` (raw, uint16
-mm), ``depth1-gt.png`` (uint16 mm), ``depth1-gt-mask.png`` (uint8, non-zero = transparent)).
-Our extension per view: ``instance1.png`` (uint8, object index + 1), ``radar1.npy`` (complex64
-120 × 160 in the camera's view), ``radar1.png`` (uint16, dB, fixed full scale), ``radar1-mask.png``
-(uint8 0/255 validity), ``radar_height1.npy`` (float32 120 × 160, the radar's top height above
-the table in metres, NaN = no top; ``radar_image.zstack``), ``radar_planes1.npz`` (``magnitude``:
-float32 P × 120 × 160, the radar images focused at the planes ``heights_m`` above the table, in the
-camera's view, linear like ``radar1.npy``'s magnitude), ``labels1.json`` (objects: material, class, height, mask id, grasps; camera
-pose; lighting; exposure). Extra top-level keys live under ``"fusegrasp"``.
+Layout, as TransCG's own loader reads it: ``metadata.json`` with ``total_scenes`` (the highest scene
+number: the loader opens ``scene1`` … ``scene{total_scenes}``), ``perspective_num``, ``train``, ``test``
+(scene numbers), ``train_samples``, ``test_samples`` (views of both cameras);
+``camera_intrinsics/1-camIntrinsics-D435.npy`` and ``2-camIntrinsics-L515.npy`` (3 × 3, for a
+1280 × 720 image: an image of another size scales fx, cx by width / 1280 and fy, cy by height / 720);
+``sceneN/metadata.json`` with ``type`` (``'cluttered'`` or ``'isolated'``), ``split``,
+``D435_valid_perspective_list``, ``L515_valid_perspective_list``; per view ``sceneN/<view>/`` and camera
+index c (1 = D435, 2 = L515): ``rgb{c}.png`` (8-bit RGB), ``depth{c}.png`` (raw), ``depth{c}-gt.png``
+(uint16, D435 in 1/1000 m, L515 in 1/4000 m), ``depth{c}-gt-mask.png`` (uint8, non-zero = transparent).
+Our sets hold D435 views only; their L515 matrix is NaN (TransCG loads the file whatever the views).
+Our extension per view (files TransCG's loader never opens): ``instance1.png`` (uint8, object index
++ 1), ``radar1.npy`` (complex64 120 × 160 in the camera's view), ``radar1.png`` (uint16, dB, fixed full
+scale), ``radar1-mask.png`` (uint8 0/255 validity), ``radar_height1.npy`` (float32 120 × 160, the
+radar's top height above the table in metres, NaN = no top; ``radar_image.zstack``),
+``radar_planes1.npz`` (``magnitude``: float32 P × 120 × 160, the radar images focused at the planes
+``heights_m`` above the table, in the camera's view, linear like ``radar1.npy``'s magnitude),
+``labels1.json`` (objects: material, class, height, mask id, grasps; camera pose; lighting; exposure).
+Extra metadata keys live under ``"fusegrasp"``.
 """
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from PIL import Image
@@ -24,10 +32,42 @@ from PIL import Image
 from ..rgbd.camera import Intrinsics
 
 __all__ = ["DatasetError", "write_view", "write_radar_height", "write_radar_planes", "write_scene_metadata", "write_top_metadata", "read_view", "scan_dataset",
-           "load_sample", "crop_to_aspect", "REQUIRED_FILES"]
+           "load_sample", "crop_to_aspect", "CAMERAS", "DatasetView", "INTRINSICS_SIZE", "SCENE_TYPES"]
 
-REQUIRED_FILES = ("rgb1.png", "depth1.png", "depth1-gt.png", "depth1-gt-mask.png")
-INTRINSICS_FILE = "camIntrinsics-D435.npy"
+#: the image size TransCG's stored intrinsics describe
+INTRINSICS_SIZE = (1280, 720)
+#: TransCG's scene types (its loader tests ``type == 'cluttered'``)
+SCENE_TYPES = ("cluttered", "isolated")
+
+
+class Camera(NamedTuple):
+    """One of TransCG's cameras: its index in a view's file names, the depth PNGs' units per metre and
+    its intrinsics file under ``camera_intrinsics/``."""
+    index: int
+    units_per_m: float
+    intrinsics_file: str
+
+    @property
+    def files(self) -> tuple[str, str, str, str]:
+        """rgb, raw depth, ground-truth depth and transparent mask of a view."""
+        c = self.index
+        return f"rgb{c}.png", f"depth{c}.png", f"depth{c}-gt.png", f"depth{c}-gt-mask.png"
+
+
+CAMERAS = {"D435": Camera(1, 1000.0, "1-camIntrinsics-D435.npy"), "L515": Camera(2, 4000.0, "2-camIntrinsics-L515.npy")}
+
+
+class DatasetView(NamedTuple):
+    """A view folder and the camera whose files are read there (a TransCG folder holds both cameras'
+    images of a perspective); usable as the folder's path."""
+    path: str
+    camera: str = "D435"
+
+    def __fspath__(self) -> str:
+        return self.path
+
+    def __str__(self) -> str:
+        return self.path
 
 
 class DatasetError(ValueError):
@@ -38,15 +78,52 @@ def _png(path: Path, arr: np.ndarray):
     Image.fromarray(arr).save(path, compress_level=1)
 
 
+def _rescaled(intr: Intrinsics, width: int, height: int) -> Intrinsics:
+    """TransCG's rule between its stored 1280 × 720 intrinsics and an image of another size: fx, cx
+    scale by the width ratio, fy, cy by the height ratio (used both ways, so writing then reading is exact)."""
+    sx, sy = width / intr.width, height / intr.height
+    return Intrinsics(intr.fx * sx, intr.fy * sy, intr.cx * sx, intr.cy * sy, int(width), int(height))
+
+
+def _write_json(path: Path, obj, *, exclusive: bool = False) -> None:
+    """Write ``path`` whole (temporary file, then rename); ``exclusive``: only if no file is there yet
+    (another writer's file is kept)."""
+    text = json.dumps(obj, indent=1)
+    if exclusive:
+        try:
+            with open(path, "x") as f:
+                f.write(text)
+        except FileExistsError:
+            pass
+        return
+    tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.json")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _read_json(path: Path, what: str) -> dict:
+    if not path.is_file():
+        raise DatasetError(f"{path}: missing ({what})")
+    try:
+        meta = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise DatasetError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise DatasetError(f"{path}: {what} must be a JSON object, found {type(meta).__name__}")
+    return meta
+
+
 def write_view(view_dir, *, rgb, depth_m, depth_gt_m, transparent_mask, instance=None, radar=None,
                radar_png=None, radar_valid=None, radar_height=None, radar_planes=None, labels=None):
-    """Write one view (perspective) folder; depths in metres are stored as uint16 millimetres."""
+    """Write one D435 view (perspective) folder; depths in metres are stored as uint16 millimetres."""
     d = Path(view_dir)
     d.mkdir(parents=True, exist_ok=True)
-    _png(d / "rgb1.png", np.asarray(rgb, np.uint8))
-    _png(d / "depth1.png", np.clip(np.round(np.asarray(depth_m) * 1000), 0, 65535).astype(np.uint16))
-    _png(d / "depth1-gt.png", np.clip(np.round(np.asarray(depth_gt_m) * 1000), 0, 65535).astype(np.uint16))
-    _png(d / "depth1-gt-mask.png", (np.asarray(transparent_mask) > 0).astype(np.uint8) * 255)
+    cam = CAMERAS["D435"]
+    f_rgb, f_depth, f_gt, f_mask = cam.files
+    _png(d / f_rgb, np.asarray(rgb, np.uint8))
+    for name, depth in ((f_depth, depth_m), (f_gt, depth_gt_m)):
+        _png(d / name, np.clip(np.round(np.asarray(depth) * cam.units_per_m), 0, 65535).astype(np.uint16))
+    _png(d / f_mask, (np.asarray(transparent_mask) > 0).astype(np.uint8) * 255)
     if instance is not None:
         _png(d / "instance1.png", (np.asarray(instance) + 1).astype(np.uint8))
     if radar is not None:
@@ -87,29 +164,44 @@ def write_radar_planes(view_dir, magnitude, heights_m) -> None:
     tmp.replace(path)
 
 
-def write_scene_metadata(scene_dir, *, split, views, scene_type=1, extra=None):
-    """``sceneN/metadata.json`` as TransCG has it (no L515 views here)."""
-    meta = {"type": int(scene_type), "split": split, "D435_valid_perspective_list": [int(v) for v in views],
+def _scene_metadata(split, views, scene_type, extra=None) -> dict:
+    if scene_type not in SCENE_TYPES:
+        raise ValueError(f"scene type must be one of {SCENE_TYPES}, not {scene_type!r}")
+    meta = {"type": scene_type, "split": split, "D435_valid_perspective_list": [int(v) for v in views],
             "L515_valid_perspective_list": []}
     if extra:
         meta["fusegrasp"] = extra
-    Path(scene_dir, "metadata.json").write_text(json.dumps(meta, indent=1))
+    return meta
+
+
+def write_scene_metadata(scene_dir, *, split, views, scene_type="cluttered", extra=None):
+    """``sceneN/metadata.json`` as TransCG has it, D435 views only (written whole: temporary file, then rename)."""
+    _write_json(Path(scene_dir, "metadata.json"), _scene_metadata(split, views, scene_type, extra))
 
 
 def write_top_metadata(root, *, scenes_by_split: dict, views_per_scene: dict, intrinsics: Intrinsics, extra=None):
-    """Top-level ``metadata.json`` and ``camera_intrinsics/camIntrinsics-D435.npy``."""
+    """Top-level ``metadata.json`` and ``camera_intrinsics/`` (the D435 matrix at 1280 × 720, see
+    :func:`_rescaled`; NaN for the L515, which our sets lack). TransCG's loader opens every scene from
+    1 to ``total_scenes``, so a lower-numbered scene this folder lacks (skipped, or another shard's not yet
+    written) gets a ``metadata.json`` with no views; the scene's own writer replaces it."""
     root = Path(root)
     (root / "camera_intrinsics").mkdir(parents=True, exist_ok=True)
-    np.save(root / "camera_intrinsics" / INTRINSICS_FILE, intrinsics.matrix)
-    allsc = sorted(s for v in scenes_by_split.values() for s in v)
-    meta = {"total_scenes": len(allsc), "perspective_num": max(views_per_scene.values(), default=0),
+    np.save(root / "camera_intrinsics" / CAMERAS["D435"].intrinsics_file,
+            _rescaled(intrinsics, *INTRINSICS_SIZE).matrix)
+    np.save(root / "camera_intrinsics" / CAMERAS["L515"].intrinsics_file, np.full((3, 3), np.nan))
+    allsc = sorted(int(s) for v in scenes_by_split.values() for s in v)
+    meta = {"total_scenes": max(allsc, default=0), "perspective_num": max(views_per_scene.values(), default=0),
             "train": sorted(scenes_by_split.get("train", [])), "test": sorted(scenes_by_split.get("test", []))}
     for split in ("train", "test"):
         meta[f"{split}_samples"] = int(sum(views_per_scene[s] for s in meta[split]))
-    meta["image_size"] = [intrinsics.width, intrinsics.height]
+    absent = _scene_metadata(next(iter(scenes_by_split), "train"), [], "cluttered",
+                             {"absent": "not in this folder: skipped, or another shard's"})
+    for sid in sorted(set(range(1, meta["total_scenes"] + 1)) - set(allsc)):
+        (root / f"scene{sid}").mkdir(exist_ok=True)
+        _write_json(root / f"scene{sid}" / "metadata.json", absent, exclusive=True)
     if extra:
         meta["fusegrasp"] = extra
-    (root / "metadata.json").write_text(json.dumps(meta, indent=1))
+    _write_json(root / "metadata.json", meta)
     return meta
 
 
@@ -141,15 +233,24 @@ def _resize(arr, size, nearest):
     return np.array(im.resize(size, Image.NEAREST if nearest else Image.BILINEAR))
 
 
-def read_view(view_dir, intrinsics: Intrinsics | None = None, *, size: tuple[int, int] | None = (320, 240)) -> dict:
-    """Read one view folder (ours or real TransCG), centre-cropped to 4:3 and resized to ``size``.
+def read_view(view, intrinsics=None, *, size: tuple[int, int] | None = (320, 240), camera: str | None = None) -> dict:
+    """Read one camera's images of a view folder (ours or real TransCG), centre-cropped to 4:3 and
+    resized to ``size``.
+
+    Parameters
+    ----------
+    view : a :class:`DatasetView` (from :func:`scan_dataset`) or a view folder's path
+    intrinsics : :class:`Intrinsics` of the camera, or {camera: Intrinsics} as :func:`scan_dataset`
+        returns them; taken for an image of their own size (TransCG's 1280 × 720) and scaled to the
+        image's by TransCG's rule
+    camera : ``'D435'`` or ``'L515'``; default the view's camera (a path: D435)
 
     Returns
     -------
     dict: ``rgb`` (H, W, 3) uint8, ``depth``/``depth_gt`` (H, W) float32 m (0 = none), ``mask`` (H, W)
-    bool (transparent), ``intrinsics`` (Intrinsics of the returned images, or None), and when present
-    ``instance``, ``radar`` (complex64, 120 × 160), ``radar_valid``, ``radar_height`` (float32, m, NaN =
-    none), ``labels``.
+    bool (transparent), ``intrinsics`` (Intrinsics of the returned images, or None), ``camera``, and when
+    present ``instance``, ``radar`` (complex64, 120 × 160), ``radar_valid``, ``radar_height`` (float32, m,
+    NaN = none), ``labels``.
 
     Raises
     ------
@@ -157,27 +258,36 @@ def read_view(view_dir, intrinsics: Intrinsics | None = None, *, size: tuple[int
         Missing file, unreadable PNG, wrong PNG type or image sizes that disagree; the message names
         the file.
     """
-    d = Path(view_dir)
+    camera = camera or getattr(view, "camera", "D435")
+    if camera not in CAMERAS:
+        raise DatasetError(f"{view}: unknown camera {camera!r}; TransCG has {', '.join(CAMERAS)}")
+    cam = CAMERAS[camera]
+    if isinstance(intrinsics, dict):
+        intrinsics = intrinsics.get(camera)
+    d = Path(view)
     if not d.is_dir():
         raise DatasetError(f"{d}: view folder missing")
-    rgb = _open(d / "rgb1.png", ("RGB", "RGBA"), "8-bit colour")[..., :3]
-    dep = _open(d / "depth1.png", ("I;16", "I;16B", "I", "I;16L"), "16-bit depth in mm")
-    gt = _open(d / "depth1-gt.png", ("I;16", "I;16B", "I", "I;16L"), "16-bit depth in mm")
-    mask = _open(d / "depth1-gt-mask.png", ("L", "1", "P", "I;16", "I"), "mask")
+    f_rgb, f_depth, f_gt, f_mask = cam.files
+    rgb = _open(d / f_rgb, ("RGB", "RGBA"), "8-bit colour")[..., :3]
+    depth_what = f"16-bit depth in 1/{cam.units_per_m:.0f} m"
+    dep = _open(d / f_depth, ("I;16", "I;16B", "I", "I;16L"), depth_what)
+    gt = _open(d / f_gt, ("I;16", "I;16B", "I", "I;16L"), depth_what)
+    mask = _open(d / f_mask, ("L", "1", "P", "I;16", "I"), "mask")
     H, W = rgb.shape[:2]
-    for name, a in (("depth1.png", dep), ("depth1-gt.png", gt), ("depth1-gt-mask.png", mask)):
+    for name, a in ((f_depth, dep), (f_gt, gt), (f_mask, mask)):
         if a.shape[:2] != (H, W):
-            raise DatasetError(f"{d / name}: size {a.shape[1]}x{a.shape[0]} differs from rgb1.png {W}x{H}")
+            raise DatasetError(f"{d / name}: size {a.shape[1]}x{a.shape[0]} differs from {f_rgb} {W}x{H}")
     x0, y0, cw, ch = crop_to_aspect(W, H)
     sl = (slice(y0, y0 + ch), slice(x0, x0 + cw))
-    intr = intrinsics.cropped(x0, y0, cw, ch) if intrinsics is not None and intrinsics.width == W else None
+    intr = _rescaled(intrinsics, W, H).cropped(x0, y0, cw, ch) if intrinsics is not None else None
     out_size = size or (cw, ch)
     res = {
         "rgb": _resize(np.ascontiguousarray(rgb[sl]), out_size, False),
-        "depth": _resize(np.ascontiguousarray(dep[sl]).astype(np.float32), out_size, True) / 1000.0,
-        "depth_gt": _resize(np.ascontiguousarray(gt[sl]).astype(np.float32), out_size, True) / 1000.0,
+        "depth": _resize(np.ascontiguousarray(dep[sl]).astype(np.float32), out_size, True) / cam.units_per_m,
+        "depth_gt": _resize(np.ascontiguousarray(gt[sl]).astype(np.float32), out_size, True) / cam.units_per_m,
         "mask": _resize((np.ascontiguousarray(mask[sl]) != 0).astype(np.uint8), out_size, True) > 0,
         "intrinsics": intr.scaled(*out_size) if intr is not None else None,
+        "camera": camera,
         "path": str(d),
     }
     if (d / "instance1.png").is_file():
@@ -221,44 +331,57 @@ def read_view(view_dir, intrinsics: Intrinsics | None = None, *, size: tuple[int
     return res
 
 
-def scan_dataset(root, split: str = "train") -> tuple[list[str], Intrinsics | None, list[str]]:
-    """The view folders of ``split`` listed by the metadata (ours or real TransCG), the stored
-    intrinsics, and the problems found (missing scene metadata or view folders, with their paths)."""
+def _intrinsics_file(path: Path) -> Intrinsics:
+    try:
+        k = np.load(path)
+    except Exception as exc:     # noqa: BLE001 - any decoder failure is a broken file
+        raise DatasetError(f"{path}: unreadable ({exc})") from None
+    if k.shape != (3, 3) or not np.issubdtype(k.dtype, np.number) or not np.isfinite(k).all() or k[0, 0] <= 0 or k[1, 1] <= 0:
+        raise DatasetError(f"{path}: expected a finite 3 x 3 camera matrix with fx, fy > 0, found {k.dtype} {k.shape}")
+    return Intrinsics.from_matrix(k, *INTRINSICS_SIZE)
+
+
+def scan_dataset(root, split: str = "train") -> tuple[list[DatasetView], dict, list[str]]:
+    """The views of ``split`` as TransCG's loader lists them (per scene of the split, its D435 views then
+    its L515 views), the intrinsics of the cameras those views use ({camera: Intrinsics at 1280 × 720}),
+    and the problems found (missing scene metadata, view files or intrinsics, with their paths).
+
+    Raises
+    ------
+    DatasetError
+        The top-level ``metadata.json`` is missing or not a JSON object.
+    """
     root = Path(root)
-    top = root / "metadata.json"
-    if not top.is_file():
-        raise DatasetError(f"{top}: missing (top-level metadata)")
-    meta = json.loads(top.read_text())
+    meta = _read_json(root / "metadata.json", "top-level metadata")
     views, problems = [], []
     for sid in meta.get(split, []):
         sdir = root / f"scene{sid}"
-        sm = sdir / "metadata.json"
-        if not sm.is_file():
-            problems.append(f"{sm}: missing (scene metadata)")
+        try:
+            smeta = _read_json(sdir / "metadata.json", "scene metadata")
+        except DatasetError as exc:
+            problems.append(str(exc))
             continue
-        smeta = json.loads(sm.read_text())
-        for v in smeta.get("D435_valid_perspective_list", []):
-            vd = sdir / str(v)
-            missing = [f for f in REQUIRED_FILES if not (vd / f).is_file()]
-            if missing:
-                problems.append(f"{vd}: missing {', '.join(missing)}")
-                continue
-            views.append(str(vd))
-    kf = root / "camera_intrinsics" / INTRINSICS_FILE
-    intr = None
-    if kf.is_file():
-        K = np.load(kf)
-        size = meta.get("image_size")
-        if size is None and views:                 # real TransCG: take the size from the first image
-            with Image.open(Path(views[0]) / "rgb1.png") as im:
-                size = im.size
-        if size is not None:
-            intr = Intrinsics.from_matrix(K, *size)
-    else:
-        problems.append(f"{kf}: missing (camera intrinsics)")
+        for name, cam in CAMERAS.items():
+            for v in smeta.get(f"{name}_valid_perspective_list", []):
+                vd = sdir / str(v)
+                missing = [f for f in cam.files if not (vd / f).is_file()]
+                if missing:
+                    problems.append(f"{vd}: missing {', '.join(missing)} ({name})")
+                    continue
+                views.append(DatasetView(str(vd), name))
+    intr = {}
+    for name in dict.fromkeys(v.camera for v in views):
+        kf = root / "camera_intrinsics" / CAMERAS[name].intrinsics_file
+        if not kf.is_file():
+            problems.append(f"{kf}: missing ({name} intrinsics for 1280 x 720)")
+            continue
+        try:
+            intr[name] = _intrinsics_file(kf)
+        except DatasetError as exc:
+            problems.append(str(exc))
     return views, intr, problems
 
 
-def load_sample(view_dir, intrinsics=None, size=(320, 240)) -> dict:
+def load_sample(view, intrinsics=None, size=(320, 240)) -> dict:
     """Alias of :func:`read_view` for training code."""
-    return read_view(view_dir, intrinsics, size=size)
+    return read_view(view, intrinsics, size=size)
