@@ -54,6 +54,53 @@ def test_metrics_per_image_then_mean_and_invalid_gt():
         depth_metrics(pred[0], gt, mask)
 
 
+def _transcg_metrics(pred, gt, gt_mask, eps=1e-8):
+    """TransCG's masked metrics (its utils/metrics.py at 135f9e0), restated in NumPy for one batch: the
+    pixels in ``gt_mask`` with gt >= 1 cm, per-image sums over the mask (errors times the mask), REL over
+    gt + eps, δ as max(p / (gt + eps), gt / p) < δ, then the mean over the images whose value is finite
+    (0 when none is)."""
+    p, g = np.asarray(pred, float), np.asarray(gt, float)
+    m = (np.asarray(gt_mask, bool) & (g >= 0.01)).astype(float)
+    n = m.sum(axis=(1, 2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        per = {"rmse": np.sqrt(((p - g) ** 2 * m).sum(axis=(1, 2)) / n), "mae": (np.abs(p - g) * m).sum(axis=(1, 2)) / n,
+               "rel": (np.abs(p - g) / (g + eps) * m).sum(axis=(1, 2)) / n}
+        ratio = np.maximum(p / (g + eps), g / p)
+        for key, d in (("d105", 1.05), ("d110", 1.10), ("d125", 1.25)):
+            per[key] = 100 * ((ratio < d) & (m > 0)).sum(axis=(1, 2)) / n
+    return {k: float(v[np.isfinite(v)].mean()) if np.isfinite(v).any() else 0.0 for k, v in per.items()}
+
+
+def test_metrics_agree_with_transcg_on_the_same_pixels_and_differ_where_documented():
+    """docs/datasets.md, "Depth metrics beside TransCG's": the same values on the same pixels, and the
+    four documented differences."""
+    rng = np.random.default_rng(3)
+    gt = rng.uniform(0.3, 1.5, (4, 24, 32))
+    pred = gt * rng.uniform(0.8, 1.3, gt.shape)
+    mask = rng.random(gt.shape) < 0.4
+    ours, theirs = depth_metrics(pred, gt, mask), _transcg_metrics(pred, gt, mask)
+    for k in ours:
+        assert ours[k] == pytest.approx(theirs[k], abs=1e-8), k
+    # a negative prediction: never within δ here, within every δ for TransCG (both ratios are negative)
+    neg = pred.copy()
+    neg[mask] = -gt[mask]
+    assert depth_metrics(neg, gt, mask)["d125"] == 0 and _transcg_metrics(neg, gt, mask)["d125"] == 100
+    # a non-finite prediction outside the mask: ignored here; TransCG's errors times the mask are NaN there,
+    # so that image leaves its RMSE / MAE / REL
+    nan_out = pred.copy()
+    nan_out[0][~mask[0]] = np.nan
+    assert depth_metrics(nan_out, gt, mask)["rmse"] == pytest.approx(ours["rmse"], abs=1e-12)
+    assert _transcg_metrics(nan_out, gt, mask)["rmse"] == pytest.approx(_transcg_metrics(pred[1:], gt[1:], mask[1:])["rmse"])
+    # images without a valid pixel: left out here and NaN when none has one; TransCG gives 0
+    none = np.zeros_like(mask)
+    assert np.isnan(depth_metrics(pred, gt, none)["rmse"]) and _transcg_metrics(pred, gt, none)["rmse"] == 0.0
+    # ground truth below 1 cm: evaluated here, left out by TransCG
+    low = gt.copy()
+    low[0][mask[0]] = 0.005
+    assert depth_metrics_per_image(pred, low, mask)["pixels"][0] == mask[0].sum()
+    assert _transcg_metrics(pred, low, mask)["mae"] == pytest.approx(_transcg_metrics(pred[1:], gt[1:], mask[1:])["mae"])
+
+
 def test_preprocess_radar_png_and_complex_agree():
     rng = np.random.default_rng(0)
     r = (rng.normal(size=(120, 160)) + 1j * rng.normal(size=(120, 160))) * 1e-3

@@ -64,7 +64,9 @@ def _transcg_k_at(k, size):
     return np.array([[k[0, 0] * sx, 0, k[0, 2] * sx], [0, k[1, 1] * sy, k[1, 2] * sy], [0, 0, 1]])
 
 
-def test_fixture_is_what_transcg_loads_and_the_reader_reads_both_cameras():
+def test_fixture_is_what_transcg_loads_and_the_reader_reads_both_cameras(capsys):
+    from fusegrasp.cli import main as cli
+
     samples = _as_transcg_loads(FIX, "train")
     assert [s["camera"] for s in samples] == ["D435", "D435", "L515", "L515"]
     views, intr, problems = scan_dataset(FIX, "train")
@@ -82,6 +84,8 @@ def test_fixture_is_what_transcg_loads_and_the_reader_reads_both_cameras():
     l515 = read_view(views[2], intr, size=(320, 240))
     assert l515["depth_gt"][5, 5] == pytest.approx(0.6) and l515["depth_gt"][(410 * 240) // 720, 160] == pytest.approx(0.45)
     assert read_view(views[0], intr)["depth_gt"][120, 160] == pytest.approx(0.5)
+    assert cli(["dataset", "check", str(FIX)]) == 0          # what TransCG loads, `dataset check` accepts
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == {"views": 4, "problems": 0}
 
 
 def test_generated_shard_is_what_transcg_loads(tmp_path):

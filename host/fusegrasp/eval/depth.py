@@ -4,7 +4,12 @@ Every metric is computed on the pixels of one image that are inside ``mask`` (th
 region) *and* have valid ground truth (finite, > 0), then averaged over the images that have at least
 one such pixel. Depths are in metres; δ thresholds are percentages of pixels with
 ``max(pred / gt, gt / pred) < δ`` for δ = 1.05, 1.10, 1.25 (a prediction ≤ 0 or non-finite never
-counts as within δ, and its error is taken against 0 m).
+counts as within δ; a non-finite one's error is taken against 0 m).
+
+On the same pixels the values are TransCG's (its masked metrics). Where TransCG differs — a negative
+prediction counts within δ there, a non-finite prediction outside the mask drops the image from its
+RMSE / MAE / REL, an image set without a valid pixel scores 0, ground truth below 1 cm is left out —
+the choices here and the reasons are in docs/datasets.md, "Depth metrics beside TransCG's".
 """
 from __future__ import annotations
 

@@ -331,6 +331,13 @@ def read_view(view, intrinsics=None, *, size: tuple[int, int] | None = (320, 240
     return res
 
 
+def _ids(meta: dict, key: str, where: Path) -> list[int]:
+    ids = meta.get(key, [])
+    if not isinstance(ids, list) or not all(type(i) is int for i in ids):
+        raise DatasetError(f"{where}: {key} must be a list of integers, found {str(ids)[:60]}")
+    return ids
+
+
 def _intrinsics_file(path: Path) -> Intrinsics:
     try:
         k = np.load(path)
@@ -349,20 +356,22 @@ def scan_dataset(root, split: str = "train") -> tuple[list[DatasetView], dict, l
     Raises
     ------
     DatasetError
-        The top-level ``metadata.json`` is missing or not a JSON object.
+        The top-level ``metadata.json`` is missing, not a JSON object or its ``split`` entry is not a list
+        of scene numbers.
     """
     root = Path(root)
     meta = _read_json(root / "metadata.json", "top-level metadata")
     views, problems = [], []
-    for sid in meta.get(split, []):
+    for sid in _ids(meta, split, root / "metadata.json"):
         sdir = root / f"scene{sid}"
         try:
             smeta = _read_json(sdir / "metadata.json", "scene metadata")
+            lists = {name: _ids(smeta, f"{name}_valid_perspective_list", sdir / "metadata.json") for name in CAMERAS}
         except DatasetError as exc:
             problems.append(str(exc))
             continue
         for name, cam in CAMERAS.items():
-            for v in smeta.get(f"{name}_valid_perspective_list", []):
+            for v in lists[name]:
                 vd = sdir / str(v)
                 missing = [f for f in cam.files if not (vd / f).is_file()]
                 if missing:
