@@ -1,4 +1,5 @@
-"""Training and test data: the issue-6 datasets read through the host's readers and preprocessing.
+"""Training and test data: the generated datasets (docs/datasets.md) read through the host's readers
+and preprocessing.
 
 :func:`load_set` reads a TransCG-layout folder with ``fusegrasp_tools.dataset.scan_dataset`` /
 ``read_view`` (ours or a real TransCG download) at 320 × 240, turns every view into network inputs
@@ -95,7 +96,7 @@ def _mm(a):
 
 
 def load_set(root, split: str | None = None, *, limit: int | None = None, cache: bool = True) -> DepthSet:
-    """Read a dataset folder (issue 6's layout or real TransCG) into a :class:`DepthSet`.
+    """Read a dataset folder (the generator's layout or real TransCG) into a :class:`DepthSet`.
 
     Parameters
     ----------

@@ -162,8 +162,6 @@ def model_card(name: str, ck: dict, manifest: dict, *, metrics: dict | None, par
 
 def main(argv=None) -> int:
     import argparse
-    import subprocess
-    import sys
 
     from .train import load_model
 
@@ -188,16 +186,9 @@ def main(argv=None) -> int:
     if a.results:
         res = json.loads(Path(a.results).read_text()).get(a.model or a.name, {})
         metrics = res.get(Path(a.ckpt).parent.name)
-    bench_py = Path(__file__).resolve().parents[2] / "scripts" / "bench_depth_model.py"
-    bench = None
-    if bench_py.is_file():
-        r = subprocess.run([sys.executable, str(bench_py), a.out, "--runs", "20"],
-                           capture_output=True, text=True)
-        import re
+    from fusegrasp.infer.bench import bench_model
 
-        mm = re.search(r"([\d.]+) ms median.*peak RSS (\d+) MB", r.stdout)
-        if mm:
-            bench = {"median_ms": float(mm.group(1)), "peak_rss_mb": float(mm.group(2))}
+    bench = bench_model(a.out, threads=1, runs=20)
     Path(a.out).with_suffix(".md").write_text(model_card(a.name, ck, man, metrics=metrics, parity_m=err, bench=bench,
                                                          chain=chain))
     print(f"wrote {a.out} (+ .json manifest, .md card); parity max |Δ| = {err:.2e} m; bench {bench}")

@@ -36,7 +36,6 @@ class LossConfig:
     alpha: float = 0.1
     beta: float = 0.01
     depth_sigma_m: float = 0.01
-    depth_norm: str = "l2"
     transparent_weight: float = 1.0
     depth_lo_m: float = 0.3
     depth_hi_m: float = 0.6
@@ -85,18 +84,10 @@ def valid_pixels(gt: torch.Tensor, cfg: LossConfig) -> torch.Tensor:
     return (gt >= cfg.depth_lo_m) & (gt <= cfg.depth_hi_m)
 
 
-def depth_loss(pred, gt, valid, sigma_m: float, norm: str = "l2") -> torch.Tensor:
-    """Depth error in units of ``sigma_m`` (dimensionless), squared (``norm`` "l2": a Gaussian
-    likelihood) or absolute ("l1": a Laplace one, whose best guess where the depth is uncertain is the
-    median, not the mean), summed over ``valid`` pixels (or weighted by a float ``valid``) per image,
-    mean over the batch."""
-    e = (pred - gt) / sigma_m
-    if norm == "l2":
-        e = e ** 2
-    elif norm == "l1":
-        e = e.abs()
-    else:
-        raise ValueError(f"LossConfig.depth_norm {norm!r}: 'l2' or 'l1'")
+def depth_loss(pred, gt, valid, sigma_m: float) -> torch.Tensor:
+    """Squared depth error in units of ``sigma_m`` (dimensionless: a Gaussian likelihood), summed over
+    ``valid`` pixels (or weighted by a float ``valid``) per image, mean over the batch."""
+    e = ((pred - gt) / sigma_m) ** 2
     return (e * valid).sum() / pred.shape[0]
 
 
@@ -157,7 +148,7 @@ def total_loss(out: dict, gt: torch.Tensor, cfg: LossConfig, kl_scale: float = 1
         if transparent is None:
             raise ValueError("LossConfig.transparent_weight needs the transparent mask")
         weight = weight * (1 + (cfg.transparent_weight - 1) * transparent.to(gt.dtype))
-    ld = depth_loss(out["depth"], gt, weight, cfg.depth_sigma_m, cfg.depth_norm)
+    ld = depth_loss(out["depth"], gt, weight, cfg.depth_sigma_m)
     ln = normal_loss(out["depth"], gt, valid, cfg)
     lk = kl_loss(out["mu"], out["logvar"]) if "mu" in out else torch.zeros((), dtype=gt.dtype)
     loss = ld + kl_scale * cfg.alpha * lk + cfg.beta * ln

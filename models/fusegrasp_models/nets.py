@@ -1,5 +1,5 @@
 """Depth networks (PyTorch): the FuseGrasp CVAE with radar fusion (paper §III-B, Table I) and the
-baselines of issue 7 (direct fusion, a DFNet-style U-Net).
+baselines it is compared with (direct fusion, a DFNet-style U-Net).
 
 Every network takes the host's inputs (``fusegrasp.infer.preprocess``), all float32:
 ``rgb`` (B, 3, 240, 320) in [0, 1], ``depth`` (B, 1, 240, 320) metres (0 = none), ``radar``
@@ -36,29 +36,23 @@ class NetConfig:
     out_lo_m, out_hi_m : output range of the sigmoid head (metres)
     use_rgb, use_depth : camera inputs the encoder sees (ablations w/o RGB, w/o depth)
     latent : latent channels (Table I: 128)
-    fusion_input : ``"camera+radar"`` (the fusion layer sees the latent mean, log-variance and radar
-        features) or ``"radar"`` (radar features only: the correction cannot refit camera errors)
     radar_height : the radar encoders also see the radar's top-height channel (÷ ``radar_height_scale_m``,
         clipped to 0…1): the magnitude says where objects stand, this channel how tall they are
-    decoder_fusion : FuseGrasp only. 0 = the paper (the radar corrects the latent alone); k = 1…4: the
-        radar also corrects the frozen decoder's activations after its first k blocks (30 × 40,
-        60 × 80, 120 × 160, and for k = 4 the 240 × 320 block where the outlines are drawn, from the
-        120 × 160 features up-sampled), each through a zero-initialised residual, so stage 2 still
-        starts equal to stage 1. A deviation from the paper: a 15 × 20 latent cannot carry a per-pixel
-        height.
+    decoder_fusion : FuseGrasp only. 0 = the paper (the radar corrects the latent alone); k = 1…3: the
+        radar also corrects the decoder's activations after its first k blocks (30 × 40, 60 × 80,
+        120 × 160), each through a zero-initialised residual, so stage 2 still starts equal to stage 1.
+        A deviation from the paper: a 15 × 20 latent cannot carry a per-pixel height.
     radar_planes : the radar encoders also see this many focus planes of the radar's z-stack (the
         ``radar_planes`` input: each plane's magnitude, normalised like ``radar``), so they can learn
         the height themselves instead of reading the hand-made top map; 0 = none
-    radar_blend : FuseGrasp only, needs ``decoder_fusion`` ≥ 3 and ``radar_height`` (not the paper).
+    radar_blend : FuseGrasp only, needs ``decoder_fusion`` = 3 and ``radar_height`` (not the paper).
         Where the radar has a top, the output moves towards the depth that top implies (the
         ``radar_top_depth`` input: ``fusegrasp.infer.radar_top_depth``, from the camera's pose) by a
         per-pixel weight in (−1, 1) learnt from the decoder's last features, the radar's 120 × 160
         features and both depths (zero-initialised: stage 2 still starts at the stage-1 model). The
         radar's height reaches the output without passing through a learnt mapping, so a top of a
         height the training set never had still lands where it is. ``radar_blend_gain``: see
-        :class:`RadarBlend`; ``radar_blend_kernel``: its first layer's kernel (1; 3 lets the weight see
-        the cell's neighbours: a probe); ``radar_blend_context``: the weight also sees how much of the
-        cell's surroundings has a top and how level those tops are (a probe: :meth:`RadarBlend.context`).
+        :class:`RadarBlend`.
     """
     depth_centre_m: float = 0.5
     depth_scale_m: float = 0.1
@@ -67,15 +61,12 @@ class NetConfig:
     use_rgb: bool = True
     use_depth: bool = True
     latent: int = 128
-    fusion_input: str = "camera+radar"
     radar_height: bool = False
     radar_height_scale_m: float = 0.16
     decoder_fusion: int = 0
     radar_planes: int = 0
     radar_blend: bool = False
     radar_blend_gain: float = 10.0
-    radar_blend_kernel: int = 1
-    radar_blend_context: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -179,8 +170,8 @@ class CameraCVAE(nn.Module):
 class RadarEncoder(nn.Module):
     """Radar encoder E_r: fewer blocks than E_c; the radar channels (:func:`radar_channels`, 120 × 160)
     down-sampled ÷8 to the latent's 15 × 20 (16-32-64 at stride 2), then a 1 × 1 projection to
-    ``latent`` channels. With ``cfg.decoder_fusion`` ≥ 3 a stride-1 block (8 channels) keeps the
-    120 × 160 scale for the decoder's finer corrections (bilinearly doubled for the 240 × 320 one)."""
+    ``latent`` channels. With ``cfg.decoder_fusion`` = 3 a stride-1 block (8 channels) keeps the
+    120 × 160 scale for the decoder's finest correction and the radar blend."""
 
     def __init__(self, cfg: NetConfig):
         super().__init__()
@@ -191,17 +182,15 @@ class RadarEncoder(nn.Module):
             self.full = conv_block(n_radar_channels(cfg), 8, 1)
 
     def features(self, radar, radar_mask, radar_height=None, radar_planes=None):
-        """(latent-scale features, [30 × 40 (32 ch), 60 × 80 (16 ch), and where built 120 × 160 and
-        240 × 320 (8 ch)]): the skips in the order of the decoder blocks whose outputs they match (a
-        list, not keyed by size: under ONNX tracing a shape is a tensor)."""
+        """(latent-scale features, [30 × 40 (32 ch), 60 × 80 (16 ch), and where built 120 × 160 (8 ch)]):
+        the skips in the order of the decoder blocks whose outputs they match (a list, not keyed by
+        size: under ONNX tracing a shape is a tensor)."""
         x = radar_channels(self.cfg, radar, radar_mask, radar_height, radar_planes)
         f60 = self.net[0](x)
         f30 = self.net[1](f60)
         skips = [f30, f60]
         if hasattr(self, "full"):
             skips.append(self.full(x))
-            if self.cfg.decoder_fusion >= 4:
-                skips.append(F.interpolate(skips[-1], scale_factor=2.0, mode="bilinear", align_corners=False))
         return self.net[3](self.net[2](f30)), skips
 
     def forward(self, radar, radar_mask, radar_height=None, radar_planes=None):
@@ -211,7 +200,7 @@ class RadarEncoder(nn.Module):
 class DecoderCorrection(nn.Module):
     """``h + conv1×1(ReLU(conv3×3([h, r])))`` with the last convolution at zero: a decoder activation
     ``h`` corrected from radar features ``r`` of the same scale, the identity before training. The
-    hidden layer has at least 8 channels (the 240 × 320 activation has only 4)."""
+    hidden layer has at least 8 channels."""
 
     def __init__(self, ch: int, radar_ch: int):
         super().__init__()
@@ -226,44 +215,22 @@ class DecoderCorrection(nn.Module):
 
 
 class RadarBlend(nn.Module):
-    """Per-pixel weight ``a = tanh(gain · conv1×1(ReLU(convk×k(features))))`` (k =
-    ``cfg.radar_blend_kernel``) with the last convolution at zero (``a`` = 0: the identity before
-    training), and the blended depth ``d + a · valid · (d_radar − d)``. The weight is computed at the
-    radar's 120 × 160 (the decoder's features and depth averaged 2 × 2) and doubled, with small layers
-    (the features already carry their neighbourhood): at 240 × 320 a 3 × 3 layer would cost a fifth more
-    compute per training step. ``NetConfig.radar_blend_gain`` scales the last layer's output: Adam moves
-    each weight by about its learning rate a step, and with a gain of 1 the weight stayed within ±0.2
-    over the 174 stage-2 steps (seed 0), too slow to learn where to trust the radar."""
+    """Per-pixel weight ``a = tanh(gain · conv1×1(ReLU(conv1×1(features))))`` with the last convolution
+    at zero (``a`` = 0: the identity before training), and the blended depth
+    ``d + a · valid · (d_radar − d)``. The weight is computed at the radar's 120 × 160 (the decoder's
+    features and depth averaged 2 × 2) and doubled, with 1 × 1 layers: the features already carry
+    their neighbourhood, and the blend stays a small part of a training step's compute.
+    ``NetConfig.radar_blend_gain`` scales the last layer's output: Adam moves each weight by about its
+    learning rate a step, so without a gain a weight that starts at zero stays too small to matter
+    over a stage 2 of a few hundred steps."""
 
     def __init__(self, cfg: NetConfig, ch: int = 4, radar_ch: int = 8, hidden: int = 8):
         super().__init__()
         self.cfg = cfg
-        k = cfg.radar_blend_kernel
-        cin = ch + radar_ch + 3 + (2 if cfg.radar_blend_context else 0)
-        self.net = nn.Sequential(nn.Conv2d(cin, hidden, k, 1, k // 2), nn.ReLU(inplace=True),
+        self.net = nn.Sequential(nn.Conv2d(ch + radar_ch + 3, hidden, 1), nn.ReLU(inplace=True),
                                  nn.Conv2d(hidden, 1, 1))
         nn.init.zeros_(self.net[2].weight)
         nn.init.zeros_(self.net[2].bias)
-
-    #: windows (120 × 160 cells, ≈ 7 mm each at 0.6 m) of the context channels: coverage over about an
-    #: object's width (≈ 6 cm), level over about a third of it
-    COVER_CELLS = 9
-    LEVEL_CELLS = 5
-    LEVEL_SCALE_M = 0.02
-
-    @classmethod
-    def context(cls, d_r, valid):
-        """(share of the cells around each cell that have a top; spread of those tops' depth / 2 cm, 0
-        where the cell has none). Why: where the radar found a top on only part of a footprint, or a
-        taller neighbour's top spills over it, the blend's output came out 15–27 mm off
-        (docs/depth-model.md, "Where δ1.05 fails"); a patchy or stepped neighbourhood says so, a single
-        cell does not. (A probe: it changed nothing on the validation views.)"""
-        pool = lambda x, k: F.avg_pool2d(x, k, 1, k // 2, count_include_pad=False)
-        cover = pool(valid, cls.COVER_CELLS)
-        n = pool(valid, cls.LEVEL_CELLS).clamp_min(1e-3)
-        mean = pool(d_r, cls.LEVEL_CELLS) / n
-        var = (pool(d_r * d_r, cls.LEVEL_CELLS) / n - mean * mean).clamp_min(0.0)
-        return cover, torch.sqrt(var + 1e-10) / cls.LEVEL_SCALE_M * valid
 
     def weight(self, depth, h, r, radar_height, radar_mask, radar_top_depth):
         """(``a``, the tops' depth; 0 where the radar has no top), both at the output's size."""
@@ -273,8 +240,7 @@ class RadarBlend(nn.Module):
         valid = (radar_height > 0).to(depth.dtype) * radar_mask
         d_r = radar_top_depth * valid
         x = torch.cat([F.avg_pool2d(h, 2), r, (F.avg_pool2d(depth, 2) - c.depth_centre_m) / c.depth_scale_m,
-                       (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid,
-                       *(self.context(d_r, valid) if c.radar_blend_context else ())], 1)
+                       (d_r - c.depth_centre_m) / c.depth_scale_m * valid, valid], 1)
         a = torch.tanh(c.radar_blend_gain * self.net(x)) * valid
         return F.interpolate(a, scale_factor=2.0, mode="nearest"), F.interpolate(d_r, scale_factor=2.0, mode="nearest")
 
@@ -286,8 +252,9 @@ class RadarBlend(nn.Module):
 class FuseGraspNet(nn.Module):
     """CVAE + radar fusion: ``[mu, logvar, E_r(radar)]`` → 3 × 3 conv – ReLU – 1 × 1 conv → (Δmu, Δlogvar).
 
-    With ``cfg.decoder_fusion`` = k the radar's 30 × 40 / 60 × 80 / 120 × 160 / 240 × 320 features also
-    correct the output of the frozen decoder's first k blocks (:class:`DecoderCorrection`).
+    With ``cfg.decoder_fusion`` = k the radar's 30 × 40 / 60 × 80 / 120 × 160 features also correct the
+    output of the decoder's first k blocks (:class:`DecoderCorrection`); with ``cfg.radar_blend`` the
+    radar's tops are then pulled into the output (:class:`RadarBlend`).
 
     The last fusion convolution (and every correction's) starts at zero, so before stage 2 updates
     anything the model equals the stage-1 CVAE exactly; its gradient is not zero (its inputs are not),
@@ -300,21 +267,18 @@ class FuseGraspNet(nn.Module):
         self.cfg = self.cvae.cfg
         L = self.cfg.latent
         self.radar_encoder = RadarEncoder(self.cfg)
-        if self.cfg.fusion_input not in ("camera+radar", "radar"):
-            raise ValueError(f"fusion_input {self.cfg.fusion_input!r}: 'camera+radar' or 'radar'")
-        cin = 3 * L if self.cfg.fusion_input == "camera+radar" else L
-        self.fusion = nn.Sequential(nn.Conv2d(cin, L, 3, 1, 1), nn.ReLU(inplace=True), nn.Conv2d(L, 2 * L, 1))
+        self.fusion = nn.Sequential(nn.Conv2d(3 * L, L, 3, 1, 1), nn.ReLU(inplace=True), nn.Conv2d(L, 2 * L, 1))
         nn.init.zeros_(self.fusion[2].weight)
         nn.init.zeros_(self.fusion[2].bias)
         k = self.cfg.decoder_fusion
-        if not 0 <= k <= 4:
-            raise ValueError(f"decoder_fusion {k}: 0 (latent only) … 4")
-        # decoder block i's output channels (64, 32, 16, 4) and the radar features of that scale (32, 16, 8, 8)
+        if not 0 <= k <= 3:
+            raise ValueError(f"decoder_fusion {k}: 0 (latent only) … 3")
+        # decoder block i's output channels (64, 32, 16) and the radar features of that scale (32, 16, 8)
         self.decoder_corrections = nn.ModuleList(
-            DecoderCorrection(c, r) for c, r in list(zip((64, 32, 16, 4), (32, 16, 8, 8)))[:k])
+            DecoderCorrection(c, r) for c, r in list(zip((64, 32, 16), (32, 16, 8)))[:k])
         if self.cfg.radar_blend:
             if k < 3 or not self.cfg.radar_height:
-                raise ValueError("radar_blend needs decoder_fusion ≥ 3 (the 120 × 160 radar features) and radar_height")
+                raise ValueError("radar_blend needs decoder_fusion 3 (the 120 × 160 radar features) and radar_height")
             self.blend = RadarBlend(self.cfg)
 
     def camera_parameters(self):
@@ -330,8 +294,7 @@ class FuseGraspNet(nn.Module):
                 sample: bool | None = None, radar_top_depth=None):
         mu0, lv0 = self.cvae.encode(rgb, depth)
         r, skips = self.radar_encoder.features(radar, radar_mask, radar_height, radar_planes)
-        f_in = torch.cat([mu0, lv0, r], 1) if self.cfg.fusion_input == "camera+radar" else r
-        d_mu, d_lv = self.fusion(f_in).chunk(2, 1)
+        d_mu, d_lv = self.fusion(torch.cat([mu0, lv0, r], 1)).chunk(2, 1)
         mu, logvar = mu0 + d_mu, lv0 + d_lv
         z = self.cvae.sample(mu, logvar, generator, self.training if sample is None else sample)
         h = z

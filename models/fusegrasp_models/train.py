@@ -13,8 +13,8 @@ budget ends runs long before (the model card states the steps, samples and epoch
 Modes of a run:
 
 * ``all``: train every parameter (stage 1; the baselines' fine-tuning; "w/o fine-tune" from scratch);
-* ``radar``: FuseGrasp stage 2: load the stage-1 CVAE, freeze it (parameters and batch-norm
-  statistics), train only the radar encoder and the fusion layer.
+* ``radar``: FuseGrasp stage 2 as the paper has it: load the stage-1 CVAE, freeze it (parameters and
+  batch-norm statistics), train only the radar path (encoder, fusion layer, decoder corrections, blend).
 
 A checkpoint (model, optimiser, scheduler, step, epoch, CPU seconds used, NumPy and torch generator
 states) is written atomically every ``ckpt_every_s`` CPU seconds and at the end; starting a run whose
@@ -323,9 +323,7 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
                 batch2: int = 8, epochs1: int = 100, epochs2: int = 500, loss: dict | None = None,
                 kl_warmup_steps: int = 300, augment: bool = True, radar_height: bool = True,
                 decoder_fusion: int = 0, transparent_weight: float = 5.0, radar_planes: bool = False,
-                steps: dict[str, int] | None = None, radar_blend: bool = False,
-                radar_blend_kernel: int = 1, radar_blend_context: bool = False,
-                depth_norm2: str = "l2") -> list[RunSpec]:
+                steps: dict[str, int] | None = None, radar_blend: bool = False) -> list[RunSpec]:
     """The :class:`RunSpec` list that trains final model ``model`` (a key of :data:`RECIPES`);
     ``radar_height``: the networks that see the radar (``fused``, ``direct``) also take its height
     channel (``NetConfig.radar_height``); ``radar_planes``: they also take the z-stack's focus planes
@@ -334,10 +332,7 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
     ``transparent_weight``: ``LossConfig.transparent_weight`` of every run on the stage-2 set (stage 1
     keeps the paper's unweighted sum; why 5: docs/depth-model.md, Loss); ``steps``: run name → optimiser-step
     budget, which then replaces the CPU budgets for every run of the model (each run must have one);
-    ``radar_blend``, ``radar_blend_kernel``, ``radar_blend_context``: ``NetConfig.radar_blend`` (the shipped
-    recipe), its kernel (1 unless a probe sets it) and its context channels (a probe) for every FuseGrasp
-    network; ``depth_norm2``: ``LossConfig.depth_norm`` of every run on the stage-2 set (like
-    ``transparent_weight``; "l2" the paper's reading, "l1" a probe)."""
+    ``radar_blend``: ``NetConfig.radar_blend`` (the shipped recipe) for every FuseGrasp network."""
     if model not in RECIPES:
         raise ValueError(f"unknown model {model!r}; known: {sorted(RECIPES)}")
     budgets = {"B1": budget1_s, "B2": budget2_s,
@@ -352,17 +347,13 @@ def recipe_runs(model: str, *, seed: int, budget1_s: float | None, budget2_s: fl
         net = {**net, **({"radar_height": True} if radar_height and MODEL_KINDS[kind][1] else {}),
                **({"radar_planes": len(RADAR_PLANES_M)} if radar_planes and MODEL_KINDS[kind][1] else {}),
                **({"decoder_fusion": decoder_fusion} if decoder_fusion and kind == "fused" else {}),
-               **({"radar_blend": True} if radar_blend and kind == "fused" else {}),
-               **({"radar_blend_kernel": radar_blend_kernel} if radar_blend and radar_blend_kernel != 1
-                  and kind == "fused" else {}),
-               **({"radar_blend_context": True} if radar_blend and radar_blend_context and kind == "fused" else {})}
+               **({"radar_blend": True} if radar_blend and kind == "fused" else {})}
         out.append(RunSpec(name=name, kind=kind, mode=mode, data=data, init=init,
                            budget_s=budgets[b] if steps is None else None,
                            budget_steps=None if steps is None else steps[name], epochs=ep,
                            batch=batch1 if s1 else batch2, seed=seed, net=net,
                            loss={**(loss or {}), **({"transparent_weight": transparent_weight}
-                                                     if transparent_weight != 1.0 and not s1 else {}),
-                                 **({"depth_norm": depth_norm2} if depth_norm2 != "l2" and not s1 else {})},
+                                                     if transparent_weight != 1.0 and not s1 else {})},
                            kl_warmup_steps=kl_warmup_steps, augment=augment))
     return out
 
@@ -400,21 +391,15 @@ def main(argv=None) -> int:
                     help="depth noise σ (m) of the L_d likelihood (the KL/depth balance)")
     ap.add_argument("--no-augment", action="store_true", help="no random flips of the training samples")
     ap.add_argument("--no-radar-height", action="store_true",
-                    help="radar networks see the magnitude only (the models before the height channel)")
-    ap.add_argument("--decoder-fusion", type=int, default=0, choices=range(5),
-                    help="FuseGrasp networks: the radar also corrects the frozen decoder after its first K blocks "
-                         "(0 = the paper: latent only)")
+                    help="radar networks see the magnitude only, without the height channel")
+    ap.add_argument("--decoder-fusion", type=int, default=0, choices=range(4),
+                    help="FuseGrasp networks: the radar also corrects the decoder after its first K blocks "
+                         "(0 = the paper: latent only; the shipped recipe: 3)")
     ap.add_argument("--radar-blend", action="store_true",
                     help="FuseGrasp networks: the output moves towards the depth the radar's top implies, by a "
-                         "learnt per-pixel weight (the shipped recipe; needs --decoder-fusion 3 or 4)")
-    ap.add_argument("--radar-blend-kernel", type=int, default=1, choices=(1, 3),
-                    help="kernel of the blend weight's first layer (3: it sees the neighbouring cells; a probe)")
-    ap.add_argument("--radar-blend-context", action="store_true",
-                    help="the blend weight also sees the tops' coverage and level around each cell (a probe)")
+                         "learnt per-pixel weight (the shipped recipe; needs --decoder-fusion 3)")
     ap.add_argument("--transparent-weight", type=float, default=5.0,
                     help="stage-2 runs: L_d counts transparent pixels W times (default 5; 1 = the paper's plain sum)")
-    ap.add_argument("--stage2-depth-norm", choices=("l2", "l1"), default="l2",
-                    help="runs on the stage-2 set: squared (l2, default) or absolute (l1, a probe) depth error in L_d")
     ap.add_argument("--radar-planes", action="store_true",
                     help="radar networks also see the z-stack's focus planes (sets with radar_planes1.npz)")
     ap.add_argument("--steps", type=_step_budgets, metavar="RUN=N,...",
@@ -446,9 +431,7 @@ def main(argv=None) -> int:
         kw["steps"] = a.steps
     kw.update(kl_warmup_steps=a.kl_warmup, loss={"depth_sigma_m": a.depth_sigma}, augment=not a.no_augment,
               radar_height=not a.no_radar_height, decoder_fusion=a.decoder_fusion,
-              transparent_weight=a.transparent_weight, radar_planes=a.radar_planes, radar_blend=a.radar_blend,
-              radar_blend_kernel=a.radar_blend_kernel, radar_blend_context=a.radar_blend_context,
-              depth_norm2=a.stage2_depth_norm)
+              transparent_weight=a.transparent_weight, radar_planes=a.radar_planes, radar_blend=a.radar_blend)
     done = set()
     for m in models:
         for spec in recipe_runs(m, seed=a.seed, **kw):

@@ -1,5 +1,5 @@
 """Depth network: shapes, stage-2 start equals stage 1, radar changes the output, losses, budgeted
-training with resume, and the CI smoke test of issue 7 (a few steps per stage on a tiny set, ONNX
+training with resume, and the CI smoke test (a few steps per stage on a tiny set, ONNX
 export, onnxruntime parity through the host loader, radar changes the output)."""
 from __future__ import annotations
 
@@ -84,19 +84,6 @@ def test_stage2_starts_equal_to_stage1_and_radar_matters_after_training(tiny):
     assert float(diff) > 1e-7                                          # > float32 rounding at 0.5 m (6e-8)
 
 
-def test_radar_only_fusion_input(tiny):
-    from fusegrasp_models.nets import NetConfig
-
-    cfg = NetConfig(fusion_input="radar")
-    fused = FuseGraspNet(cfg).eval()
-    assert fused.fusion[0].in_channels == cfg.latent
-    x, _, _ = _inputs(tiny)
-    with torch.no_grad():
-        assert torch.equal(fused(**x)["depth"], fused.cvae(**x)["depth"])
-    with pytest.raises(ValueError, match="fusion_input"):
-        FuseGraspNet(NetConfig(fusion_input="rgb"))
-
-
 def _stage2_steps_move(fused, params, x, gt, *, steps: int, lr: float) -> bool:
     """Train ``fused``'s radar parameters (stage 1 frozen in eval mode) for ``steps`` steps; True if every
     one of ``params`` changed."""
@@ -113,13 +100,12 @@ def _stage2_steps_move(fused, params, x, gt, *, steps: int, lr: float) -> bool:
     return all(not torch.equal(a, p) for a, p in zip(before, params))
 
 
-@pytest.mark.parametrize("context", [False, True])
-def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny, context):
+def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny):
     from fusegrasp_models.nets import NetConfig
 
     torch.manual_seed(0)
     cvae = CameraCVAE().eval()
-    cfg = NetConfig(decoder_fusion=3, radar_height=True, radar_blend=True, radar_blend_context=context)
+    cfg = NetConfig(decoder_fusion=3, radar_height=True, radar_blend=True)
     fused = FuseGraspNet(cvae=CameraCVAE(cfg))
     fused.cvae.load_state_dict(cvae.state_dict())
     fused.eval()
@@ -142,29 +128,11 @@ def test_radar_blend_starts_at_stage1_trains_and_follows_the_radar_top(tiny, con
         assert 1e-6 < float(moved[at_top].abs().max()) < 0.02
     with pytest.raises(ValueError, match="radar_blend"):
         FuseGraspNet(NetConfig(decoder_fusion=2, radar_height=True, radar_blend=True))
-    specs = recipe_runs("fused_unfrozen", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=3, radar_blend=True,
-                        radar_blend_context=context)
+    specs = recipe_runs("fused_unfrozen", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=3, radar_blend=True)
     assert [s.net.get("radar_blend") for s in specs] == [None, True]        # the stage-1 CVAE is unchanged
-    assert [s.net.get("radar_blend_context") for s in specs] == [None, True if context else None]
 
 
-def test_radar_blend_context_sees_patchy_and_stepped_tops():
-    from fusegrasp_models.nets import RadarBlend
-
-    valid = torch.zeros(1, 1, 40, 40)
-    valid[..., 5:25, 5:25] = 1                                   # a full 20 × 20-cell top …
-    valid[..., 28:36:2, 28:36:2] = 1                             # … and a patchy one (one cell in four)
-    d_r = 0.5 * valid
-    d_r[..., 5:25, 15:25] = 0.45 * valid[..., 5:25, 15:25]       # the full top has a 5 cm step at column 15
-    cover, level = RadarBlend.context(d_r, valid)
-    assert float(cover[0, 0, 10, 9]) == pytest.approx(1.0)
-    assert float(cover[0, 0, 31, 31]) < 0.4
-    assert float(level[0, 0, 10, 8]) == pytest.approx(0.0, abs=1e-3)          # level away from the step
-    assert float(level[0, 0, 10, 14]) > 0.5                                   # 5 cm step / 2 cm scale, mixed
-    assert float(level[valid == 0].abs().max()) == 0                          # no top: no level
-
-
-@pytest.mark.parametrize("k", [3, 4])
+@pytest.mark.parametrize("k", [2, 3])
 def test_decoder_fusion_starts_at_stage1_and_its_corrections_train(tiny, k):
     from fusegrasp_models.nets import NetConfig
 
@@ -185,15 +153,13 @@ def test_decoder_fusion_starts_at_stage1_and_its_corrections_train(tiny, k):
         x2 = dict(x, radar=torch.rand_like(x["radar"]))
         assert float((fused(**x2)["depth"] - fused(**x)["depth"]).abs().max()) > 1e-7
     with pytest.raises(ValueError, match="decoder_fusion"):
-        FuseGraspNet(NetConfig(decoder_fusion=5))
+        FuseGraspNet(NetConfig(decoder_fusion=4))
     specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1, decoder_fusion=2)
     assert [s.net.get("decoder_fusion") for s in specs] == [None, 2]        # the stage-1 CVAE is unchanged
     specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1)
     assert [s.loss.get("transparent_weight") for s in specs] == [None, 5.0]  # stage 1 keeps the paper's loss
     specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1, transparent_weight=1.0)
     assert [s.loss.get("transparent_weight") for s in specs] == [None, None]   # the paper's loss throughout
-    specs = recipe_runs("fused", seed=0, budget1_s=1, budget2_s=1, depth_norm2="l1")
-    assert [s.loss.get("depth_norm") for s in specs] == [None, "l1"]          # stage 1 keeps the squared error
 
 
 def test_losses():
@@ -218,12 +184,6 @@ def test_losses():
     assert pw["depth"] == pytest.approx((160 + 3 * 200) * (0.01 / cfg.depth_sigma_m) ** 2, rel=1e-4)
     with pytest.raises(ValueError, match="transparent mask"):
         total_loss(out, gt, LossConfig(transparent_weight=3.0))
-    half = dict(out, depth=gt - 0.005)                                # 5 mm = σ/2 too near
-    _, pl1 = total_loss(half, gt, LossConfig(depth_norm="l1"))
-    _, pl2 = total_loss(half, gt, cfg)
-    assert pl1["depth"] == pytest.approx(360 * 0.5, rel=1e-4) and pl2["depth"] == pytest.approx(360 * 0.25, rel=1e-4)
-    with pytest.raises(ValueError, match="depth_norm"):
-        total_loss(out, gt, LossConfig(depth_norm="l3"))
     assert check_depth_range(cfg, 0.6)                                # table on the edge: a note
     with pytest.raises(ValueError, match="excludes object"):
         check_depth_range(LossConfig(depth_lo_m=0.5), 0.6)

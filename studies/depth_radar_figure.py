@@ -1,6 +1,6 @@
 """Figure: where the camera-only CVAE errs on transparent objects, and what the radar image shows there.
 
-    .venv/bin/python scripts/depth_radar_figure.py --test datasets/testn --camera out/models_v2/seed0/s1_cvae.pt \
+    .venv/bin/python studies/depth_radar_figure.py --test datasets/testn --camera out/models_v2/seed0/s1_cvae.pt \
         --fused out/models_v2/seed0/fused.pt --out docs/figures/depth_radar_errors.png
 
 Rows: test views; columns: RGB, raw depth, ground truth, radar image (camera view), the signed

@@ -1,7 +1,7 @@
 """Study: how well does a radar z-stack measure the height of transparent objects?
 
 The depth network's radar input is the table-plane image (DESIGN.md §3), which carries where the
-objects stand but hardly how tall they are (``scripts/radar_content_probe.py``: a true-height input
+objects stand but hardly how tall they are (``studies/radar_content_probe.py``: a true-height input
 would cut the fused model's error by about half, a true footprint only a little). The RMA can focus
 at any plane (``fusegrasp.radar.sar.rma(z_planes=...)``); this study images held-out test scenes with
 the **full path** (simulated scan, host pipeline, background cancellation) as a z-stack every
@@ -14,7 +14,7 @@ with the object's true height:
   magnitude over its footprint), ``fusegrasp.radar.imaging.top_height_map``;
 * ``top_px``: the median of the per-pixel ``top_height_map`` over the footprint pixels that have one.
 
-    .venv/bin/python scripts/radar_height_study.py --scenes 12 --out out/radar_height \
+    .venv/bin/python studies/radar_height_study.py --scenes 12 --out out/radar_height \
         --figure docs/figures/radar_height.png
 
 Prints per-object errors and their RMSE against the spread of the true heights (what always

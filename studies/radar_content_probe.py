@@ -21,7 +21,7 @@ set with the same variant in place of the radar image:
 Result files of earlier variants (``radar_top``, ``radar_top_gated``, ``radar+top``, ``radar+top_smooth``:
 top maps made with a 4-σ noise floor instead of today's −60 dB, docs/depth-model.md) are reported too.
 
-    .venv/bin/python scripts/radar_content_probe.py --s1 out/models_v2/seed0/s1_cvae.pt \
+    .venv/bin/python studies/radar_content_probe.py --s1 out/models_v2/seed0/s1_cvae.pt \
         --stage2 datasets/stage2q --test datasets/testn --out out/radar_probe --variants radar,zeros
 
 Runs of different variants can go in separate processes (same ``--out``); ``--report`` prints the

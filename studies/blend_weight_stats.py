@@ -3,7 +3,7 @@
 radar has a top, the share of them with ``a`` > 0.5, and the MAE there of the radar's top depth
 and of the model's output (mm). docs/depth-model.md quotes it.
 
-    .venv/bin/python scripts/blend_weight_stats.py --test datasets/testdark \
+    .venv/bin/python studies/blend_weight_stats.py --test datasets/testdark \
         out/models_v18_blend/seed0/fused_unfrozen.pt out/models_v20_tall/seed0/fused_unfrozen.pt
 """
 from __future__ import annotations

@@ -2,7 +2,7 @@
 with max(p/g, g/p) ≥ 1.10, and their mean signed error, by distance from the object's outline (in
 320 × 240 pixels) and by shape.
 
-    .venv/bin/python scripts/depth_failure_bands.py --test datasets/testdark \\
+    .venv/bin/python studies/depth_failure_bands.py --test datasets/testdark \\
         --runs out/models_v13_100/seed* --models fused_unfrozen,camera --out docs/figures/depth_failure_bands.png
 
 Pixels are pooled over the set's transparent, valid-GT pixels per seed (not per image as

@@ -3,7 +3,7 @@ the transparent share of the valid pixels of a training set (why the stage-2 los
 and per checkpoint the mean error on transparent pixels (bias, + = too far) and the test RMSE with
 the radar height channel, or the focus planes, zeroed (how much the model leans on them).
 
-    .venv/bin/python scripts/depth_error_stats.py --train datasets/stage2q --test datasets/testn \
+    .venv/bin/python studies/depth_error_stats.py --train datasets/stage2q --test datasets/testn \
         out/models_v3/seed0/fused.pt out/models_v5/seed0/fused_unfrozen.pt out/models_v7/seed0/fused_unfrozen.pt
 """
 from __future__ import annotations

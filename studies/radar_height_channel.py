@@ -5,13 +5,13 @@ The channel itself is made by the dataset generator (``radar_height1.npy`` next 
 ``fusegrasp dataset add-height <set>``. This script checks it:
 
     # fast vs full z-stack on a few held-out scenes (per-object median top height, table grid)
-    .venv/bin/python scripts/radar_height_channel.py compare --cache datasets/stage2q/_cache
+    .venv/bin/python studies/radar_height_channel.py compare --cache datasets/stage2q/_cache
     # RGB, true height, table-plane radar and the channel as the network sees it, a few test views
-    .venv/bin/python scripts/radar_height_channel.py figure --set datasets/testn --out docs/figures/radar_top_channel.png
+    .venv/bin/python studies/radar_height_channel.py figure --set datasets/testn --out docs/figures/radar_top_channel.png
     # the focus planes themselves (the radar_planes input), a few test views
-    .venv/bin/python scripts/radar_height_channel.py planes --set datasets/testn --out docs/figures/radar_planes.png
+    .venv/bin/python studies/radar_height_channel.py planes --set datasets/testn --out docs/figures/radar_planes.png
     # coverage and accuracy of the channel, and how the table-plane magnitude goes with height
-    .venv/bin/python scripts/radar_height_channel.py stats --set datasets/testn
+    .venv/bin/python studies/radar_height_channel.py stats --set datasets/testn
 
 The figure and stats read the set through ``fusegrasp_models.data.load_set``, i.e. after
 ``radar_height_input`` (7 × 7 smoothing), as training and the host see it.

@@ -2,7 +2,7 @@
 # Train the depth models of docs/depth-model.md for seeds 0-2 (ablations wo_rgb, wo_depth: seed 0) on a 2-core machine: two training processes at a time (one torch thread each), balanced so
 # both finish at about the same time. Every run checkpoints and resumes, so the script can be stopped
 # and started again.
-#   scripts/train_depth_seeds.sh STAGE1 STAGE2 OUT [B1 B2]
+#   studies/train_depth_seeds.sh STAGE1 STAGE2 OUT [B1 B2]
 # REUSE=<earlier OUT>: copy from there the stage-1 runs instead of training them again (REUSE_RUNS:
 # which runs; default: every stage-1 run); a finished checkpoint of the same spec and set size is the
 # same model (train.py refuses one of another spec or size, so only copy runs whose recipe is

@@ -3,7 +3,7 @@ each seed's run got (read from its checkpoint) beside that seed's error from an 
 results.json, and their Pearson correlation with its p-value (how much of the seed spread is the
 machine's pace rather than the seed). Prints numbers, asserts nothing.
 
-    .venv/bin/python scripts/depth_steps_vs_error.py --results out/eval_v16n9_testn/results.json \
+    .venv/bin/python studies/depth_steps_vs_error.py --results out/eval_v16n9_testn/results.json \
         --runs 'out/models_v16_b720/seed*' --split dim --metric rmse \
         fused_unfrozen=fused_unfrozen camera=camera unet=s1_unet wo_radar=s1_cvae
 """

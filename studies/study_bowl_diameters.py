@@ -4,7 +4,7 @@
 any number on any raster (the default 161 x 88 takes roughly 20-60 s per scan on 2 cores) and prints
 the medians and writes a CDF plot:
 
-    .venv/bin/python scripts/study_bowl_diameters.py --placements 20 --passes 11 --out out/study
+    .venv/bin/python studies/study_bowl_diameters.py --placements 20 --passes 11 --out out/study
 """
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ magnitude ||fast| - |full|| / ||full||, complex ||fast - full|| / ||full||, and 
    its empty-table background subtracted, as the dataset generator's ``--radar full`` makes them;
 3. random training scenes (1-4 objects) the same way.
 
-    python scripts/fast_radar_error.py [--bank out/psf_bank_lateral.npz] [--figure docs/figures/fast_vs_full.png]
+    python studies/fast_radar_error.py [--bank out/psf_bank_lateral.npz] [--figure docs/figures/fast_vs_full.png]
 
 About 13 min on 2 cores (4.5 min of it the PSF bank, reused from --bank when that file exists).
 """
