@@ -1,7 +1,7 @@
-"""Firmware budgets (DESIGN.md §7; issue 3, item 4), printed, nothing asserted.
+"""Firmware budgets (docs/design.md §7), printed, nothing asserted.
 
 1. Instructions per frame: the QEMU image under ``-icount shift=0`` (QEMU's PMU cycle counter then
-   advances exactly one count per guest instruction, FACTS.md), streaming synthetic frames; the
+   advances exactly one count per guest instruction, docs/references.md), streaming synthetic frames; the
    firmware reports the counts of its chirp accumulation and of its processing + packing per frame
    (queryDemoStatus). Compared with the R4F's cycles per frame period (200 MHz x period): the
    headroom assumes one cycle per instruction, which the R4F's VFP code will not reach (its CPI is
@@ -29,7 +29,8 @@ import fgref  # noqa: E402
 
 from fusegrasp.config import default_config, load_limits, to_cfg_lines  # noqa: E402
 
-STOCK_CFG = ROOT.parent / "shared" / "data" / "ti-oob-demo-2d.cfg"
+#: a TI stock demo .cfg to measure beside the default (optional; not in the repository: --stock-cfg)
+STOCK_CFG = None
 
 
 def measure(lines: list[str], n_frames: int, tmp: Path, label: str) -> dict:
@@ -59,6 +60,8 @@ def sizes() -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=10)
+    ap.add_argument("--stock-cfg", type=Path, default=STOCK_CFG,
+                    help="also measure this TI demo .cfg (e.g. the SDK's 2-D out-of-box profile)")
     args = ap.parse_args(argv)
     subprocess.run(["make", "-C", str(ROOT / "firmware"), "-s", "qemu", "r4f"], check=True)
     lim = load_limits()
@@ -66,10 +69,10 @@ def main(argv=None) -> int:
     budget = lim["link"]["budget_fraction"]
     import tempfile
 
-    cases = [("default (DESIGN.md §3: 2 TX x 4 RX x 256, S-G 7/2, Hann, 16 bins, 100 fps)",
+    cases = [("default (docs/design.md §3: 2 TX x 4 RX x 256, S-G 7/2, Hann, 16 bins, 100 fps)",
               to_cfg_lines(default_config()))]
-    if STOCK_CFG.is_file():
-        cases.append(("TI stock demo cfg (32 loops x 2 TX, 256 samples, 10 fps)", STOCK_CFG.read_text().splitlines()))
+    if args.stock_cfg is not None:
+        cases.append((f"TI demo cfg {args.stock_cfg.name}", args.stock_cfg.read_text().splitlines()))
     print("Firmware budgets (QEMU versatilepb -cpu cortex-r5f -icount shift=0, Cortex-R4F build)")
     with tempfile.TemporaryDirectory() as tmp:
         for i, (label, lines) in enumerate(cases):

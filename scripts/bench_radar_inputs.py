@@ -5,7 +5,7 @@ On the default aperture (161 × 88 positions, gated path: M = 16 wavenumbers) an
 field of view, times in the same run: the table-plane ``rma`` (the reference), the z-stack at
 ``(0,) + RADAR_PLANES_M`` that ``fusegrasp.infer.radar_inputs`` needs, and ``radar_inputs`` itself
 (six planes into the camera's 160 × 120 view, the top map, the normalisations). The scan-to-grasp
-budget is "well under 1 s" on 2 cores (DESIGN.md §7).
+budget is "well under 1 s" on 2 cores (docs/design.md §7).
 
 Usage: ``.venv/bin/python scripts/bench_radar_inputs.py [--repeats N]``
 """

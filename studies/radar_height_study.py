@@ -1,6 +1,6 @@
 """Study: how well does a radar z-stack measure the height of transparent objects?
 
-The depth network's radar input is the table-plane image (DESIGN.md §3), which carries where the
+The depth network's radar input is the table-plane image (docs/design.md §3), which carries where the
 objects stand but hardly how tall they are (``studies/radar_content_probe.py``: a true-height input
 would cut the fused model's error by about half, a true footprint only a little). The RMA can focus
 at any plane (``fusegrasp.radar.sar.rma(z_planes=...)``); this study images held-out test scenes with

@@ -3,11 +3,10 @@
 Every term is a **sum over pixels (latent elements) per image**, as Eq. 12 writes it, averaged over
 the batch. Eq. 12 states no unit for the depth error, and the unit sets the balance against the KL
 term: we read L_d as a Gaussian log-likelihood, the squared error in units of a depth noise
-``depth_sigma_m`` (default 1 cm). Measured here: with the error in metres (σ = 1 m) the KL term
-outweighs L_d and the CVAE collapses (mu ≈ 0, σ ≈ 1; the decoder's output does not depend on its
-input: the radar then has nothing to correct); with σ = 1 cm the latent carries the scene (stage 1,
-240 CPU-s: transparent-pixel MAE 2.4 cm against 4.5 cm). A KL warm-up (:func:`kl_warmup_scale`,
-used by runs from scratch) guards the first steps. Eq. 12 writes L_d against the *input* depth D̂; we
+``depth_sigma_m`` (default 1 cm). With the error in metres (σ = 1 m) the KL term outweighs L_d and
+the CVAE collapses (mu ≈ 0, σ ≈ 1: the decoder's output no longer depends on its input, and the
+radar has nothing to correct); with σ = 1 cm the latent carries the scene. A KL warm-up
+(:func:`kl_warmup_scale`, used by runs from scratch) guards the first steps. Eq. 12 writes L_d against the *input* depth D̂; we
 read that as the ground truth (a loss against the raw input would teach the network to copy it).
 
 * ``L_d``: squared depth error / σ² over the valid pixels (ground truth inside the valid depth range
@@ -123,9 +122,8 @@ def kl_warmup_scale(step: int, warmup_steps: int) -> float:
     Why: with the full α from the first step, the KL term can pull every latent to the prior before
     the decoder has learnt to read it (posterior collapse: mu ≈ 0, σ ≈ 1, one mean depth image
     whatever the input). Annealing the KL weight from zero is the usual guard (Bowman et al.,
-    "Generating Sentences from a Continuous Space", CoNLL 2016). Measured here it is not enough on its
-    own: with L_d in metres and a 300-step warm-up the CVAE was still collapsed at step 320 (σ = 0.995,
-    one depth value on every transparent pixel); the loss unit (``depth_sigma_m``) is what fixed it.
+    "Generating Sentences from a Continuous Space", CoNLL 2016). It does not replace the loss unit: with
+    L_d in metres the CVAE collapses with a warm-up too (``depth_sigma_m`` sets the balance).
     """
     if warmup_steps <= 0:
         return 1.0

@@ -295,7 +295,7 @@ def test_recipe_step_budgets_replace_the_cpu_budgets(tmp_path, capsys):
 
 
 def test_ci_smoke_two_stages_export_parity_radar(tmp_path, tiny):
-    """Issue 7, item 3."""
+    """The CI smoke test: both stages on a tiny set, ONNX export, parity, the radar changes the output."""
     from fusegrasp.infer import load_depth_model
     from fusegrasp_models.export import export_onnx, parity
 
@@ -440,7 +440,7 @@ def test_evaluate_command_sets_a_labelled_variant_beside_its_study(tmp_path):
     assert "| v2:camera | 1 |" in tables
     assert "- all: direct vs camera: rmse " in tables                   # the criterion's verdicts
     assert re.search(r"- all: direct vs wo_radar: rmse [01]/1 \(", tables)   # and seed by seed
-    assert "- all: v2:fused_unfrozen vs v2:wo_finetune: rmse " in tables   # item 2 within the variant
+    assert "- all: v2:fused_unfrozen vs v2:wo_finetune: rmse " in tables   # two stages against w/o fine-tune within the variant
     assert "- all: v2:fused_unfrozen vs v2:camera: rmse " in tables        # and against its own-data baselines
     assert "- all: v2:fused_unfrozen vs camera: rmse " in tables           # beside the study's
     with pytest.raises(SystemExit, match="label"):

@@ -1,4 +1,4 @@
-"""The depth network's radar inputs from a radar z-stack, in the camera's view (DESIGN.md §3).
+"""The depth network's radar inputs from a radar z-stack, in the camera's view (docs/design.md §3).
 
 The RMA images the table and the focus planes above it on the aperture's world grid (x, y, table at
 z = 0). The network sees them as the camera does: each camera pixel's ray meets the plane z = h at a
@@ -27,7 +27,7 @@ __all__ = ["TOP_FLOOR_DB", "scale_intrinsics", "plane_homography", "to_camera_vi
 #: input (``RADAR_DB_RANGE``). Why not a few noise std: the table's own texture and the sidelobes of
 #: its strong returns stand far above the noise (a 4-σ floor gave tops on 37 % of the test views'
 #: non-transparent pixels; −60 dB, after smoothing, 10 %, with 65 % of the transparent ones kept:
-#: ``scripts/radar_height_channel.py stats``), and a floor tied to the full scale means the same on the rig
+#: ``studies/radar_height_channel.py stats``), and a floor tied to the full scale means the same on the rig
 TOP_FLOOR_DB = -60.0
 
 

@@ -205,7 +205,7 @@ def smooth_top_map(top_m: np.ndarray, size: int = 7, min_share: float = 0.5) -> 
     neighbours; a sidelobe gives an isolated top). On the simulated test views (maps with a 4-σ
     floor) a 7 × 7 window at 0.5 took its correlation with the true height on transparent pixels
     from 0.26 to 0.53 and its error there from 4.5 to 3.4 cm; the dataset channel (−60 dB floor)
-    through it correlates 0.67 (``scripts/radar_height_channel.py stats``)."""
+    through it correlates 0.67 (``studies/radar_height_channel.py stats``)."""
     from scipy.ndimage import uniform_filter
 
     t = np.asarray(top_m, float)

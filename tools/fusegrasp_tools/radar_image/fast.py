@@ -32,7 +32,7 @@ Model: image(x) ≈ Σ_p a_p · Σ_n w_n(p) PSF_{h(p),n}(x − x_p) · e^{−j 2
   and the shadow the empty-table background does not cancel (see :func:`reflectivity_points`).
 
 Left out (so part of the stated error, docs/datasets.md has the table from
-``scripts/fast_radar_error.py``: 15–44 % magnitude error on tabletop scenes): the PSF's far sidelobes
+``studies/fast_radar_error.py``: 15–44 % magnitude error on tabletop scenes): the PSF's far sidelobes
 beyond the ± 7.7 cm crops; the frequency dependence of Γ and of the through-wall transmission across
 the band (the shadow residue is flat at f_c); the doubly mirrored table path; the shape change between
 nodes 8 cm apart for isolated points ≈ 9 cm up (25–49 %); scatterers ≥ 12 cm above the table alone

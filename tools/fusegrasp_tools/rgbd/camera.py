@@ -2,12 +2,13 @@
 
 Conventions: camera frame x right, y down, z forward (OpenCV / librealsense); pixel (u, v) is
 column, row with pixel centres at integers; ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``.
-World frame: table centre, table top z = 0, z up (DESIGN.md §3). ``R_wc`` maps camera-frame
+World frame: table centre, table top z = 0, z up (docs/design.md §3). ``R_wc`` maps camera-frame
 vectors to world vectors; ``position_m`` is the camera centre in the world.
 
-Intrinsics (FACTS.md): colour at 640 × 480 fx ≈ 612, fy ≈ 611, cx ≈ 314, cy ≈ 238 (librealsense
-issue 7300); depth at 640 × 480 fx = fy ≈ 385 (issue 3986). Like TransCG, depth is aligned to the
-colour camera, so one set of intrinsics (the colour one) describes every image of a view.
+Intrinsics (docs/references.md): colour at 640 × 480 fx ≈ 612, fy ≈ 611, cx ≈ 314, cy ≈ 238
+(librealsense issue 7300); depth at 640 × 480 fx = fy ≈ 385 (librealsense issue 3986). Like TransCG,
+depth is aligned to the colour camera, so one set of intrinsics (the colour one) describes every image
+of a view.
 """
 from __future__ import annotations
 
@@ -53,11 +54,11 @@ class Intrinsics:
         return cls(float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]), int(width), int(height))
 
 
-#: D435(i) colour camera at 640 × 480 (FACTS.md)
+#: D435(i) colour camera at 640 × 480 (docs/references.md)
 D435_COLOR_640 = Intrinsics(612.0, 611.0, 314.0, 238.0, 640, 480)
-#: D435 depth focal length at 640 × 480 (FACTS.md) — used for the stereo noise and occlusion model
+#: D435 depth focal length at 640 × 480 (docs/references.md) — used for the stereo noise and occlusion model
 D435_DEPTH_FX_640 = 385.0
-#: stereo baseline (FACTS.md, 50 mm)
+#: stereo baseline (docs/references.md, 50 mm)
 D435_BASELINE_M = 0.050
 
 

@@ -1,15 +1,15 @@
 """Raw D435-like depth from a traced view: noise, stereo occlusion, and the failures on transparent
 surfaces, per lighting scene.
 
-Effects and where they come from (FACTS.md unless noted):
+Effects and where they come from (docs/references.md unless noted):
 
 * **Noise**: active-stereo depth RMS error σ_z = z² · σ_d / (f · B), B = 50 mm, f = 385 px (depth
   intrinsics at 640 × 480), subpixel disparity noise σ_d = 0.08 px [U: Intel's D400 tuning guide's
-  typical value] → 1.5 mm at 0.6 m; then 1 mm quantisation (Z16, 0.001 m units, DESIGN.md §2).
+  typical value] → 1.5 mm at 0.6 m; then 1 mm quantisation (Z16, 0.001 m units, docs/design.md §2).
 * **Occlusion band**: the D435 references depth to its left imager; background points next to a
   closer object that the right imager cannot see get no depth — a band on the left of every
   foreground edge, f·B·(1/z_fg − 1/z_bg) pixels wide (geometry of the 50 mm baseline).
-* **Transparent surfaces** (ClearGrasp, FACTS.md): depth returned on them is mostly the surface
+* **Transparent surfaces** (ClearGrasp, docs/references.md): depth returned on them is mostly the surface
   behind, distorted: here the depth where the *refracted* camera ray met the background
   (``through_depth_m``), i.e. what a matcher sees through the object; some pixels are missing; a
   few hold the object's own surface (projector dots reflected by the walls, rims, dirt); within a few
@@ -18,13 +18,13 @@ Effects and where they come from (FACTS.md unless noted):
 * **Lighting**: sunlight swamps the projector (``ir_ambient``), the matcher then relies on scene
   texture: untextured table regions lose depth and transparent objects show still more of the
   textured background through them and more holes; indoors and in the dark the projector keeps depth
-  usable (issue 10022), so "no light" behaves like indoor light for depth.
+  usable (librealsense issue 10022), so "no light" behaves like indoor light for depth.
 
 Shares are drawn as spatially coherent blobs (thresholded smooth random fields), not salt-and-pepper.
 The transparent-pixel parameters in :data:`TRANSPARENT_MODEL` were tuned (docs/datasets.md) so that
 the share of returned transparent pixels wrong by > 5 % is ≈ 24 % indoors (ClearGrasp D435 test
 23.9 %), rising towards the ClearGrasp val figure (51.3 %) in strong sunlight; no public
-missing-pixel percentage exists (FACTS.md): ours are stated [U] choices.
+missing-pixel percentage exists (docs/references.md): ours are stated [U] choices.
 """
 from __future__ import annotations
 

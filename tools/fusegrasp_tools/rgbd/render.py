@@ -14,7 +14,7 @@ Ground truth is the first surface along the camera ray, i.e. the object as an op
 paper's painted copies, after ClearGrasp).
 
 The camera model (:func:`expose`) turns linear radiance into 8-bit sRGB with auto-exposure, gain,
-shot and read noise and motion blur (FACTS.md: in the dark auto-exposure lengthens the exposure and
+shot and read noise and motion blur (docs/references.md: in the dark auto-exposure lengthens the exposure and
 drops the frame rate, the gain stays at its minimum first, so dim frames are dark, noisy and
 motion-blurred; in sunlight glints saturate).
 """
@@ -283,8 +283,8 @@ def render_view(scene, intr: Intrinsics, pose: CameraPose, *, texture: np.ndarra
 @dataclass(frozen=True)
 class SensorModel:
     """Colour sensor and auto-exposure of the D435i's RGB camera ([U] values, typical small-pixel
-    CMOS): full well 8000 e⁻, read noise 2.5 e⁻, exposure ≤ 1/15 s (AE drops the frame rate, FACTS),
-    gain ≤ 8 raised only once the exposure is at its limit (FACTS: gain stays at its minimum first);
+    CMOS): full well 8000 e⁻, read noise 2.5 e⁻, exposure ≤ 1/15 s (AE drops the frame rate,
+    docs/references.md), gain ≤ 8 raised only once the exposure is at its limit (references: gain stays at its minimum first);
     ``exposure_per_lux_s`` = π/4 makes an 18 % grey need 10 ms at 400 lux; residual wrist sway
     ``sway_m_s`` smears long exposures."""
     full_well_e: float = 8000.0

@@ -5,7 +5,7 @@ bowl, plate, vase, box, bottle, cylinder, cuboid) and a material. Every transpar
 glass **and** in plastic with the same outer geometry (look-alike pairs), so a material classifier
 cannot use shape as a shortcut; only the wall thickness differs, as it does for real objects.
 
-Wall thicknesses (FACTS.md, manufacturer wall guides): thin-wall PP cups 0.3–0.7 mm, food boxes
+Wall thicknesses (docs/references.md, manufacturer wall guides): thin-wall PP cups 0.3–0.7 mm, food boxes
 0.4–0.8 mm, PP bowls/tableware 0.5–1.5 mm, PS 10–20 % thinner; a blown soda-lime tumbler ≈ 2 mm;
 glass bowls 3–6 mm [U]. Heights 5–15 cm (the issue), plates 2.5 cm (a plate is not 5 cm tall).
 

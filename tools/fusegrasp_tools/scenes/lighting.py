@@ -10,8 +10,8 @@ Quantities and sources:
   task illuminance), "no light" ≈ 0.5 lux of stray light (standby LEDs, a window at night).
 * ``ir_ambient`` (0–1): how much ambient near-infrared competes with the D435's 850 nm projector.
   Sunlight swamps the IR pattern, so the stereo matcher falls back on scene texture and IR images may
-  saturate (FACTS.md, librealsense issue 2875); indoor LEDs emit almost no 850 nm; in the dark the
-  projector alone makes depth work (FACTS.md, issue 10022).
+  saturate (docs/references.md, librealsense issue 2875); indoor LEDs emit almost no 850 nm; in the
+  dark the projector alone makes depth work (docs/references.md; librealsense issue 10022).
 * ``key_share``: share of the light that is directional (sun: hard, low; indoor: a ceiling panel,
   softer, from above), which sets shading contrast and glints on glass.
 """

@@ -1,7 +1,7 @@
 """Random tabletop scenes: 1–4 catalogue objects standing on the 50 × 50 cm table without
 interpenetration, a background texture and a lighting scene.
 
-World frame (DESIGN.md §3): origin at the table centre, table top z = 0, z up.
+World frame (docs/design.md §3): origin at the table centre, table top z = 0, z up.
 """
 from __future__ import annotations
 

@@ -11,11 +11,11 @@ the complex ADC to |x| = 32767). Thermal noise: ``k T0 F_s F`` (W) at the antenn
 sampling, noise bandwidth = F_s, noise figure F), i.e. a complex rms of
 ``32767 · sqrt(k T0 F_s F / P_fs)`` counts per sample.
 
-Defaults: P_t 12 dBm (FACTS.md), noise figure 12 dB [U] (FACTS.md), antenna gain 7 dBi [U],
-pattern cos^1.25 in amplitude (one-way power −6 dB at 55°, FACTS.md's ≈ ±55° field of view) [U],
+Defaults: P_t 12 dBm (docs/references.md), noise figure 12 dB [U] (docs/references.md), antenna gain 7 dBi [U],
+pattern cos^1.25 in amplitude (one-way power −6 dB at 55°, docs/references.md's ≈ ±55° field of view) [U],
 full scale −20 dBm at the antenna port [U] (puts thermal noise ≈ 5.5 counts rms, a 1 m² target at
 0.4 m ≈ −17 dBFS), 16-bit captures (``adc_bits`` 12 emulates the 12-bit RF ADC [U]).
-Coupling (FACTS.md: an empty scene shows a near-range peak): per virtual channel a leakage term at
+Coupling (docs/references.md: an empty scene shows a near-range peak): per virtual channel a leakage term at
 path length ``|tx − rx| + coupling_extra_path_m`` and a radome/board echo at 2·``radome_distance_m``,
 levels in dBFS [U].
 """
@@ -40,13 +40,13 @@ class FrontEnd:
     Parameters
     ----------
     tx_power_dbm : float
-        Transmit power per TX (dBm). FACTS.md: 12 dBm.
+        Transmit power per TX (dBm). docs/references.md: 12 dBm.
     antenna_gain_dbi : float
         Peak gain of each TX and RX antenna (dBi) [U].
     pattern_exponent : float
         One-way amplitude pattern ``cos(θ)^q`` about boresight (−z) [U].
     noise_figure_db : float
-        Receiver noise figure (dB) [U] (FACTS.md ≈ 12 dB).
+        Receiver noise figure (dB) [U] (docs/references.md ≈ 12 dB).
     temperature_k : float
         Noise temperature (K).
     adc_full_scale_dbm : float
@@ -173,7 +173,7 @@ def _default_clocks():
 
 @dataclass(frozen=True)
 class HardwareErrors:
-    """Errors injected into a simulated scan (paper §III-A-2 Eq. 10, DESIGN.md §3).
+    """Errors injected into a simulated scan (paper §III-A-2 Eq. 10, docs/design.md §3).
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Dielectric materials near 60 GHz and their reflection (ITU-R P.2040 §3, /work/shared/FACTS.md).
+"""Dielectric materials near 60 GHz and their reflection (ITU-R P.2040 §3, docs/references.md).
 
 Conventions
 -----------
@@ -7,12 +7,12 @@ Conventions
   ``e^{-j k z}``.
 * :func:`half_space_reflection`, :func:`slab_reflection` and :func:`slab_transmission` return the
   reflection/transmission coefficients **in that convention**. The radar's beat signal has the
-  opposite sign (a delay τ gives ``e^{+j 2π f τ}``, DESIGN.md §3), so the forward model
+  opposite sign (a delay τ gives ``e^{+j 2π f τ}``, docs/design.md §3), so the forward model
   (:mod:`fusegrasp_tools.sim.signal`) uses their complex conjugates. Magnitudes are unaffected.
 
 Materials
 ---------
-Values from FACTS.md; entries marked ``[U]`` there (or chosen here) carry ``unconfirmed=True`` and a
+Values from docs/references.md; entries marked ``[U]`` there (or chosen here) carry ``unconfirmed=True`` and a
 note. Soda-lime glass and the table materials use the ITU-R P.2040-3 Table 3 conductivity model
 ``σ = c · f_GHz^d`` S/m (valid 0.1–100 GHz for glass), so their loss tangent depends on frequency.
 """
@@ -51,7 +51,7 @@ class Material:
     conductor : bool
         Perfect electric conductor: reflection −1 (ITU convention), no transmission.
     unconfirmed : bool
-        True when a value is not confirmed by a primary source ([U] in FACTS.md or chosen here).
+        True when a value is not confirmed by a primary source ([U] in docs/references.md or chosen here).
     note : str
         Source / caveat.
     """
@@ -120,7 +120,7 @@ def _fresnel(eps_c: np.ndarray, theta_rad: float, pol: str) -> tuple[np.ndarray,
 def half_space_reflection(eps_c: np.ndarray | complex, theta_rad: float = 0.0, pol: str = "TE") -> np.ndarray:
     """Reflection coefficient of a dielectric half-space seen from air.
 
-    At normal incidence ``r = (1 − √ε_c) / (1 + √ε_c)`` (ITU-R P.2040 §3; FACTS.md).
+    At normal incidence ``r = (1 − √ε_c) / (1 + √ε_c)`` (ITU-R P.2040 §3; docs/references.md).
 
     Parameters
     ----------
@@ -205,23 +205,23 @@ def db(x: np.ndarray | complex) -> np.ndarray:
 MATERIALS: dict[str, Material] = {m.name: m for m in [
     Material("soda_lime_glass", 6.31, sigma_c=0.0036, sigma_d=1.3394,
              note="ITU-R P.2040-3 Table 3 (0.1-100 GHz): eps'=6.31, sigma=0.0036 f_GHz^1.3394 S/m "
-                  "(tan delta ~0.041 at 62 GHz); FACTS.md"),
+                  "(tan delta ~0.041 at 62 GHz); docs/references.md"),
     Material("borosilicate_glass", 4.6, tan_delta=0.0075, unconfirmed=True,
-             note="FACTS.md: eps' ~4.6 [U], tan delta 0.005-0.01 [U] (mid value used)"),
-    Material("pmma", 2.6, tan_delta=0.01, note="FACTS.md: Riddle 2003, eps' 2.59-2.61, tan delta ~0.01"),
+             note="docs/references.md: eps' ~4.6 [U], tan delta 0.005-0.01 [U] (mid value used)"),
+    Material("pmma", 2.6, tan_delta=0.01, note="docs/references.md: Riddle 2003, eps' 2.59-2.61, tan delta ~0.01"),
     Material("polycarbonate", 2.76, tan_delta=0.005, unconfirmed=True,
-             note="FACTS.md: eps' 2.76 (Riddle 2003); tan delta 'low' [U]: 0.005 chosen here"),
-    Material("polypropylene", 2.27, tan_delta=1e-4, note="FACTS.md: Riddle 2003 (9.4 GHz)"),
-    Material("polystyrene", 2.505, tan_delta=2.5e-4, note="FACTS.md: 26-40 GHz measurement"),
+             note="docs/references.md: eps' 2.76 (Riddle 2003); tan delta 'low' [U]: 0.005 chosen here"),
+    Material("polypropylene", 2.27, tan_delta=1e-4, note="docs/references.md: Riddle 2003 (9.4 GHz)"),
+    Material("polystyrene", 2.505, tan_delta=2.5e-4, note="docs/references.md: 26-40 GHz measurement"),
     Material("pet", 3.0, tan_delta=0.01, unconfirmed=True,
-             note="FACTS.md: eps' ~3.0 (compilation tables); tan delta [U]: 0.01 chosen here"),
+             note="docs/references.md: eps' ~3.0 (compilation tables); tan delta [U]: 0.01 chosen here"),
     Material("metal", 1.0, conductor=True, note="perfect electric conductor, reflection -1"),
     Material("table_chipboard", 2.58, sigma_c=0.0217, sigma_d=0.78, unconfirmed=True,
              note="[U] ITU-R P.2040-3 Table 3 'chipboard' (eps' 2.58, sigma 0.0217 f^0.78) as recalled, "
-                  "not in FACTS.md; a laminated chipboard table top; tan delta ~0.06 at 62 GHz"),
+                  "not in docs/references.md; a laminated chipboard table top; tan delta ~0.06 at 62 GHz"),
     Material("table_wood", 1.99, sigma_c=0.0047, sigma_d=1.0718, unconfirmed=True,
              note="[U] ITU-R P.2040-3 Table 3 'wood' (eps' 1.99, sigma 0.0047 f^1.0718) as recalled, "
-                  "not in FACTS.md"),
+                  "not in docs/references.md"),
 ]}
 
 #: aliases accepted by :func:`get_material`

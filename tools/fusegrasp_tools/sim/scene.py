@@ -1,6 +1,6 @@
 """Scene description for the scan simulator: point targets, objects on a table, sampled as facets.
 
-World frame (DESIGN.md §3): origin at the table centre, table surface z = 0, z up; the radar scans
+World frame (docs/design.md §3): origin at the table centre, table surface z = 0, z up; the radar scans
 above at z0 looking down.
 
 Scatterers

@@ -1,6 +1,6 @@
 """Forward model: radar positions + compiled scene → wavenumber samples, gated samples, raw ADC.
 
-Signal model (DESIGN.md §3, paper Eq. 2–3). For virtual channel v (chirp slot t: TX ``tx_order[t]``,
+Signal model (docs/design.md §3, paper Eq. 2–3). For virtual channel v (chirp slot t: TX ``tx_order[t]``,
 RX r; v = 4 t + r) at sample n of the chirp, frequency ``f_n = f_start + K (t_adc_start + n/F_s)``,
 ``k_n = 2π f_n / c``, the noiseless sample in ADC counts is
 
@@ -530,7 +530,7 @@ def gated_samples(cfg: Config, scene: CompiledScene, radar_xyz_m: np.ndarray, *,
                   chunk_elements: int = 400_000) -> np.ndarray:
     """Gated wavenumber samples as the host rebuilds them from the wire frames.
 
-    ``s_v[i] ≈ w[n_i] · x_v[n_i]`` at ``gate_freqs_hz`` (DESIGN.md §3), with only the scatterers whose
+    ``s_v[i] ≈ w[n_i] · x_v[n_i]`` at ``gate_freqs_hz`` (docs/design.md §3), with only the scatterers whose
     beat bin lies in the gate (± ``options.gate_margin_bins``; the TX→RX coupling is outside it),
     the S-G gain per scatterer when ``options.sg_response``, per-channel errors, and thermal noise
     with the exact covariance of the window + FFT + gate + rebuild chain.
@@ -643,7 +643,7 @@ def range_fft_gate_rebuild(cfg: Config, adc_complex: np.ndarray, *, sg: bool = F
     """Reference fast-time chain on raw samples → gated wavenumber samples (for tests/comparisons).
 
     (optional DC removal, optional S-G smoothing) → window → N-point FFT → bins b0…b0+M−1 →
-    ``s_g[i] = e^{+j2π b0 i / M} · IFFT_M(X[b0:b0+M])[i] · M / N`` (DESIGN.md §3).
+    ``s_g[i] = e^{+j2π b0 i / M} · IFFT_M(X[b0:b0+M])[i] · M / N`` (docs/design.md §3).
 
     Parameters
     ----------

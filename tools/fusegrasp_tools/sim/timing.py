@@ -1,4 +1,4 @@
-"""Arm trajectory (serpentine raster) and the clocks of a simulated scan (DESIGN.md §3 "Timing").
+"""Arm trajectory (serpentine raster) and the clocks of a simulated scan (docs/design.md §3 "Timing").
 
 Time bases
 ----------
@@ -20,7 +20,7 @@ Host receive times
 * arm sample j: ``host_epoch + t_j + arm_latency_s + jitter``.
 
 So after a host maps both device clocks onto host time (receive time − airtime, lower envelope), the
-radar stream lags the arm stream by ``radar_arm_latency_s`` (the δt that DESIGN.md §3 says must be
+radar stream lags the arm stream by ``radar_arm_latency_s`` (the δt that docs/design.md §3 says must be
 estimated from the data).
 """
 from __future__ import annotations
@@ -115,7 +115,7 @@ class Trajectory:
 
 def serpentine_trajectory(cfg: Config, *, rate_hz: float = 1000.0, line_margin_frames: float = 2.0,
                           check_workspace: bool = True) -> Trajectory:
-    """The serpentine scan raster of ``cfg`` (DESIGN.md §3), sampled at ``rate_hz``.
+    """The serpentine scan raster of ``cfg`` (docs/design.md §3), sampled at ``rate_hz``.
 
     Passes run along x at ``derive(cfg).scan_speed_m_s`` (one frame per dx), alternately +x and −x,
     at the pass y positions ``pass_y_m`` and height ``scan.z0_m``. Each constant-speed line covers the
