@@ -38,7 +38,7 @@ RADAR_SIZE = (160, 120)
 RADAR_DB_RANGE = 60.0
 #: heights above the table (m) of the focus planes the ``radar_planes`` input holds (the datasets'
 #: ``radar_planes1.npz``; the same planes the height channel is made from). Planes every 1.5 cm
-#: instead of 3 gave the same depth error (docs/depth-model.md, "Finer focus planes")
+#: instead of 3 gave the same depth error (docs/depth-model.md, "Tried and not shipped")
 RADAR_PLANES_M = (0.03, 0.06, 0.09, 0.12, 0.15)
 
 

@@ -2,9 +2,10 @@
 pixel the height of the strongest return above the table (``fusegrasp.radar.imaging.top_height_map``).
 
 Why: the table-plane image says where transparent objects stand, not how tall they are, and height
-is what the camera-only depth models lack (docs/depth-model.md, "Where the limit is"). The fast path
-forms each plane with its own PSF bank (``make_psf_bank(focus_m=...)``: the table-plane geometry with
-the aperture ``z0 − f`` above the image plane); the full path takes the host pipeline's z-stack.
+is what the camera-only depth models lack (docs/depth-model.md, "Tried and not shipped": the oracle
+radar inputs). The fast path forms each plane with its own PSF bank (``make_psf_bank(focus_m=...)``:
+the table-plane geometry with the aperture ``z0 − f`` above the image plane); the full path takes the
+host pipeline's z-stack.
 Each plane is resampled into the camera view through *its own* plane's homography, so a top at height
 h lands on the pixel where the camera sees it.
 

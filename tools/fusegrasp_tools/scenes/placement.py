@@ -168,8 +168,9 @@ def stretch_heights(scene: TabletopScene, rng: np.random.Generator, scale: tuple
     """The same scene with every object's height times a factor drawn uniformly from ``scale``
     (clipped to :data:`HEIGHT_RANGE_M`); footprints, places, materials and lighting stay.
 
-    A training set whose objects come at many heights keeps a network from learning the catalogue's
-    few heights by sight, which held-out objects of other heights then defeat (docs/depth-model.md)."""
+    It makes a set whose objects come at many more heights than the catalogue's (``fusegrasp dataset
+    generate --height-scale``); training on one did not change the depth models (docs/depth-model.md,
+    "Tried and not shipped")."""
     lo, hi = map(float, scale)
     if not 0 < lo <= hi:
         raise ValueError(f"height scale must be 0 < lo <= hi, not {lo}:{hi}")
