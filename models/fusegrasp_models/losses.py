@@ -3,11 +3,10 @@
 Every term is a **sum over pixels (latent elements) per image**, as Eq. 12 writes it, averaged over
 the batch. Eq. 12 states no unit for the depth error, and the unit sets the balance against the KL
 term: we read L_d as a Gaussian log-likelihood, the squared error in units of a depth noise
-``depth_sigma_m`` (default 1 cm). Measured here: with the error in metres (σ = 1 m) the KL term
-outweighs L_d and the CVAE collapses (mu ≈ 0, σ ≈ 1; the decoder's output does not depend on its
-input: the radar then has nothing to correct); with σ = 1 cm the latent carries the scene (stage 1,
-240 CPU-s: transparent-pixel MAE 2.4 cm against 4.5 cm). A KL warm-up (:func:`kl_warmup_scale`,
-used by runs from scratch) guards the first steps. Eq. 12 writes L_d against the *input* depth D̂; we
+``depth_sigma_m`` (default 1 cm). With the error in metres (σ = 1 m) the KL term outweighs L_d and
+the CVAE collapses (mu ≈ 0, σ ≈ 1: the decoder's output no longer depends on its input, and the
+radar has nothing to correct); with σ = 1 cm the latent carries the scene. A KL warm-up
+(:func:`kl_warmup_scale`, used by runs from scratch) guards the first steps. Eq. 12 writes L_d against the *input* depth D̂; we
 read that as the ground truth (a loss against the raw input would teach the network to copy it).
 
 * ``L_d``: squared depth error / σ² over the valid pixels (ground truth inside the valid depth range
@@ -36,7 +35,6 @@ class LossConfig:
     alpha: float = 0.1
     beta: float = 0.01
     depth_sigma_m: float = 0.01
-    depth_norm: str = "l2"
     transparent_weight: float = 1.0
     depth_lo_m: float = 0.3
     depth_hi_m: float = 0.6
@@ -85,18 +83,10 @@ def valid_pixels(gt: torch.Tensor, cfg: LossConfig) -> torch.Tensor:
     return (gt >= cfg.depth_lo_m) & (gt <= cfg.depth_hi_m)
 
 
-def depth_loss(pred, gt, valid, sigma_m: float, norm: str = "l2") -> torch.Tensor:
-    """Depth error in units of ``sigma_m`` (dimensionless), squared (``norm`` "l2": a Gaussian
-    likelihood) or absolute ("l1": a Laplace one, whose best guess where the depth is uncertain is the
-    median, not the mean), summed over ``valid`` pixels (or weighted by a float ``valid``) per image,
-    mean over the batch."""
-    e = (pred - gt) / sigma_m
-    if norm == "l2":
-        e = e ** 2
-    elif norm == "l1":
-        e = e.abs()
-    else:
-        raise ValueError(f"LossConfig.depth_norm {norm!r}: 'l2' or 'l1'")
+def depth_loss(pred, gt, valid, sigma_m: float) -> torch.Tensor:
+    """Squared depth error in units of ``sigma_m`` (dimensionless: a Gaussian likelihood), summed over
+    ``valid`` pixels (or weighted by a float ``valid``) per image, mean over the batch."""
+    e = ((pred - gt) / sigma_m) ** 2
     return (e * valid).sum() / pred.shape[0]
 
 
@@ -132,9 +122,8 @@ def kl_warmup_scale(step: int, warmup_steps: int) -> float:
     Why: with the full α from the first step, the KL term can pull every latent to the prior before
     the decoder has learnt to read it (posterior collapse: mu ≈ 0, σ ≈ 1, one mean depth image
     whatever the input). Annealing the KL weight from zero is the usual guard (Bowman et al.,
-    "Generating Sentences from a Continuous Space", CoNLL 2016). Measured here it is not enough on its
-    own: with L_d in metres and a 300-step warm-up the CVAE was still collapsed at step 320 (σ = 0.995,
-    one depth value on every transparent pixel); the loss unit (``depth_sigma_m``) is what fixed it.
+    "Generating Sentences from a Continuous Space", CoNLL 2016). It does not replace the loss unit: with
+    L_d in metres the CVAE collapses with a warm-up too (``depth_sigma_m`` sets the balance).
     """
     if warmup_steps <= 0:
         return 1.0
@@ -157,7 +146,7 @@ def total_loss(out: dict, gt: torch.Tensor, cfg: LossConfig, kl_scale: float = 1
         if transparent is None:
             raise ValueError("LossConfig.transparent_weight needs the transparent mask")
         weight = weight * (1 + (cfg.transparent_weight - 1) * transparent.to(gt.dtype))
-    ld = depth_loss(out["depth"], gt, weight, cfg.depth_sigma_m, cfg.depth_norm)
+    ld = depth_loss(out["depth"], gt, weight, cfg.depth_sigma_m)
     ln = normal_loss(out["depth"], gt, valid, cfg)
     lk = kl_loss(out["mu"], out["logvar"]) if "mu" in out else torch.zeros((), dtype=gt.dtype)
     loss = ld + kl_scale * cfg.alpha * lk + cfg.beta * ln
