@@ -142,9 +142,9 @@ def test_intrinsics_that_cannot_register_the_frames_are_refused(tmp_path):
 def test_aligning_into_the_full_colour_frame_leaves_no_holes():
     """rs.align-shaped alignment at the colour camera's own 848 × 480 (fx 613 over the depth's 425): each
     depth pixel fills its footprint, so the colour pixels between landings are not left empty."""
-    from fusegrasp.links.camera import align_depth, load_intrinsics_dict
+    from fusegrasp.links.camera import align_depth, intrinsics_from_dict
 
-    intr = load_intrinsics_dict({"depth": _intr(DEPTH_K, 848, 480), "color": _intr(COLOUR_K, 848, 480),
+    intr = intrinsics_from_dict({"depth": _intr(DEPTH_K, 848, 480), "color": _intr(COLOUR_K, 848, 480),
                                  "depth_scale": 0.001, "depth_to_color": {"rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1],
                                                                           "translation": list(T_DC)}})
     d = align_depth(_depth_image(), intr, (480, 848))

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from fusegrasp.config import default_config
+from fusegrasp.links.camera.v4l2 import V4L2Backend
 from fusegrasp.links.errors import DeviceNotFound, LinkTimeout
 
 
@@ -128,7 +129,7 @@ def test_v4l2_backend_reads_z16_and_times_out(tmp_path):
     from urllib.parse import parse_qs, urlparse
 
     u = urlparse(f"v4l2:///dev/video2?intrinsics={tmp_path / 'i.json'}")
-    b = rs._V4L2Backend(u, parse_qs(u.query), {rs.stream.depth: (8, 4, rs.format.z16, 30)}, videocapture=lambda p: cap)
+    b = V4L2Backend(u, parse_qs(u.query), {rs.stream.depth: (8, 4, rs.format.z16, 30)}, videocapture=lambda p: cap)
     got = b.read(0.2)[rs.stream.depth][0]
     assert np.array_equal(got, depth)
     with pytest.raises(LinkTimeout, match="depth node /dev/video2: no frame"):
@@ -150,7 +151,7 @@ def test_v4l2_frames_carry_the_buffer_time_else_the_receive_time(tmp_path):
     cap.buffer_ms = [123456.5]             # the first frame has a driver time, the second none (0)
     u = urlparse(f"v4l2:///dev/video2?intrinsics={tmp_path / 'i.json'}")
     p = rs.pipeline()
-    p.b = rs._V4L2Backend(u, parse_qs(u.query), {rs.stream.depth: (8, 4, rs.format.z16, 30)}, videocapture=lambda _: cap)
+    p.b = V4L2Backend(u, parse_qs(u.query), {rs.stream.depth: (8, 4, rs.format.z16, 30)}, videocapture=lambda _: cap)
     before = time.monotonic()
     f1 = p.wait_for_frames().get_depth_frame()
     assert f1.get_timestamp() == 123456.5                                    # the driver's time

@@ -6,7 +6,8 @@ import pytest
 
 from fusegrasp.config import default_config, derive
 from fusegrasp.infer import RADAR_PLANES_M, prepare_inputs, radar_inputs, radar_top_depth
-from fusegrasp.infer.radar_view import plane_homography, scale_intrinsics, to_camera_view
+from fusegrasp.infer.radar_view import plane_homography, to_camera_view
+from fusegrasp.links.camera.intrinsics import scale_intrinsics
 from fusegrasp.radar.aperture import Aperture
 from fusegrasp.radar.imaging import image_from_aperture
 from fusegrasp.radar.sar import point_target_data

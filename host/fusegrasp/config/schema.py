@@ -16,7 +16,7 @@ from typing import Any, get_type_hints
 
 import tomli_w
 
-C = 299_792_458.0
+from ..constants import C
 #: λ at 62 GHz: the ISK's antennas are laid out in multiples of it (DESIGN.md §2)
 LAMBDA_62GHZ_M = C / 62e9
 

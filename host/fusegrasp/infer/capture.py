@@ -25,7 +25,7 @@ from ..session import SessionError
 
 from .camera_pose import camera_pose
 from .preprocess import IMAGE_SIZE
-from .radar_view import scale_intrinsics
+from ..links.camera.intrinsics import scale_intrinsics
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +84,7 @@ def fit_colour(rgb: np.ndarray, K) -> tuple[np.ndarray, np.ndarray]:
 def capture_from_session(session, *, index: int = -1, mount=None) -> Capture:
     """The ``index``-th colour frame of ``session`` (default the last) as a :class:`Capture`. ``mount``:
     the camera mount (default the session configuration's ``[camera]``)."""
-    from ..links.camera import align_depth, load_intrinsics_dict
+    from ..links.camera import align_depth, intrinsics_from_dict
     from ..session import TOPIC_COLOR, TOPIC_DEPTH, TOPIC_INTRINSICS
     from ..sync.streams import pose_track_from_session
 
@@ -98,7 +98,7 @@ def capture_from_session(session, *, index: int = -1, mount=None) -> Capture:
         raise ValueError(f"{where}: {TOPIC_INTRINSICS} has a colour camera but no 'depth_to_color' extrinsics: "
                          "without them the depth lands centimetres off the colour")
     try:
-        intr = load_intrinsics_dict(intr_d)
+        intr = intrinsics_from_dict(intr_d)
     except (TypeError, KeyError, ValueError) as exc:
         raise ValueError(f"{where}: {TOPIC_INTRINSICS} is malformed: {exc}") from None
     # the frames' headers pick the pair; only those two frames' pixels are read from the file
@@ -141,7 +141,7 @@ def capture_from_session(session, *, index: int = -1, mount=None) -> Capture:
             raise ValueError(f"{where}: the intrinsics have no colour camera, and the depth {z16.shape} and colour "
                              f"{rgb.shape[:2]} frames differ in size: cannot register them")
         log.warning("%s: the intrinsics have no colour camera: the depth is taken as registered to the colour", where)
-    rgb320, K320 = fit_colour(rgb, ci.K())
+    rgb320, K320 = fit_colour(rgb, ci.matrix)
     d320 = align_depth(z16, intr, rgb320.shape[:2], K_color=K320).astype(np.float32) * float(intr["depth_scale"])
 
     try:

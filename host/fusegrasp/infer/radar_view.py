@@ -16,11 +16,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import map_coordinates
 
+from ..links.camera.intrinsics import scale_intrinsics
 from ..radar.imaging import top_height_map
 from .preprocess import (RADAR_PLANES_M, RADAR_SIZE, radar_db_from_complex, radar_height_input, radar_planes_input,
                          radar_top_depth)
 
-__all__ = ["TOP_FLOOR_DB", "scale_intrinsics", "plane_homography", "to_camera_view", "camera_plane_stack",
+__all__ = ["TOP_FLOOR_DB", "plane_homography", "to_camera_view", "camera_plane_stack",
            "camera_top_map", "radar_inputs"]
 
 #: a top must lie within this many dB of the radar's full scale to count: the span of the magnitude
@@ -29,17 +30,6 @@ __all__ = ["TOP_FLOOR_DB", "scale_intrinsics", "plane_homography", "to_camera_vi
 #: non-transparent pixels; −60 dB, after smoothing, 10 %, with 65 % of the transparent ones kept:
 #: ``studies/radar_height_channel.py stats``), and a floor tied to the full scale means the same on the rig
 TOP_FLOOR_DB = -60.0
-
-
-def scale_intrinsics(K, size, new_size) -> np.ndarray:
-    """The 3 × 3 intrinsics ``K`` of a ``size`` = (width, height) image, resampled to ``new_size`` (same
-    field of view). Pixel centres map as u' + 0.5 = (u + 0.5)·s, so c' = (c + 0.5)·s − 0.5."""
-    K = np.asarray(K, float)
-    if K.shape != (3, 3):
-        raise ValueError(f"camera intrinsics must be 3 × 3, got {K.shape}")
-    sx, sy = new_size[0] / size[0], new_size[1] / size[1]
-    return np.array([[K[0, 0] * sx, K[0, 1] * sx, (K[0, 2] + 0.5) * sx - 0.5],
-                     [0.0, K[1, 1] * sy, (K[1, 2] + 0.5) * sy - 0.5], [0.0, 0.0, 1.0]])
 
 
 def plane_homography(K, R_wc, position_m, z_plane_m: float = 0.0) -> np.ndarray:

@@ -47,9 +47,8 @@ from numbers import Integral, Real
 import numpy as np
 import scipy.fft as sfft
 
-#: Speed of light (m/s); the same value as :data:`fusegrasp.config.C` (kept here so importing this module
-#: does not load the configuration package).
-C = 299_792_458.0
+from ..constants import C
+
 
 #: Aperture windows accepted by name (``None`` is the same as ``"rect"``)
 WINDOWS = ("rect", "hann", "hamming", "blackman")

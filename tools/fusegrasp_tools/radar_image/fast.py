@@ -46,10 +46,9 @@ import numpy as np
 import scipy.fft as sfft
 
 from fusegrasp.config import Config, derive
+from fusegrasp.constants import C
 
 __all__ = ["PSFBank", "make_psf_bank", "aperture_samples", "reflectivity_points", "fast_radar_image", "C"]
-
-C = 299_792_458.0
 
 
 @dataclass

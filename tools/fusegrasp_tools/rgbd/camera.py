@@ -16,42 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fusegrasp.infer.radar_view import plane_homography, scale_intrinsics
+from fusegrasp.infer.radar_view import plane_homography
+from fusegrasp.links.camera.intrinsics import Intrinsics
 
 __all__ = ["Intrinsics", "CameraPose", "D435_COLOR_640", "D435_DEPTH_FX_640", "D435_BASELINE_M",
            "capture_pose", "pixel_rays", "table_homography", "project"]
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """Pinhole intrinsics of a ``width`` × ``height`` image (pixels)."""
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-    width: int
-    height: int
-
-    @property
-    def matrix(self) -> np.ndarray:
-        return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
-
-    def scaled(self, width: int, height: int) -> "Intrinsics":
-        """The same camera resampled to ``width`` × ``height`` (same field of view).
-
-        Pixel centres map as u' + 0.5 = (u + 0.5)·s, so c' = (c + 0.5)·s − 0.5.
-        """
-        k = scale_intrinsics(self.matrix, (self.width, self.height), (width, height))
-        return Intrinsics(k[0, 0], k[1, 1], k[0, 2], k[1, 2], int(width), int(height))
-
-    def cropped(self, x0: int, y0: int, width: int, height: int) -> "Intrinsics":
-        """The window [x0, x0+width) × [y0, y0+height) of this image."""
-        return Intrinsics(self.fx, self.fy, self.cx - x0, self.cy - y0, int(width), int(height))
-
-    @classmethod
-    def from_matrix(cls, k: np.ndarray, width: int, height: int) -> "Intrinsics":
-        k = np.asarray(k, float)
-        return cls(float(k[0, 0]), float(k[1, 1]), float(k[0, 2]), float(k[1, 2]), int(width), int(height))
 
 
 #: D435(i) colour camera at 640 × 480 (docs/references.md)

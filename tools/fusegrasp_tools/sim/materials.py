@@ -22,10 +22,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fusegrasp.constants import C
+
 #: vacuum permittivity (F/m)
 EPS0 = 8.8541878128e-12
-#: speed of light (m/s)
-C = 299_792_458.0
 
 __all__ = [
     "C", "EPS0", "MATERIALS", "Material", "get_material", "half_space_reflection", "slab_reflection",
