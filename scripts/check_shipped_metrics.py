@@ -18,11 +18,12 @@ import numpy as np
 from tqdm import tqdm
 
 from fusegrasp.infer import load_depth_model, stack_inputs, view_inputs
+from fusegrasp.models import MODELS_DIR
 from fusegrasp_models.data import load_set
 from fusegrasp_models.evaluate import evaluate_predictions
 from fusegrasp_tools.dataset.io import read_view, scan_dataset
 
-ONNX_DIR = Path(__file__).resolve().parents[1] / "models" / "onnx"
+ONNX_DIR = MODELS_DIR
 
 
 def card_metrics(card: Path) -> dict:
@@ -34,7 +35,7 @@ def card_metrics(card: Path) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--test", required=True, help="test dataset folder")
-    ap.add_argument("--models", default="fusegrasp,camera_cvae", help="shipped model names (models/onnx/NAME.onnx)")
+    ap.add_argument("--models", default="fusegrasp,camera_cvae", help="shipped model names (host/fusegrasp/models/NAME.onnx)")
     a = ap.parse_args(argv)
     ds = load_set(a.test, "test")
     _, intr, _ = scan_dataset(Path(a.test), "test")

@@ -129,6 +129,10 @@ def _cmd_depth(args) -> int:
     cap = open_session(args.capture) if args.capture else None
     bg = open_session(args.background) if args.background else None
     cal = _load_calibration(args.calibration)
+    if args.model is None:
+        from .models import shipped_model
+
+        args.model = str(shipped_model("fusegrasp"))
     model = load_depth_model(args.model, args.manifest)
     if "radar" in model.input_names:
         from .radar.full_scale import full_scale_for
@@ -209,8 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
     dp.add_argument("--calibration", help="calibration JSON with the radar full scale "
                     "(`fusegrasp calibrate --reflector-edge`; needed by radar models)")
     dp.add_argument("--background", help="session of the empty table, same raster (needed by radar models)")
-    dp.add_argument("--model", default=str(Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.onnx"),
-                    help="ONNX depth model (default: the shipped RGB-D + radar model)")
+    dp.add_argument("--model", default=None,
+                    help="ONNX depth model (default: the shipped RGB-D + radar model, fusegrasp.models)")
     dp.add_argument("--manifest", help="its manifest (default: next to it, <name>.json)")
     dp.add_argument("--out", default="out/depth", help="output folder")
     dp.set_defaults(func=_cmd_depth)

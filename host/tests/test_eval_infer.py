@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fusegrasp.models import MODELS_DIR
 from fusegrasp.eval import depth_metrics, depth_metrics_per_image
 from fusegrasp.infer import (ModelError, load_depth_model, prepare_inputs, radar_db_from_complex, radar_db_from_png,
                              radar_height_input, read_manifest)
 
-MODELS = Path(__file__).resolve().parents[2] / "models" / "onnx"
+MODELS = MODELS_DIR
 
 
 def test_metrics_hand_values():

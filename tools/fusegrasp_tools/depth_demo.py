@@ -4,7 +4,7 @@ objects, on the host's runtime alone (onnxruntime, no torch).
 One held-out test scene is made by the dataset generator with the **full** radar path (a simulated
 161 × 88 scan imaged by the host pipeline, with its z-stack: what a real scan gives, not the fast
 path the models were trained on), read back like any dataset view, turned into network inputs by the
-host's preprocessing (``fusegrasp.infer.view_inputs``), and completed by ``models/onnx/fusegrasp.onnx``
+host's preprocessing (``fusegrasp.infer.view_inputs``), and completed by the shipped ``fusegrasp.onnx`` (:mod:`fusegrasp.models`)
 (RGB-D + radar) and ``camera_cvae.onnx`` (RGB-D only). It prints the transparent-pixel errors of the
 raw sensor depth and of both models and writes ``depth_demo.png`` (RGB, radar input, ground truth,
 the raw depth and each completion over its error map).
@@ -20,13 +20,13 @@ import numpy as np
 
 from fusegrasp.eval import depth_metrics
 from fusegrasp.infer import load_depth_model, stack_inputs, view_inputs
+from fusegrasp.models import MODELS_DIR
 
 from .dataset.generate import SETS, generate
 from .dataset.io import read_view, scan_dataset
 
 log = logging.getLogger("fusegrasp.demo")
 
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models" / "onnx"
 #: shipped model file → the name shown
 MODELS = {"fusegrasp.onnx": "RGB-D + radar", "camera_cvae.onnx": "RGB-D only"}
 

@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from fusegrasp.models import MODELS_DIR
 from fusegrasp.config import default_config
 from fusegrasp.eval import depth_metrics
 from fusegrasp.radar.calibration import CalibrationParams
@@ -38,7 +39,7 @@ from fusegrasp_tools.sim import HardwareErrors, Scene, simulate_scan, write_sess
 
 FG = [sys.executable, "-m", "fusegrasp.cli"]
 FIG = Path(__file__).resolve().parents[2] / "out" / "test-figures"
-MODELS = Path(__file__).resolve().parents[2] / "models" / "onnx"
+MODELS = MODELS_DIR
 MOUNT = {"position_m": (0.03, -0.02, 0.01), "rpy_deg": (180.0, 0.0, 0.0)}
 TOOL_YAW = Rotation.from_euler("z", 10, degrees=True)
 
