@@ -1,17 +1,25 @@
 """``fusegrasp`` command line: one entry point, one subcommand per job.
 
 Subcommands import their modules lazily, so a missing optional dependency only fails the command that
-needs it.
+needs it. Arguments are checked as the command line is read (:mod:`fusegrasp.cliargs`: paths exist or
+can be written, numbers are in range); a failure a user can cause (bad input, a path, a link) ends the
+command with a one-line ``error:`` message on stderr and a non-zero exit code, never a traceback.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import logging
+import struct
 import sys
 from pathlib import Path
 
+from .cliargs import finite_float, input_file, output_dir, output_file
+
 log = logging.getLogger("fusegrasp")
+
+EXIT_LINK = 1     # a device link failed (the board, the arm, a port)
+EXIT_INPUT = 2    # bad input: arguments, files, paths
 
 
 def _cmd_config(args) -> int:
@@ -165,54 +173,61 @@ def _cmd_simulate(args) -> int:
     return sim_run(args)
 
 
+class _Parser(argparse.ArgumentParser):
+    """``argparse`` with one-line errors (the usage is one ``--help`` away); subparsers inherit it."""
+
+    def error(self, message: str):
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="fusegrasp", description="FuseGrasp edge: radar-camera fusion for "
+    ap = _Parser(prog="fusegrasp", description="FuseGrasp edge: radar-camera fusion for "
                                  "grasping transparent objects")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = ap.add_subparsers(dest="command", required=True)
 
     c = sub.add_parser("config", help="show, check and convert configurations")
-    c.add_argument("--config", help="project TOML configuration (default: built-in defaults)")
-    c.add_argument("--write-cfg", metavar="OUT.cfg", help="write the TI CLI .cfg for the configuration")
-    c.add_argument("--read-cfg", metavar="IN.cfg", help="read a TI CLI .cfg (checked against the limits)")
+    c.add_argument("--config", type=input_file, help="project TOML configuration (default: built-in defaults)")
+    c.add_argument("--write-cfg", type=output_file, metavar="OUT.cfg", help="write the TI CLI .cfg for the configuration")
+    c.add_argument("--read-cfg", type=input_file, metavar="IN.cfg", help="read a TI CLI .cfg (checked against the limits)")
     c.add_argument("--dump", action="store_true", help="print the full TOML")
     c.add_argument("--summary", action="store_true", help="print derived quantities")
     c.set_defaults(func=_cmd_config)
 
     i = sub.add_parser("image", help="form the radar image of a scan session (PNG + .npy)")
-    i.add_argument("session")
-    i.add_argument("--out", default="out/image", help="output folder")
-    i.add_argument("--calibration", help="calibration JSON from `fusegrasp calibrate`")
-    i.add_argument("--background", help="session of the empty workspace, same raster")
+    i.add_argument("session", type=input_file)
+    i.add_argument("--out", type=output_dir, default="out/image", help="output folder")
+    i.add_argument("--calibration", type=input_file, help="calibration JSON from `fusegrasp calibrate`")
+    i.add_argument("--background", type=input_file, help="session of the empty workspace, same raster")
     i.add_argument("--pose", choices=("interp", "nearest"), default="interp", help="pose look-up per frame")
-    i.add_argument("--latency-ms", type=float, help="radar-arm offset to remove (default: the calibration's)")
+    i.add_argument("--latency-ms", type=finite_float, help="radar-arm offset to remove (default: the calibration's)")
     i.set_defaults(func=_cmd_image)
 
     k = sub.add_parser("calibrate", help="estimate channel calibration and radar-arm latency from a point-target scan")
-    k.add_argument("session")
-    k.add_argument("--out", default="calibration.json")
-    k.add_argument("--target", type=float, nargs=3, metavar=("X", "Y", "Z"), help="rough target position (m)")
+    k.add_argument("session", type=input_file)
+    k.add_argument("--out", type=output_file, default="calibration.json")
+    k.add_argument("--target", type=finite_float, nargs=3, metavar=("X", "Y", "Z"), help="rough target position (m)")
     k.add_argument("--no-latency", action="store_true", help="do not estimate the radar-arm offset")
-    k.add_argument("--background", help="session of the same raster without the target (removes the table)")
+    k.add_argument("--background", type=input_file, help="session of the same raster without the target (removes the table)")
     fs = k.add_mutually_exclusive_group()
-    fs.add_argument("--reflector-rcs", type=float, metavar="M2",
+    fs.add_argument("--reflector-rcs", type=finite_float, metavar="M2",
                     help="the reflector's radar cross-section (m²): also measure the radar image's full scale, "
                          "which the depth networks' radar input needs")
-    fs.add_argument("--reflector-edge", type=float, metavar="M",
+    fs.add_argument("--reflector-edge", type=finite_float, metavar="M",
                     help="or a triangular trihedral's inner edge (m): its RCS 4πa⁴/(3λ²) at the band centre")
     k.set_defaults(func=_cmd_calibrate)
 
     dp = sub.add_parser("depth", help="complete the depth of a camera capture with the scan's radar (ONNX model)")
-    dp.add_argument("session", help="scan session (radar frames and arm poses)")
-    dp.add_argument("--capture", help="session holding the camera capture (default: the scan session)")
+    dp.add_argument("session", type=input_file, help="scan session (radar frames and arm poses)")
+    dp.add_argument("--capture", type=input_file, help="session holding the camera capture (default: the scan session)")
     dp.add_argument("--frame", type=int, default=-1, help="colour frame index in the capture (default: the last)")
-    dp.add_argument("--calibration", help="calibration JSON with the radar full scale "
+    dp.add_argument("--calibration", type=input_file, help="calibration JSON with the radar full scale "
                     "(`fusegrasp calibrate --reflector-edge`; needed by radar models)")
-    dp.add_argument("--background", help="session of the empty table, same raster (needed by radar models)")
-    dp.add_argument("--model", default=str(Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.onnx"),
+    dp.add_argument("--background", type=input_file, help="session of the empty table, same raster (needed by radar models)")
+    dp.add_argument("--model", type=input_file, default=str(Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.onnx"),
                     help="ONNX depth model (default: the shipped RGB-D + radar model)")
-    dp.add_argument("--manifest", help="its manifest (default: next to it, <name>.json)")
-    dp.add_argument("--out", default="out/depth", help="output folder")
+    dp.add_argument("--manifest", type=input_file, help="its manifest (default: next to it, <name>.json)")
+    dp.add_argument("--out", type=output_dir, default="out/depth", help="output folder")
     dp.set_defaults(func=_cmd_depth)
 
     s = sub.add_parser("simulate", help="simulate a scan session (scene simulator)")
@@ -232,17 +247,36 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _one_line(text: str) -> str:
+    return "; ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
+def error_message(exc: BaseException) -> str:
+    """The one-line message for an expected failure: an OSError names its path and the reason."""
+    if isinstance(exc, OSError) and exc.filename is not None:
+        where = f"{exc.filename} -> {exc.filename2}" if exc.filename2 is not None else f"{exc.filename}"
+        return _one_line(f"{where}: {exc.strerror or exc}")
+    if isinstance(exc, struct.error):
+        return _one_line(f"malformed binary data ({exc})")
+    return _one_line(str(exc) or type(exc).__name__)
+
+
+def _fail(exc: BaseException, code: int) -> int:
+    print(f"error: {error_message(exc)}", file=sys.stderr)
+    return code
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    from .config import ConfigError
-    from .session import SessionError
+    from .links.errors import LinkError
 
     try:
         return args.func(args)
-    except (ConfigError, SessionError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    except LinkError as exc:                 # before OSError: a link timeout is also a TimeoutError
+        return _fail(exc, EXIT_LINK)
+    except (ValueError, struct.error, OSError) as exc:   # ValueError: ConfigError, SessionError, ModelError, ...
+        return _fail(exc, EXIT_INPUT)
 
 
 if __name__ == "__main__":

@@ -48,6 +48,7 @@ MAX_IMAGE_SIZE = 1 << 20
 #: shMemAlloc of TI's IWR6843 demo image (FACTS.md); its meaning for other layouts is [U]
 DEFAULT_SHMEM_ALLOC = 6
 FILE_TYPE_ENTRY = 1
+RPRC_VERSION = 1
 HEADER_FIXED = 24
 ENTRY_SIZE = 32
 TRAILER = 8
@@ -114,7 +115,7 @@ class RprcImage:
 def build_rprc(entry: int, sections) -> bytes:
     """RPRC image from an entry point and ``[(load_addr, data), ...]``; each section padded to 8."""
     sections = list(sections)
-    out = bytearray(b"RPRC" + struct.pack("<QIII", entry, len(sections), 1, 0))
+    out = bytearray(b"RPRC" + struct.pack("<QIII", entry, len(sections), RPRC_VERSION, 0))
     for addr, data in sections:
         padded = bytes(data) + bytes(_pad(len(data), 8) - len(data))
         out += struct.pack("<QIIQ", addr, len(padded), 0, 0) + padded
@@ -126,6 +127,8 @@ def parse_rprc(data: bytes, *, name: str = "RPRC image") -> RprcImage:
     if len(data) < 24 or data[:4] != b"RPRC":
         raise MetaImageError(f"{name} is not an RPRC image (no 'RPRC' magic)")
     entry, count, version, _ = struct.unpack_from("<QIII", data, 4)
+    if version != RPRC_VERSION:
+        raise MetaImageError(f"{name}: unknown RPRC version {version} (the loader reads version {RPRC_VERSION})")
     if count > 64:
         raise MetaImageError(f"{name}: implausible section count {count}")
     pos, sections = 24, []
@@ -206,6 +209,10 @@ def build_metaimage(files, *, dev_id: int = DEV_ID_XWR68XX, shmem_alloc: int = D
     files = list(files)
     if not 1 <= len(files) <= MAX_FILES:
         raise MetaImageError(f"a meta image holds 1..{MAX_FILES} files, not {len(files)}")
+    for what, word in [("devId", dev_id), ("shMemAlloc", shmem_alloc)] + [(f"file {i} core ID", f.core_id)
+                                                                           for i, f in enumerate(files)]:
+        if isinstance(word, bool) or not isinstance(word, int) or not 0 <= word <= 0xFFFFFFFF:
+            raise MetaImageError(f"{what} {word!r} is not a 32-bit header word (0..0xFFFFFFFF)")
     hdr_len = HEADER_FIXED + ENTRY_SIZE * len(files) + TRAILER
     offset = _pad(hdr_len, 64)
     entries, body = [], bytearray()
@@ -233,9 +240,14 @@ def build_metaimage(files, *, dev_id: int = DEV_ID_XWR68XX, shmem_alloc: int = D
 
 def build_xwr68xx_image(mss: bytes, bss: bytes | None, dss: bytes | None = None, *,
                         shmem_alloc: int = DEFAULT_SHMEM_ALLOC) -> bytes:
-    """The xWR68xx meta image: MSS (ELF or RPRC), BSS (TI's RPRC, required), optional DSS."""
+    """The xWR68xx meta image: MSS (ELF or RPRC), BSS (TI's RPRC, required), optional DSS.
+
+    The BSS must be TI's prebuilt RPRC: this project builds no radar-subsystem firmware, so an ELF given
+    as the BSS is some other core's program (often the MSS ELF passed twice) and is refused."""
     if not bss:
         raise MetaImageError(BSS_SOURCE_HINT)
+    if bss[:4] == b"\x7fELF":
+        raise MetaImageError("the BSS image is an ELF, not TI's RPRC image; " + BSS_SOURCE_HINT)
     files = [CoreFile(CORE_MSS, to_rprc(mss, name="MSS image")),
              CoreFile(CORE_BSS, to_rprc(bss, name="BSS image (xwr68xx_radarss_rprc.bin)"))]
     if dss:

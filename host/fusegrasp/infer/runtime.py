@@ -45,6 +45,28 @@ def sha256_file(path) -> str:
     return h.hexdigest()
 
 
+def _io_entries(p: Path, m: dict, key: str) -> list[tuple[str, list]]:
+    """The (name, shape) pairs of the manifest's ``inputs`` or ``outputs``, each checked for its form."""
+    entries = m[key]
+    if not isinstance(entries, list):
+        raise ModelError(f"{p}: manifest {key!r} must be a list of {{name, shape, ...}} tables, not {entries!r:.80}")
+    out = []
+    for i, e in enumerate(entries):
+        if not (isinstance(e, dict) and isinstance(e.get("name"), str) and isinstance(e.get("shape"), list)):
+            raise ModelError(f"{p}: manifest {key}[{i}] needs a string 'name' and a list 'shape', not {e!r:.80}")
+        out.append((e["name"], e["shape"]))
+    return out
+
+
+def _depth_range(p: Path, m: dict) -> tuple[float, float]:
+    r = m["depth_range_m"]
+    ok = (isinstance(r, list) and len(r) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                       for v in r))
+    if not (ok and np.isfinite(r).all() and 0 <= r[0] < r[1]):
+        raise ModelError(f"{p}: manifest 'depth_range_m' must be [lo, hi] in metres with 0 <= lo < hi, not {r!r:.80}")
+    return float(r[0]), float(r[1])
+
+
 def read_manifest(path) -> dict:
     """Read and check a manifest's own fields (not the ONNX file)."""
     p = Path(path)
@@ -56,15 +78,19 @@ def read_manifest(path) -> dict:
         raise ModelError(f"{p}: manifest is not JSON ({exc})") from None
     if not isinstance(m, dict) or m.get("format") != MANIFEST_FORMAT:
         raise ModelError(f"{p}: not a {MANIFEST_FORMAT} manifest (format = {m.get('format') if isinstance(m, dict) else None!r})")
-    for key in ("onnx", "sha256", "inputs", "outputs"):
+    for key in ("onnx", "sha256", "inputs", "outputs", "depth_range_m"):
         if key not in m:
             raise ModelError(f"{p}: manifest lacks {key!r}")
-    got = {i["name"]: i["shape"] for i in m["inputs"]}
+    for key in ("onnx", "sha256"):
+        if not isinstance(m[key], str):
+            raise ModelError(f"{p}: manifest {key!r} must be a string, not {m[key]!r:.80}")
+    got = dict(_io_entries(p, m, "inputs"))
     if not got or any(EXPECTED_INPUTS.get(k) != v for k, v in got.items()):
         raise ModelError(f"{p}: inputs {got} are not a subset of what the host feeds {EXPECTED_INPUTS}")
-    outs = [(o["name"], o["shape"]) for o in m["outputs"]]
+    outs = _io_entries(p, m, "outputs")
     if outs != [EXPECTED_OUTPUT]:
         raise ModelError(f"{p}: outputs {outs} differ from {[EXPECTED_OUTPUT]}")
+    _depth_range(p, m)
     return m
 
 
@@ -79,12 +105,15 @@ class DepthModel:
     ----------
     manifest : dict
     path : Path of the ONNX file
+    depth_range_m : the manifest's (lo, hi) in metres; :meth:`predict` refuses a depth outside it
     """
 
     def __init__(self, session, manifest: dict, path: Path):
         self.session, self.manifest, self.path = session, manifest, path
         #: the inputs the graph takes (a camera-only model has no radar inputs; the host may pass them)
         self.input_names = [i.name for i in session.get_inputs()]
+        #: (lo, hi) metres: every output depth must lie in it
+        self.depth_range_m = _depth_range(path, manifest)
 
     def predict(self, rgb, depth, radar, radar_mask, radar_height=None, radar_planes=None,
                 radar_top_depth=None) -> np.ndarray:
@@ -100,7 +129,20 @@ class DepthModel:
             if v.ndim != 4 or list(v.shape[1:]) != want[1:]:
                 raise ValueError(f"{k}: expected shape (N, {', '.join(map(str, want[1:]))}), got {v.shape}")
         (out,) = self.session.run(["depth_out"], feeds)
-        return out[:, 0]
+        return self._checked(out)[:, 0]
+
+    def _checked(self, depth: np.ndarray) -> np.ndarray:
+        """``depth`` if every value is finite and inside the manifest's ``depth_range_m`` (float32 rounding
+        allowed); else a :class:`ModelError`: a value the model cannot produce means a broken graph or
+        inputs it was not trained for, and must not reach a grasp."""
+        lo, hi = self.depth_range_m
+        tol = 4 * float(np.finfo(np.float32).eps) * max(hi, 1.0)
+        bad = ~np.isfinite(depth) | (depth < lo - tol) | (depth > hi + tol)
+        if bad.any():
+            vals = depth[bad]
+            raise ModelError(f"{self.path}: {int(bad.sum())} of {depth.size} output depths are outside the manifest's "
+                             f"depth_range_m [{lo:g}, {hi:g}] m (e.g. {float(vals.flat[0]):.4g} m)")
+        return depth
 
     def predict_inputs(self, batch: dict) -> np.ndarray:
         """:meth:`predict` on a dict of stacked inputs."""
