@@ -27,7 +27,7 @@ def _cmd_config(args) -> int:
 
     cfg = load_config(args.config) if args.config else default_config()
     if args.write_cfg:
-        write_cfg(cfg, args.write_cfg)
+        write_cfg(cfg, _made_parent(args.write_cfg))
         print(f"wrote {args.write_cfg}")
     if args.read_cfg:
         from .config import read_cfg
@@ -56,6 +56,13 @@ def _cmd_config(args) -> int:
         note = f" ({' and '.join(unset)} the default: no hand-eye calibration given)" if unset else ""
         print(f"camera mount {[round(v * 1e3, 1) for v in cam.position_m]} mm, rpy {list(cam.rpy_deg)} deg{note}")
     return 0
+
+
+def _made_parent(path) -> Path:
+    """``path`` with its folder created (an ``output_file`` argument may name a folder still to make)."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    return p
 
 
 def _load_calibration(path):
@@ -114,7 +121,7 @@ def _cmd_calibrate(args) -> int:
                                    reflector_rcs_m2=rcs)
     except ValueError as exc:
         raise SystemExit(f"error: calibrating {args.session}: {exc}") from None
-    Path(args.out).write_text(json.dumps(result.params.to_dict(), indent=1))
+    _made_parent(args.out).write_text(json.dumps(result.params.to_dict(), indent=1))
     print(result.summary())
     print(result.params.comp_line(session.config.chirp.tx_order))
     print(f"wrote {args.out}")

@@ -9,6 +9,7 @@ The session is written in 64 KiB chunks, so a crash loses at most the last chunk
 from __future__ import annotations
 
 import logging
+import math
 import queue
 import threading
 import time
@@ -19,7 +20,7 @@ from fusegrasp.links.errors import LinkError
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RecordStats", "record"]
+__all__ = ["RecordStats", "check_options", "record"]
 
 
 @dataclass
@@ -76,6 +77,20 @@ def _raster_thread(arm, cfg, waypoints, cancel: threading.Event, done: threading
         done.set()
 
 
+def check_options(*, frames=None, duration_s=None, stall_timeout_s: float = 2.0, scan_tail_s: float = 0.3) -> None:
+    """ValueError unless ``frames`` is None or a whole number >= 1, ``duration_s`` None or > 0, the stall
+    timeout > 0 and the scan tail >= 0 (all finite): a bad limit would end a recording at once, or never."""
+    if frames is not None and (isinstance(frames, bool) or not isinstance(frames, int) or frames < 1):
+        raise ValueError(f"record: frames={frames!r}: need a whole number >= 1 (or None: no frame limit)")
+    checks = [("stall_timeout_s", stall_timeout_s, "> 0", lambda v: v > 0),
+              ("scan_tail_s", scan_tail_s, ">= 0", lambda v: v >= 0)]
+    if duration_s is not None:
+        checks.append(("duration_s", duration_s, "> 0", lambda v: v > 0))
+    for name, v, what, ok in checks:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and ok(v)):
+            raise ValueError(f"record: {name}={v!r}: need a finite number {what}")
+
+
 def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, camera_intrinsics: dict | None = None,
            frames: int | None = None, duration_s: float | None = None, calibration: dict | None = None,
            metadata: dict | None = None, stop: threading.Event | None = None, configure: bool = True,
@@ -96,6 +111,7 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
     from fusegrasp.config import to_cfg_lines
     from fusegrasp.session import TOPIC_COLOR, TOPIC_DEPTH, TOPIC_INTRINSICS, TOPIC_RECORD_STATS, SessionWriter
 
+    check_options(frames=frames, duration_s=duration_s, stall_timeout_s=stall_timeout_s, scan_tail_s=scan_tail_s)
     waypoints = None
     if scan:
         from fusegrasp.links.arm import check_raster

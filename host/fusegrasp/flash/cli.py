@@ -89,11 +89,22 @@ def _discover_cli(find_board_ports) -> str:
     return board.cli
 
 
+def _read_metaimage(path: str):
+    """The checked meta image at ``path`` (bytes, MetaImage); errors name the file."""
+    from .metaimage import MetaImageError, read_metaimage
+
+    data = _read(path, "image")
+    try:
+        return data, read_metaimage(data)
+    except MetaImageError as exc:
+        raise MetaImageError(f"{path}: {exc}") from None
+
+
 def _cmd_metaimage(args) -> int:
     from .metaimage import DEFAULT_SHMEM_ALLOC, build_xwr68xx_image, read_metaimage
 
     if args.info:
-        info = read_metaimage(_read(args.info, "image"))
+        _, info = _read_metaimage(args.info)
         print(info.describe())
         print(f"{args.info}: OK")
         return 0
@@ -102,7 +113,8 @@ def _cmd_metaimage(args) -> int:
     bss = _read(args.bss, "BSS image") if args.bss else None
     dss = _read(args.dss, "DSS image") if args.dss else None
     image = build_xwr68xx_image(mss, bss, dss, shmem_alloc=DEFAULT_SHMEM_ALLOC if args.shmem_alloc is None
-                                else args.shmem_alloc)
+                                else args.shmem_alloc,
+                                names=(f"MSS image {mss_path}", f"BSS image {args.bss}", f"DSS image {args.dss}"))
     info = read_metaimage(image)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -117,7 +129,6 @@ def _cmd_flash(args) -> int:
     from ..links.discovery import describe_ports, find_board_ports, list_boards
     from ..links.errors import LinkError
     from .flasher import FUNCTIONAL_MODE_HELP, check_version, flash_image
-    from .metaimage import read_metaimage
 
     if args.list:
         boards = list_boards()
@@ -132,8 +143,7 @@ def _cmd_flash(args) -> int:
         return 0
     if not args.image:
         raise ValueError("no IMAGE given (build one with `fusegrasp metaimage`)")
-    image = _read(args.image, "image")
-    info = read_metaimage(image)          # refuse a bad image before touching any port
+    image, info = _read_metaimage(args.image)          # refuse a bad image before touching any port
     port = args.port
     if port is None:
         port = _discover_cli(find_board_ports)

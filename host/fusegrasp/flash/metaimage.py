@@ -212,7 +212,8 @@ def build_metaimage(files, *, dev_id: int = DEV_ID_XWR68XX, shmem_alloc: int = D
     for what, word in [("devId", dev_id), ("shMemAlloc", shmem_alloc)] + [(f"file {i} core ID", f.core_id)
                                                                            for i, f in enumerate(files)]:
         if isinstance(word, bool) or not isinstance(word, int) or not 0 <= word <= 0xFFFFFFFF:
-            raise MetaImageError(f"{what} {word!r} is not a 32-bit header word (0..0xFFFFFFFF)")
+            shown = f"{word:#x}" if isinstance(word, int) else repr(word)
+            raise MetaImageError(f"{what} {shown} is not a 32-bit header word (0..0xFFFFFFFF)")
     hdr_len = HEADER_FIXED + ENTRY_SIZE * len(files) + TRAILER
     offset = _pad(hdr_len, 64)
     entries, body = [], bytearray()
@@ -239,19 +240,21 @@ def build_metaimage(files, *, dev_id: int = DEV_ID_XWR68XX, shmem_alloc: int = D
 
 
 def build_xwr68xx_image(mss: bytes, bss: bytes | None, dss: bytes | None = None, *,
-                        shmem_alloc: int = DEFAULT_SHMEM_ALLOC) -> bytes:
-    """The xWR68xx meta image: MSS (ELF or RPRC), BSS (TI's RPRC, required), optional DSS.
+                        shmem_alloc: int = DEFAULT_SHMEM_ALLOC,
+                        names: tuple[str, str, str] = ("MSS image", "BSS image", "DSS image")) -> bytes:
+    """The xWR68xx meta image: MSS (ELF or RPRC), BSS (TI's RPRC, required), optional DSS; ``names``
+    (MSS, BSS, DSS) start the error messages about each (the CLI adds the file paths).
 
     The BSS must be TI's prebuilt RPRC: this project builds no radar-subsystem firmware, so an ELF given
     as the BSS is some other core's program (often the MSS ELF passed twice) and is refused."""
+    mss_name, bss_name, dss_name = names
     if not bss:
         raise MetaImageError(BSS_SOURCE_HINT)
     if bss[:4] == b"\x7fELF":
-        raise MetaImageError("the BSS image is an ELF, not TI's RPRC image; " + BSS_SOURCE_HINT)
-    files = [CoreFile(CORE_MSS, to_rprc(mss, name="MSS image")),
-             CoreFile(CORE_BSS, to_rprc(bss, name="BSS image (xwr68xx_radarss_rprc.bin)"))]
+        raise MetaImageError(f"{bss_name} is an ELF, not TI's RPRC image; " + BSS_SOURCE_HINT)
+    files = [CoreFile(CORE_MSS, to_rprc(mss, name=mss_name)), CoreFile(CORE_BSS, to_rprc(bss, name=bss_name))]
     if dss:
-        files.append(CoreFile(CORE_DSS, to_rprc(dss, name="DSS image")))
+        files.append(CoreFile(CORE_DSS, to_rprc(dss, name=dss_name)))
     return build_metaimage(files, shmem_alloc=shmem_alloc)
 
 

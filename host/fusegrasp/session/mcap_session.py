@@ -378,12 +378,21 @@ class Session:
                                f"it holds {have}")
         return msgs
 
+    def _check_size(self, topic: str, index: int, payload: bytes, size: int, what: str, *, at_least: bool = False):
+        """SessionError unless a ``topic`` message is ``size`` bytes long (``at_least``: no shorter)."""
+        if len(payload) < size or (len(payload) != size and not at_least):
+            raise SessionError(f"session {self.path}: {topic} message {index} is {len(payload)} bytes, "
+                               f"{'shorter than' if len(payload) < size else 'not'} the {size} of {what}")
+
     def radar_messages(self) -> list[RadarMessage]:
         return [RadarMessage(lt / 1e9, pt / 1e9, d) for lt, pt, d in self.require(TOPIC_FRAMES, "for radar frames")]
 
     def adc_frames(self) -> Iterator[AdcMessage]:
-        for lt, _pt, d in self.require(TOPIC_ADC, "for raw ADC frames"):
+        for k, (lt, _pt, d) in enumerate(self.require(TOPIC_ADC, "for raw ADC frames")):
+            self._check_size(TOPIC_ADC, k, d, ADC_HEADER.size, "an ADC frame header", at_least=True)
             fn, ticks, rate, nc, nr, ns, sat = ADC_HEADER.unpack_from(d, 0)
+            self._check_size(TOPIC_ADC, k, d, ADC_HEADER.size + nc * nr * ns * 4,
+                             f"its header's {nc} x {nr} x {ns} complex int16 samples")
             iq = np.frombuffer(d, "<i2", offset=ADC_HEADER.size).reshape(nc, nr, ns, 2).astype(np.float32)
             yield AdcMessage(fn, ticks, rate, lt / 1e9, bool(sat), (iq[..., 0] + 1j * iq[..., 1]).astype(np.complex64))
 
@@ -391,6 +400,7 @@ class Session:
         msgs = self.require(TOPIC_POSE, "for arm poses")
         out = np.empty(len(msgs), POSE_DTYPE)
         for i, (lt, _pt, d) in enumerate(msgs):
+            self._check_size(TOPIC_POSE, i, d, POSE.size, "a pose")
             seq, at, x, y, z, qw, qx, qy, qz = POSE.unpack(d)
             out[i] = (seq, at, lt / 1e9, (x, y, z), (qw, qx, qy, qz))
         return out
@@ -402,9 +412,7 @@ class Session:
             raise SessionError(f"{topic} is not a camera topic ({', '.join(sorted(LAZY_TOPICS))})")
         out = []
         for k, (lt, pt, d) in enumerate(self.require(topic, "for camera frames")):
-            if len(d) < IMAGE_HEADER.size:
-                raise SessionError(f"session {self.path}: {topic} message {k} is {len(d)} bytes, shorter than "
-                                   f"an image header ({IMAGE_HEADER.size})")
+            self._check_size(topic, k, d, IMAGE_HEADER.size, "an image header", at_least=True)
             fmt, w, h, fn = IMAGE_HEADER.unpack_from(d, 0)
             out.append((fn, lt / 1e9, pt / 1e9, fmt, (w, h)))
         return out

@@ -4,6 +4,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+from fusegrasp.cliargs import input_dir, output_dir
 
 from ..scenes.lighting import LIGHTING_NAMES
 
@@ -73,7 +74,7 @@ def add_subcommands(sub) -> None:
     ds = d.add_subparsers(dest="dataset_command", required=True)
     g = ds.add_parser("generate", help="generate a set (stage1: RGB-D; stage2: 600 RGB-D-radar pairs; test)")
     g.add_argument("--set", required=True, choices=("stage1", "stage2", "test"))
-    g.add_argument("--out", required=True, help="output folder")
+    g.add_argument("--out", type=output_dir, required=True, help="output folder")
     g.add_argument("--shard", help="i/n: this machine's share of the scenes (default 0/1)")
     g.add_argument("--count", type=int, help="views (stage1) or pairs (stage2, test); default the set's size")
     g.add_argument("--first", type=int, help="only the plan's first N scenes: the first N views of a --count set")
@@ -86,20 +87,20 @@ def add_subcommands(sub) -> None:
                         "the scenes are otherwise the plain set's")
     g.add_argument("--radar", choices=("fast", "full"), default="fast", help="radar path (full: ~1 min a pair)")
     g.add_argument("--workers", type=int, default=2, help="processes for the radar simulator")
-    g.add_argument("--cache", help="the radar's PSF banks and background scan (default OUT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")
+    g.add_argument("--cache", type=output_dir, help="the radar's PSF banks and background scan (default OUT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")
     g.add_argument("--no-progress", action="store_true")
     g.set_defaults(func=_generate)
     h = ds.add_parser("add-height", help="write the radar height channel and its focus planes into an existing fast-path set")
-    h.add_argument("root")
+    h.add_argument("root", type=input_dir)
     h.add_argument("--shard", help="i/n: this process's share of the scenes (default 0/1)")
     h.add_argument("--workers", type=int, default=2, help="processes for the focus-plane PSF banks")
     h.add_argument("--force", action="store_true", help="rewrite views that have the channel and planes already")
     h.add_argument("--views", type=int, help="only the first N views (what train --limit2 N reads)")
-    h.add_argument("--cache", help="the radar's PSF banks and background scan (default ROOT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")
+    h.add_argument("--cache", type=output_dir, help="the radar's PSF banks and background scan (default ROOT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")
     h.add_argument("--no-progress", action="store_true")
     h.set_defaults(func=_add_height)
     c = ds.add_parser("check", help="read every view of a dataset (ours or real TransCG); list broken folders")
-    c.add_argument("root")
+    c.add_argument("root", type=input_dir)
     c.add_argument("--split", default="train", choices=("train", "test"))
     c.add_argument("--limit", type=int, default=0)
     c.set_defaults(func=_check)

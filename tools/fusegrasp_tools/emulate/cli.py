@@ -3,8 +3,12 @@ from __future__ import annotations
 
 import json
 import signal
+import sys
 import threading
 import time
+from pathlib import Path
+
+from fusegrasp.cliargs import input_file, nonnegative_int, output_file, positive_float, positive_int
 
 __all__ = ["add_subcommands", "parse_faults"]
 
@@ -37,19 +41,8 @@ def parse_faults(spec: str | None):
     return f
 
 
-def _scan_cfg(args):
-    from fusegrasp.config import default_config, load_config
-
-    cfg = load_config(args.config) if getattr(args, "config", None) else default_config()
-    scan = dict(cfg.scan.__dict__)
-    if getattr(args, "nx", None):
-        scan["nx"] = args.nx
-    if getattr(args, "passes", None):
-        scan["passes"] = args.passes
-    return cfg.replace(scan=scan)
-
-
 def _cmd_emulate(args) -> int:
+    from ..sim.cli import scan_config
     from .emulator import Emulator, plan_from_session, simulate_for_emulation
 
     if args.session:
@@ -59,7 +52,7 @@ def _cmd_emulate(args) -> int:
 
         scene = {"bowls": scenarios.bowls_scene, "point": scenarios.calibration_scene,
                  "empty": scenarios.empty_scene}[args.scene]()
-        plan = simulate_for_emulation(_scan_cfg(args), scene, seed=args.seed)
+        plan = simulate_for_emulation(scan_config(args), scene, seed=args.seed)
     emu = Emulator(plan, faults=parse_faults(args.faults), replay=args.replay, arm_interface=args.arm_interface,
                    arm_channel=args.arm_channel, realtime=not args.fast, loop=args.loop)
     stop = threading.Event()
@@ -77,7 +70,9 @@ def _cmd_emulate(args) -> int:
 
 
 def _cmd_record(args) -> int:
+    from fusegrasp.cli import error_message
     from fusegrasp.config import default_config, load_config, read_cfg
+    from fusegrasp.links.errors import LinkError
     from fusegrasp.links.radar import open_radar
 
     from ..record import record
@@ -85,35 +80,39 @@ def _cmd_record(args) -> int:
     cfg = load_config(args.config) if args.config else default_config()
     lines = None
     if args.cfg:
-        lines = [ln for ln in open(args.cfg).read().splitlines()]
-        cfg = read_cfg(args.cfg, base=cfg).config
+        cfg = read_cfg(args.cfg, base=cfg).config            # refuses a file that is not a TI .cfg
+        lines = Path(args.cfg).read_text().splitlines()
     if args.scan and not args.arm:
         raise SystemExit("record --scan drives the arm through the raster: give --arm INTERFACE:CHANNEL")
     if args.scan:
         from fusegrasp.links.arm import check_raster
 
         check_raster(cfg)                                    # before any link is opened
-    radar = open_radar(args.radar) if args.radar else None
-    arm = None
-    if args.arm:
-        from fusegrasp.links.arm import open_arm
-
-        arm = open_arm(args.arm, config=cfg, raw_log=args.can_log)
-    cam = intr = None
-    if args.camera:
-        from fusegrasp.links import camera as rs
-
-        c = rs.config()
-        c.enable_device(args.camera)
-        cam = rs.pipeline()
-        cam.start(c)
-        intr = {k: (v.__dict__ if hasattr(v, "__dict__") else v) for k, v in cam.b.intr.items()}
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *a: stop.set())
+    radar = arm = cam = intr = None
     try:
-        st = record(args.out, cfg, radar=radar, cfg_lines=lines, arm=arm, camera=cam, camera_intrinsics=intr,
-                    frames=args.frames, duration_s=args.seconds, stop=stop, stall_timeout_s=args.stall_timeout,
-                    scan=args.scan)
+        radar = open_radar(args.radar) if args.radar else None
+        if args.arm:
+            from fusegrasp.links.arm import open_arm
+
+            arm = open_arm(args.arm, config=cfg, raw_log=args.can_log)
+        if args.camera:
+            from fusegrasp.links import camera as rs
+
+            c = rs.config()
+            c.enable_device(args.camera)
+            cam = rs.pipeline()
+            cam.start(c)
+            intr = {k: (v.__dict__ if hasattr(v, "__dict__") else v) for k, v in cam.b.intr.items()}
+        stop = threading.Event()
+        signal.signal(signal.SIGTERM, lambda *a: stop.set())
+        try:
+            st = record(args.out, cfg, radar=radar, cfg_lines=lines, arm=arm, camera=cam, camera_intrinsics=intr,
+                        frames=args.frames, duration_s=args.seconds, stop=stop, stall_timeout_s=args.stall_timeout,
+                        scan=args.scan)
+        except LinkError as exc:      # raised by record() after it closed the file: what came before is kept
+            print(f"error: {error_message(exc)} (recording ended; {args.out} keeps everything recorded before it)",
+                  file=sys.stderr)
+            return 1
     except KeyboardInterrupt:
         return 130
     finally:
@@ -130,12 +129,12 @@ def _cmd_record(args) -> int:
 def add_subcommands(sub) -> None:
     e = sub.add_parser("emulate", help="live radar (firmware device program), arm (CAN) and camera on loopback")
     e.add_argument("--scene", choices=("bowls", "point", "empty"), default="bowls", help="simulated scene")
-    e.add_argument("--session", help="emulate from a recording instead (its /radar/adc, or --replay its wire bytes)")
+    e.add_argument("--session", type=input_file, help="emulate from a recording instead (its /radar/adc, or --replay its wire bytes)")
     e.add_argument("--replay", action="store_true", help="byte-exact replay of the recording's wire frames")
-    e.add_argument("--config", help="project TOML configuration")
+    e.add_argument("--config", type=input_file, help="project TOML configuration")
     e.add_argument("--nx", type=int)
     e.add_argument("--passes", type=int)
-    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--seed", type=nonnegative_int, default=0)
     e.add_argument("--faults", help="fault injection, e.g. latency=0.005,jitter=0.001,stall=100:1.5 (see docs/hil.md)")
     e.add_argument("--arm-interface", default="udp_multicast", help="python-can interface for the simulated arm")
     e.add_argument("--arm-channel", default="239.74.163.2", help="its channel (udp_multicast group)")
@@ -146,18 +145,18 @@ def add_subcommands(sub) -> None:
 
     r = sub.add_parser("record", help="record a session from the radar, arm and camera links")
     r.add_argument("--radar", help="CLI_URL,DATA_URL (pyserial URLs or device paths) or 'auto'")
-    r.add_argument("--cfg", help="TI .cfg to send (default: the configuration's lines)")
-    r.add_argument("--config", help="project TOML configuration")
+    r.add_argument("--cfg", type=input_file, help="TI .cfg to send (default: the configuration's lines)")
+    r.add_argument("--config", type=input_file, help="project TOML configuration")
     r.add_argument("--arm", help="INTERFACE:CHANNEL of the arm's CAN bus (socketcan:can0, udp_multicast:239.74.163.2)")
     r.add_argument("--can-log", action="store_true", help="also store every raw CAN frame (/arm/can)")
     r.add_argument("--camera", help="camera URL: v4l2:///dev/videoN?color=...&intrinsics=..., replay://..., sim://")
-    r.add_argument("--frames", type=int, help="stop after this many radar frames")
-    r.add_argument("--seconds", type=float, help="stop after this long")
-    r.add_argument("--stall-timeout", type=float, default=2.0, help="end when the radar sends nothing this long (s)")
+    r.add_argument("--frames", type=positive_int, help="stop after this many radar frames")
+    r.add_argument("--seconds", type=positive_float, help="stop after this long")
+    r.add_argument("--stall-timeout", type=positive_float, default=2.0, help="end when the radar sends nothing this long (s)")
     r.add_argument("--scan", action="store_true",
                    help="drive the arm through the configured raster (every waypoint checked against the workspace "
                         "before anything moves) and end when it is done")
-    r.add_argument("--out", default="out/record/session.mcap")
+    r.add_argument("--out", type=output_file, default="out/record/session.mcap")
     r.set_defaults(func=_cmd_record)
 
 

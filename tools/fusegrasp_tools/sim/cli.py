@@ -12,7 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["PRESETS", "add_arguments", "preset_scene", "run", "main"]
+from fusegrasp.cliargs import finite_float, input_file, nonnegative_float, nonnegative_int, output_file, positive_int
+
+__all__ = ["PRESETS", "add_arguments", "preset_scene", "scan_config", "run", "main"]
 
 PRESETS = ("three", "bowls", "point", "empty")
 
@@ -38,39 +40,46 @@ def preset_scene(name: str, *, table: bool = True):
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the simulator's options to ``p``."""
-    p.add_argument("--out", default="out/sim/scan.mcap", help="session file to write")
-    p.add_argument("--config", help="project TOML configuration (default: built-in defaults)")
+    p.add_argument("--out", type=output_file, default="out/sim/scan.mcap", help="session file to write")
+    p.add_argument("--config", type=input_file, help="project TOML configuration (default: built-in defaults)")
     p.add_argument("--scene", choices=PRESETS, default="three", help="demo scene")
     p.add_argument("--no-table", action="store_true", help="no table (free space below the objects)")
     p.add_argument("--path", choices=("gated", "adc"), default="gated",
                    help="gated: wire frames as the firmware sends them; adc: raw ADC frames")
-    p.add_argument("--seed", type=int, default=0, help="random seed (noise, jitter, errors)")
+    p.add_argument("--seed", type=nonnegative_int, default=0, help="random seed (noise, jitter, errors)")
     p.add_argument("--errors", choices=("none", "random"), default="random",
                    help="per-channel gain/delay errors (random: 1 dB, any phase, 0.1 bin)")
-    p.add_argument("--latency-ms", type=float, default=8.0, help="radar-arm latency δt (ms)")
-    p.add_argument("--position-noise-um", type=float, default=0.0, help="true radar position noise std (µm)")
+    p.add_argument("--latency-ms", type=finite_float, default=8.0, help="radar-arm latency δt (ms)")
+    p.add_argument("--position-noise-um", type=nonnegative_float, default=0.0, help="true radar position noise std (µm)")
     p.add_argument("--no-noise", action="store_true", help="no thermal noise")
     p.add_argument("--nx", type=int, help="frames per pass (default: the configuration's)")
     p.add_argument("--passes", type=int, help="passes (default: the configuration's)")
-    p.add_argument("--workers", type=int, default=2, help="threads for the forward model")
+    p.add_argument("--workers", type=positive_int, default=2, help="threads for the forward model")
+
+
+def scan_config(args: argparse.Namespace):
+    """The configuration of ``args.config`` (default: the built-in one) with ``--nx`` and ``--passes``
+    applied and the result validated: a raster the configuration checks refuse (``nx`` < 2, more passes
+    than the workspace holds) raises :class:`~fusegrasp.config.ConfigError` before anything is simulated."""
+    from fusegrasp.config import default_config, load_config, validate
+
+    cfg = load_config(args.config) if args.config else default_config()
+    scan = {k: getattr(args, k) for k in ("nx", "passes") if getattr(args, k, None) is not None}
+    if scan:
+        cfg = cfg.replace(scan=scan)
+        validate(cfg)
+    return cfg
 
 
 def run(args: argparse.Namespace) -> int:
     """Simulate and write the session described by ``args``; print a summary."""
-    from fusegrasp.config import default_config, derive, load_config
+    from fusegrasp.config import derive
 
     from .frontend import HardwareErrors
     from .scan import simulate_scan, write_session
     from .timing import SimClocks
 
-    cfg = load_config(args.config) if args.config else default_config()
-    scan = {}
-    if args.nx:
-        scan["nx"] = args.nx
-    if args.passes:
-        scan["passes"] = args.passes
-    if scan:
-        cfg = cfg.replace(scan=scan)
+    cfg = scan_config(args)
     rng = np.random.default_rng(args.seed)
     clocks = SimClocks(radar_arm_latency_s=args.latency_ms * 1e-3)
     kw = dict(position_noise_std_m=args.position_noise_um * 1e-6, clocks=clocks)
