@@ -74,8 +74,10 @@ def read_manifest(path) -> dict:
         raise ModelError(f"{p}: manifest missing")
     try:
         m = json.loads(p.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{p}: manifest is not JSON ({exc})") from None
+    except (ValueError, RecursionError) as exc:
+        # ValueError: bad JSON, bad UTF-8, or an integer longer than Python converts; RecursionError: nesting
+        # deeper than the decoder follows
+        raise ModelError(f"{p}: manifest is not JSON ({str(exc)[:200]})") from None
     if not isinstance(m, dict) or m.get("format") != MANIFEST_FORMAT:
         raise ModelError(f"{p}: not a {MANIFEST_FORMAT} manifest (format = {m.get('format') if isinstance(m, dict) else None!r})")
     for key in ("onnx", "sha256", "inputs", "outputs", "depth_range_m"):
