@@ -127,6 +127,72 @@ def test_corrupt_inputs_end_in_one_line(words, tmp_path, capsys, monkeypatch):
     assert str(corrupt) in err or str(folder) in err, err
 
 
+#: inputs each case also gives a good file, so the command reaches the one under test (the meta image
+#: builder asks for the BSS before it reads the MSS; a model is checked against its manifest)
+COMPANIONS = {("metaimage", "mss"): ("bss",), ("metaimage", "bss"): ("mss",), ("metaimage", "dss"): ("mss", "bss"),
+              ("depth", "model"): ("manifest",)}
+
+
+def _good_input(dest: str, tmp_path, under_test: str) -> str:
+    """A well-formed file for the input ``dest`` (an empty session, the default TOML or .cfg, a synthetic
+    ELF / RPRC / meta image, a manifest naming ``under_test``), so the command gets past it."""
+    import json
+    from pathlib import Path
+
+    from fusegrasp.config import default_config, dumps_config, write_cfg
+    from fusegrasp.session import SessionWriter
+    from fusegrasp_tools.flash_fixtures import synthetic_bss, synthetic_image, synthetic_mss_elf
+
+    p = tmp_path / f"good-{dest}"
+    if dest in ("session", "capture", "background"):
+        with SessionWriter(p, default_config()):
+            pass
+    elif dest == "config":
+        p.write_text(dumps_config(default_config()))
+    elif dest in ("cfg", "read_cfg"):
+        write_cfg(default_config(), p)
+    elif dest in ("mss", "bss", "image"):
+        p.write_bytes({"mss": synthetic_mss_elf, "bss": synthetic_bss, "image": synthetic_image}[dest]())
+    elif dest == "manifest":
+        shipped = Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.json"
+        m = json.loads(shipped.read_text())
+        m["onnx"] = Path(under_test).name
+        p.write_text(json.dumps(m))
+    else:
+        raise AssertionError(f"no good stand-in for input {dest!r}: add one")
+    return str(p)
+
+
+def _input_cases():
+    for words, p in LEAVES:
+        for a in p._actions:
+            if a.type in INPUT_TYPES:
+                yield pytest.param(words, a.dest, id=f"{' '.join(words)}-{a.dest}")
+
+
+@pytest.mark.parametrize("words,dest", list(_input_cases()))
+def test_each_corrupt_input_is_named(words, dest, tmp_path, capsys, monkeypatch):
+    """One input at a time is corrupt (a file of garbage, or a folder holding only garbage), every other
+    input the command needs is good: the command refuses it in one line that names that very file."""
+    monkeypatch.chdir(tmp_path)
+    parser = dict(LEAVES)[words]
+    action = next(a for a in parser._actions if a.dest == dest)
+    if action.type is input_dir:
+        bad = tmp_path / f"corrupt-{dest}"
+        bad.mkdir()
+        (bad / "scene1").write_text(CORRUPT)
+    else:
+        bad = tmp_path / f"corrupt-{dest}.bin"
+        bad.write_text(CORRUPT)
+    values = {dest: str(bad)}
+    needed = [a.dest for a in parser._actions if a.type is input_file and a.dest != dest
+              and (a.required or (not a.option_strings and a.nargs is None))]
+    for other in needed + list(COMPANIONS.get((words[0], dest), ())):
+        values[other] = _good_input(other, tmp_path, str(bad))
+    rc, err = run_cli(_argv(words, parser, values, tmp_path), capsys)
+    assert_one_line_error(rc, err, str(bad))
+
+
 def test_argument_errors_are_one_line(capsys):
     for argv in (["record", "--frames", "-5"], ["simulate", "--latency-ms", "nan"], ["flash", "--retries", "x"],
                  ["metaimage", "--shmem-alloc", "0xZZ"], ["nosuchcommand"]):
@@ -248,14 +314,24 @@ def test_short_pose_and_adc_payloads_are_session_errors(tmp_path, capsys):
     assert_one_line_error(rc, err, str(path))
 
 
+BAD_RASTERS = ((["--nx", "1"], "scan.nx"), (["--nx", "0"], "scan.nx"), (["--nx", "-5"], "scan.nx"),
+               (["--passes", "0"], "scan.nx"), (["--passes", "-1"], "scan.nx"),
+               (["--passes", "100000"], "scan.centre_xy_m"), (["--nx", "100000"], "scan.centre_xy_m"))
+
+
 def test_simulate_refuses_rasters_every_other_command_would(tmp_path, capsys):
     out = tmp_path / "s.mcap"
-    for opts, key in ((["--nx", "1"], "scan.nx"), (["--nx", "0"], "scan.nx"), (["--nx", "-5"], "scan.nx"),
-                      (["--passes", "0"], "scan.nx"), (["--passes", "100000"], "scan.centre_xy_m"),
-                      (["--nx", "100000"], "scan.centre_xy_m")):
+    for opts, key in BAD_RASTERS:
         rc, err = run_cli(["simulate", "--out", str(out), *opts], capsys)
         assert_one_line_error(rc, err, key)
         assert not out.exists()
+
+
+def test_emulate_refuses_the_same_rasters(capsys):
+    """The emulator simulates its scan from the same options: refused before anything is simulated or served."""
+    for opts, key in BAD_RASTERS:
+        rc, err = run_cli(["emulate", "--scene", "point", *opts], capsys)
+        assert_one_line_error(rc, err, key)
 
 
 def test_record_refuses_bad_limits(tmp_path):
@@ -276,3 +352,14 @@ def test_an_output_in_folders_still_to_make_is_written(tmp_path):
     assert main(["config", "--write-cfg", str(out)]) == 0
     assert "profileCfg" in out.read_text()
     assert main(["config", "--read-cfg", str(out)]) == 0
+
+
+def test_metaimage_header_words_out_of_range_are_one_line(tmp_path, capsys):
+    """A shMemAlloc that does not fit the header's 32-bit word is refused by name, and nothing is written."""
+    mss, bss = _good_input("mss", tmp_path, ""), _good_input("bss", tmp_path, "")
+    out = tmp_path / "img.bin"
+    for word in ("0x1FFFFFFFF", "-1"):
+        rc, err = run_cli(["metaimage", "--mss", mss, "--bss", bss, "--shmem-alloc", word, "--out", str(out)], capsys)
+        assert_one_line_error(rc, err, "shMemAlloc", "is not a 32-bit header word")
+        assert rc == 2 and not out.exists()
+    assert main(["metaimage", "--mss", mss, "--bss", bss, "--out", str(out)]) == 0 and out.exists()

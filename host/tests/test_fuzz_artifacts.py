@@ -139,13 +139,41 @@ def test_model_output_in_range_or_refused(out):
     model = DepthModel(_Graph(out), GOOD_MANIFEST, Path("m.onnx"))
     lo, hi = model.depth_range_m
     try:
-        got = model._checked(out)
+        got = model.predict(None, None, None, None)[:, None]
     except ModelError as exc:
         assert str(exc).startswith("m.onnx: ") and "depth_range_m" in str(exc)
         tol = 4 * float(np.finfo(np.float32).eps) * max(hi, 1.0)
         assert (~np.isfinite(out) | (out < lo - tol) | (out > hi + tol)).any()
     else:
         assert np.isfinite(got).all() and got.min(initial=lo) >= lo - 1e-5 and got.max(initial=hi) <= hi + 1e-5
+
+
+@pytest.mark.parametrize("edit, says", [
+    (("inputs", "rgb"), "manifest 'inputs' must be a list"),
+    (("inputs", ["rgb"]), "manifest inputs[0] needs a string 'name'"),
+    (("outputs", [{"shape": ["N", 1, 240, 320]}]), "manifest outputs[0] needs a string 'name'"),
+    (("outputs", {"depth_out": 1}), "manifest 'outputs' must be a list"),
+    (("depth_range_m", [0.5, 0.1]), "'depth_range_m' must be [lo, hi]"),
+    (("depth_range_m", None), "'depth_range_m' must be [lo, hi]"),
+    (("onnx", 3), "manifest 'onnx' must be a string"),
+])
+def test_malformed_manifests_name_what_is_wrong(tmp_path, edit, says):
+    doc = copy.deepcopy(GOOD_MANIFEST)
+    doc[edit[0]] = edit[1]
+    (tmp_path / "m.json").write_text(json.dumps(doc))
+    with pytest.raises(ModelError, match=r"^" + str(tmp_path / "m.json") + ".*" + __import__("re").escape(says)):
+        read_manifest(tmp_path / "m.json")
+
+
+def test_a_depth_below_the_range_is_refused():
+    """A graph giving -0.07 m (below the manifest's range) is refused rather than used."""
+    out = np.full((1, 1, 4, 4), 0.5, np.float32)
+    out[0, 0, 1, 2] = -0.07
+    model = DepthModel(_Graph(out), GOOD_MANIFEST, Path("m.onnx"))
+    with pytest.raises(ModelError, match=r"1 of 16 output depths are outside .* \(e.g. -0.07 m\)"):
+        model.predict(None, None, None, None)
+    out[0, 0, 1, 2] = 0.3
+    assert model.predict(None, None, None, None).shape == (1, 4, 4)
 
 
 # ---------------------------------------------------------------------------------------- meta image
@@ -190,6 +218,19 @@ def _read_or_refuse(image: bytes):
 
 
 MetaImageError = M.MetaImageError
+
+
+def test_metaimage_refuses_an_elf_bss_and_unknown_rprc_versions():
+    with pytest.raises(MetaImageError, match=r"^BSS image is an ELF, not TI's RPRC image"):
+        M.build_xwr68xx_image(MSS_ELF, MSS_ELF)
+    v2 = bytearray(BSS_RPRC)
+    v2[16:20] = struct.pack("<I", 2)                 # the RPRC header's version word
+    with pytest.raises(MetaImageError, match=r"BSS image: unknown RPRC version 2"):
+        M.build_xwr68xx_image(MSS_ELF, bytes(v2))
+    for word in (0x1FFFFFFFF, -1):
+        with pytest.raises(MetaImageError, match=r"shMemAlloc .* is not a 32-bit header word"):
+            M.build_xwr68xx_image(MSS_ELF, BSS_RPRC, shmem_alloc=word)
+    assert M.read_metaimage(M.build_xwr68xx_image(MSS_ELF, BSS_RPRC)).shmem_alloc == M.DEFAULT_SHMEM_ALLOC
 
 
 @given(st.binary(max_size=400) | _mutated(GOOD_IMAGE))
