@@ -30,7 +30,7 @@ GOOD_MANIFEST = json.loads(SHIPPED_MANIFEST.read_text())
 
 #: any JSON value, as json.loads can give it (huge ints and non-finite floats included)
 JSON = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=12),
+    st.none() | st.booleans() | st.integers() | st.sampled_from([2 ** 64, -2 ** 70, 10 ** 400]) | st.floats(allow_nan=True, allow_infinity=True) | st.text(max_size=12),
     lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids, max_size=4),
     max_leaves=20)
 
@@ -155,6 +155,8 @@ def test_model_output_in_range_or_refused(out):
     (("outputs", {"depth_out": 1}), "manifest 'outputs' must be a list"),
     (("depth_range_m", [0.5, 0.1]), "'depth_range_m' must be [lo, hi]"),
     (("depth_range_m", None), "'depth_range_m' must be [lo, hi]"),
+    (("depth_range_m", [0, 10 ** 400]), "'depth_range_m' must be [lo, hi]"),
+    (("depth_range_m", [-2 ** 70, 1]), "'depth_range_m' must be [lo, hi]"),
     (("onnx", 3), "manifest 'onnx' must be a string"),
 ])
 def test_malformed_manifests_name_what_is_wrong(tmp_path, edit, says):

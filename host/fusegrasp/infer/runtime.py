@@ -62,7 +62,9 @@ def _depth_range(p: Path, m: dict) -> tuple[float, float]:
     r = m["depth_range_m"]
     ok = (isinstance(r, list) and len(r) == 2 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                                        for v in r))
-    if not (ok and np.isfinite(r).all() and 0 <= r[0] < r[1]):
+    # compared as Python numbers, not through numpy: a JSON integer can be of any size; the bound also
+    # refuses NaN and inf (a gripper works within metres, 1e6 m is no real range)
+    if not (ok and all(abs(v) < 1e6 for v in r) and 0 <= r[0] < r[1]):
         raise ModelError(f"{p}: manifest 'depth_range_m' must be [lo, hi] in metres with 0 <= lo < hi, not {r!r:.80}")
     return float(r[0]), float(r[1])
 
