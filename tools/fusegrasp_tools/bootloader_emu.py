@@ -587,43 +587,44 @@ class Rfc2217Server:
         self.stop()
 
     def _serve(self) -> None:
-        from serial.rfc2217 import PortManager
-
         while not self._closing:
             try:
                 conn, _ = self._srv.accept()
             except OSError:
                 return
-            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self._conn = conn
-            pending = bytearray()
-
-            def flush():
-                if pending:
-                    self.emulator.feed(bytes(pending))
-                    pending.clear()
-
-            def raw_write(data, conn=conn):
-                with self._wlock:
-                    conn.sendall(data)
-
-            line = _LineState(self.emulator, flush)
-            pm = PortManager(line, SimpleNamespace(write=raw_write))
-            self.emulator.sink = lambda data, pm=pm: raw_write(b"".join(pm.escape(data)))
             try:
-                while True:
-                    data = conn.recv(4096)
-                    if not data:
-                        break
-                    for b in pm.filter(data):
-                        pending += b
-                    flush()
-            except OSError:
-                pass
+                self._serve_client(conn)
+            except OSError as exc:      # the client gave up (reset, broken pipe): wait for the next one
+                log.info("rfc2217 client dropped: %s", exc)
             finally:
                 self.emulator.sink = None
                 conn.close()
                 self._conn = None
+
+    def _serve_client(self, conn: socket.socket) -> None:
+        """One client until it disconnects; any socket error (even while RFC 2217 is still being
+        negotiated, e.g. a client that gave up while queued) ends only this client."""
+        from serial.rfc2217 import PortManager
+
+        self._conn = conn
+        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        pending = bytearray()
+
+        def flush():
+            if pending:
+                self.emulator.feed(bytes(pending))
+                pending.clear()
+
+        def raw_write(data):
+            with self._wlock:
+                conn.sendall(data)
+
+        pm = PortManager(_LineState(self.emulator, flush), SimpleNamespace(write=raw_write))
+        self.emulator.sink = lambda data: raw_write(b"".join(pm.escape(data)))
+        while data := conn.recv(4096):
+            for b in pm.filter(data):
+                pending += b
+            flush()
 
 
 def _pair(text: str) -> tuple[int, int]:

@@ -222,3 +222,21 @@ def test_command_line_serves_and_writes_the_file(tmp_path):
     finally:
         proc.terminate()
         proc.wait(10)
+
+
+def test_a_queued_client_that_gives_up_does_not_lock_the_server_up():
+    """A client that connects while another is served and resets before its turn: the server drops it
+    (its RFC 2217 negotiation fails on the dead socket) and the next flash still works."""
+    import socket
+
+    from fusegrasp.flash.flasher import flash_image
+
+    img = synthetic_image(mss_size=400, bss_size=500)
+    with Rfc2217Server(RomEmulator()) as srv:
+        first = serial.serial_for_url(srv.url, timeout=0.05)          # being served
+        queued = socket.create_connection((srv.host, srv.port))       # waits in the listen backlog
+        queued.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        queued.close()                                                # gives up: RST
+        first.close()
+        flash_image(srv.url, img, ack_timeout_s=1.0, break_timeout_s=1.0)
+        assert srv.emulator.image == img
