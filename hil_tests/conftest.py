@@ -78,6 +78,7 @@ class Target:
 
         self.cli_tap = CliTap(cli_addr)
         self.data_tap = DataTap(data_addr, baud=self.cfg.link.data_baud)
+        self.cli_tap.data_tap = self.data_tap          # configDataPort re-paces the data port
         self.url = f"{self.cli_tap.url},{self.data_tap.url}"
 
     def inject(self, after: int = 3, **kw):
@@ -171,6 +172,7 @@ class QemuTarget(Target):
 
         self.cli_tap = self._retry(lambda: CliTap(cli_addr))
         self.data_tap = self._retry(lambda: DataTap(data_addr, baud=self.cfg.link.data_baud))
+        self.cli_tap.data_tap = self.data_tap
         self.url = f"{self.cli_tap.url},{self.data_tap.url}"
 
     def restart(self) -> None:

@@ -141,10 +141,10 @@ class Emulator:
 
     def start(self) -> "Emulator":
         self.device = self._start_device()
-        self.cli_tap = CliTap(self.device.cli_addr, on_line=self._on_cli_line)
         baud = int(self.plan.cfg.link.data_baud)
         self.data_tap = DataTap(None if self.replay else self.device.data_addr, baud=baud, faults=self.faults,
                                 on_frame=self._on_frame)
+        self.cli_tap = CliTap(self.device.cli_addr, on_line=self._on_cli_line, data_tap=self.data_tap)
         if self.arm_interface:
             import can
 

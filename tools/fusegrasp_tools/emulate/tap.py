@@ -1,11 +1,14 @@
 """Loopback TCP taps between the host and the emulated radar: UART pacing, fault injection, replay.
 
 The host opens ``socket://127.0.0.1:PORT`` of a tap exactly as it would a board's serial port; the
-tap forwards to the device program (fgdevice) and back. The data tap works frame by frame:
+tap forwards to the device program (fgdevice) and back. The data tap passes every byte the device
+sends, as the board's UART does: frames (which the faults act on) and whatever lies between them (the
+16-byte ackPing that ``configDataPort <baud> 1`` makes the device send, garbage):
 
 * **pacing**: a frame's last byte reaches the host one UART airtime (bytes × 10 / baud) after the
-  UART could start it (the previous frame's end or the frame's own arrival), as on the board's
-  921600-baud line; fgdevice itself hands over whole frames at once;
+  UART could start it (the previous frame's end or the frame's own arrival), at the baud the device
+  runs its data port at: the configuration's, then whatever ``configDataPort <baud>`` the device
+  accepted (the CLI tap watches the device's replies); fgdevice itself hands over whole frames at once;
 * **faults** (:class:`Faults`): constant latency, per-frame jitter, dropped / corrupted / inserted /
   duplicated bytes, a stall, a clock jump, a port that disappears for a while;
 * **replay**: instead of fgdevice's frames, recorded wire bytes byte for byte, at their recorded
@@ -25,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fusegrasp.links.radar import PROMPT
 from fusegrasp.wire import MAGIC, WireError, decode_frame
 
 log = logging.getLogger(__name__)
@@ -53,26 +57,38 @@ class Faults:
         return ", ".join(parts) or "none"
 
 
-def split_stream(buf: bytearray) -> list[bytes]:
-    """Cut complete frames (magic + totalPacketLen) off the front of ``buf``; garbage is discarded."""
-    out = []
+def split_stream(buf: bytearray, final: bool = False) -> list[tuple[bytes, bool]]:
+    """Cut ``buf``'s front into ``(bytes, is_frame)`` pieces, in stream order: complete frames (magic +
+    totalPacketLen) and the bytes between them. What may still grow into a frame (a started frame, a
+    tail that could begin the magic) stays in ``buf`` unless ``final``."""
+    out, other = [], bytearray()
     while True:
         i = buf.find(MAGIC)
         if i < 0:
-            del buf[:max(len(buf) - len(MAGIC) + 1, 0)]
-            return out
-        if i:
-            del buf[:i]
+            keep = 0 if final else next((k for k in range(len(MAGIC) - 1, 0, -1) if buf.endswith(MAGIC[:k])), 0)
+            i = len(buf) - keep
+        other += buf[:i]
+        del buf[:i]
         if len(buf) < 16:
-            return out
+            break
         total = int.from_bytes(buf[12:16], "little")
         if total < 40 or total > 65536:
+            other += buf[:1]                   # a magic that does not start a frame: its bytes pass as they are
             del buf[:1]
             continue
         if len(buf) < total:
-            return out
-        out.append(bytes(buf[:total]))
+            break
+        if other:
+            out.append((bytes(other), False))
+            other.clear()
+        out.append((bytes(buf[:total]), True))
         del buf[:total]
+    if final:
+        other += buf
+        buf.clear()
+    if other:
+        out.append((bytes(other), False))
+    return out
 
 
 def patch_ticks(wire: bytes, delta_ticks: int) -> bytes:
@@ -185,15 +201,19 @@ class _Tap:
 
 
 class CliTap(_Tap):
-    """Forwards the CLI both ways; ``on_line(line)`` sees every line the host sends."""
+    """Forwards the CLI both ways; ``on_line(line)`` sees every line the host sends. A ``configDataPort
+    <baud>`` the device accepts (its echo followed by ``Done``) sets ``data_tap``'s baud, as the board
+    switches its data UART."""
 
-    def __init__(self, upstream: tuple[str, int], on_line=None):
+    def __init__(self, upstream: tuple[str, int], on_line=None, data_tap: "DataTap | None" = None):
         self.on_line = on_line
+        self.data_tap = data_tap
         self.lines: list[str] = []
         super().__init__("cli")
         self.retarget(upstream)
 
     def _from_device(self, up: socket.socket) -> None:
+        replies, command = b"", ""
         while not self._stop.is_set():
             try:
                 d = up.recv(4096)
@@ -202,6 +222,19 @@ class CliTap(_Tap):
             if not d:
                 return
             self.send(d)
+            *lines, replies = (replies + d).split(b"\n")
+            for raw in lines:
+                line = raw.rpartition(PROMPT)[2].decode(errors="replace").strip()
+                if line == "Done":
+                    self._accepted(command)
+                elif line:
+                    command = line
+
+    def _accepted(self, command: str) -> None:
+        args = command.split()
+        if args[:1] == ["configDataPort"] and len(args) > 1 and self.data_tap is not None:
+            self.data_tap.baud = int(float(args[1]))
+            log.info("data tap: %d baud (device accepted %r)", self.data_tap.baud, command)
 
     def _on_client(self, c: socket.socket) -> None:
         threading.Thread(target=self._from_host, args=(c,), daemon=True, name="cli-from-host").start()
@@ -233,7 +266,10 @@ class CliTap(_Tap):
 
 
 class DataTap(_Tap):
-    """The data port: frames from the device (or a replay), paced at the baud rate, faults applied."""
+    """The data port: every byte from the device (or a replay), paced at the baud rate, faults applied
+    to the frames."""
+
+    IDLE_S = 0.05      # how long a tail that could begin a frame waits for the device's next bytes
 
     def __init__(self, upstream: tuple[str, int] | None, *, baud: int = 921600, faults: Faults | None = None,
                  on_frame=None):
@@ -256,22 +292,32 @@ class DataTap(_Tap):
             self.retarget(upstream)
 
     def _from_device(self, up: socket.socket) -> None:
+        """Every byte the device sends: frames, and the bytes between them; a tail that could begin a
+        frame waits for the next bytes (up to ``IDLE_S``), what is left when the device hangs up goes too."""
         buf = bytearray()
+        up.settimeout(self.IDLE_S)
         while not self._stop.is_set():
             try:
                 d = up.recv(65536)
+            except socket.timeout:
+                d = None
             except OSError:
-                return
-            if not d:
-                return
+                d = b""
             t = time.monotonic()
-            buf += d
-            for wire in split_stream(buf):
-                self.offer(wire, t)
+            if d:
+                buf += d
+            for data, is_frame in split_stream(buf, final=d == b"" or (d is None and not buf.startswith(MAGIC))):
+                self.offer(data, t, is_frame=is_frame)
+            if d == b"":
+                return
 
     # ------------------------------------------------------------------ faults, pacing
-    def offer(self, wire: bytes, t_arrival: float) -> None:
-        """One frame from the device at ``t_arrival`` (monotonic): apply faults, schedule it."""
+    def offer(self, wire: bytes, t_arrival: float, is_frame: bool = True) -> None:
+        """One frame (or, not ``is_frame``, other bytes) from the device at ``t_arrival`` (monotonic):
+        apply the faults to a frame, schedule it."""
+        if not is_frame:
+            self._schedule(wire, t_arrival, "bytes")
+            return
         k, f = self.n_in, self.faults
         self.n_in += 1
         if self.on_frame:
@@ -308,19 +354,25 @@ class DataTap(_Tap):
             self._hold_until = t_arrival + float(f.stall[k])
             self.log.append((k, f"stall {f.stall[k]} s"))
         for c in chunks:
-            air = len(c) * 10.0 / self.baud
-            self._uart_end = max(t_arrival, self._uart_end) + air
-            t = self._uart_end + f.latency_s + (self.rng.uniform(0, f.jitter_s) if f.jitter_s else 0.0)
-            t = max(t, self._deliver_last, self._hold_until)
-            self._deliver_last = t
-            with self._cv:
-                self._q.append((t, k, c))
-                self._cv.notify()
+            self._schedule(c, t_arrival, "frame")
         if k in f.disappear:
-            with self._cv:
-                self._q.append((self._deliver_last, k, ("disappear", float(f.disappear[k]))))
-                self._cv.notify()
+            self._queue(self._deliver_last, "disappear", float(f.disappear[k]))
             self.log.append((k, f"port gone for {f.disappear[k]} s"))
+
+    def _schedule(self, data: bytes, t_arrival: float, kind: str) -> None:
+        """Deliver ``data`` when the UART has sent its last byte (at the current baud), plus the
+        transport's latency and jitter, never before what was scheduled earlier or during a stall."""
+        f = self.faults
+        self._uart_end = max(t_arrival, self._uart_end) + len(data) * 10.0 / self.baud
+        t = self._uart_end + f.latency_s + (self.rng.uniform(0, f.jitter_s) if f.jitter_s else 0.0)
+        t = max(t, self._deliver_last, self._hold_until)
+        self._deliver_last = t
+        self._queue(t, kind, data)
+
+    def _queue(self, t: float, kind: str, item) -> None:
+        with self._cv:
+            self._q.append((t, kind, item))
+            self._cv.notify()
 
     def _send_loop(self) -> None:
         while not self._stop.is_set():
@@ -329,7 +381,7 @@ class DataTap(_Tap):
                     self._cv.wait(0.1)
                 if self._stop.is_set():
                     return
-                t, k, item = self._q[0]
+                t, kind, item = self._q[0]
             dt = t - time.monotonic()
             if dt > 0:
                 time.sleep(min(dt, 0.05))
@@ -337,10 +389,9 @@ class DataTap(_Tap):
                     continue
             with self._cv:
                 self._q.popleft()
-            if isinstance(item, tuple):
-                self.disappear(item[1])
-                continue
-            if self.send(item):
+            if kind == "disappear":
+                self.disappear(item)
+            elif self.send(item) and kind == "frame":
                 self.n_out += 1
 
     def idle(self) -> bool:
