@@ -50,8 +50,9 @@ def _scan_cfg(args):
 
 
 def _cmd_emulate(args) -> int:
-    from .emulator import Emulator, plan_from_session, simulate_for_emulation
+    from .emulator import Emulator, arm_bus, plan_from_session, simulate_for_emulation
 
+    arm_bus(args.arm_interface, args.arm_channel, args.arm_allow_network)    # refused before the long simulation
     if args.session:
         plan = plan_from_session(args.session, mode="replay" if args.replay else "adc")
     else:
@@ -61,7 +62,8 @@ def _cmd_emulate(args) -> int:
                  "empty": scenarios.empty_scene}[args.scene]()
         plan = simulate_for_emulation(_scan_cfg(args), scene, seed=args.seed)
     emu = Emulator(plan, faults=parse_faults(args.faults), replay=args.replay, arm_interface=args.arm_interface,
-                   arm_channel=args.arm_channel, realtime=not args.fast, loop=args.loop)
+                   arm_channel=args.arm_channel, arm_allow_network=args.arm_allow_network, realtime=not args.fast,
+                   loop=args.loop)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *a: stop.set())
     with emu:
@@ -78,6 +80,7 @@ def _cmd_emulate(args) -> int:
 
 def _cmd_record(args) -> int:
     from fusegrasp.config import default_config, load_config, read_cfg
+    from fusegrasp.links.errors import LinkError
     from fusegrasp.links.radar import open_radar
 
     from ..record import record
@@ -116,6 +119,9 @@ def _cmd_record(args) -> int:
                     scan=args.scan)
     except KeyboardInterrupt:
         return 130
+    except LinkError as exc:   # a link failed mid-recording (e.g. a second client took the data port): record()
+        n = radar.stats.frames if radar is not None else 0   # closed the file with everything before it
+        raise SystemExit(f"error: recording ended: {exc}; the {n} radar frames before it are kept in {args.out}") from None
     finally:
         for x in (radar, arm):
             if x is not None:
@@ -137,8 +143,15 @@ def add_subcommands(sub) -> None:
     e.add_argument("--passes", type=int)
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--faults", help="fault injection, e.g. latency=0.005,jitter=0.001,stall=100:1.5 (see docs/hil.md)")
-    e.add_argument("--arm-interface", default="udp_multicast", help="python-can interface for the simulated arm")
-    e.add_argument("--arm-channel", default="239.74.163.2", help="its channel (udp_multicast group)")
+    e.add_argument("--arm-interface", default="tcp_hub",
+                   help="python-can interface for the simulated arm: tcp_hub (default: a bus other processes of this "
+                        "host join, bound to 127.0.0.1), udp_multicast (reachable from the LAN: needs "
+                        "--arm-allow-network), …")
+    e.add_argument("--arm-channel", help="its channel (tcp_hub: HOST:PORT to bind, default 127.0.0.1 and a free port; "
+                                         "udp_multicast: the group, default 239.74.163.2)")
+    e.add_argument("--arm-allow-network", action="store_true",
+                   help="allow an arm bus that other hosts can reach (udp_multicast, a tcp_hub on a non-loopback "
+                        "address): anyone there could command the simulated arm")
     e.add_argument("--fast", action="store_true", help="replay as fast as the line allows")
     e.add_argument("--loop", action="store_true", help="loop the ADC frames")
     e.add_argument("--seconds", type=float, help=argparse_suppress())

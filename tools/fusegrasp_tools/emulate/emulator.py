@@ -4,9 +4,11 @@
   the simulator's ADC path or a recording's ``/radar/adc`` — behind taps that pace the data port at the
   UART's baud rate and inject faults (:mod:`.tap`); or (``replay``) the recorded wire bytes of a
   session, byte for byte, behind the same CLI;
-* arm: :class:`fusegrasp.links.arm.SimArm` on a python-can bus (``virtual`` in-process,
-  ``udp_multicast`` across processes). In a simulated scan it plays the simulator's trajectory, locked to
-  the radar's frame clock, so each ADC frame is seen at the pose it was computed for;
+* arm: :class:`fusegrasp.links.arm.SimArm` on a python-can bus (``virtual`` in-process, ``tcp_hub``
+  across the processes of this host, :mod:`.canhub`, bound to loopback; a bus other hosts can reach,
+  ``udp_multicast`` or a hub on another address, only with ``arm_allow_network``). In a simulated scan it
+  plays the simulator's trajectory, locked to the radar's frame clock, so each ADC frame is seen at the
+  pose it was computed for;
 * camera: :class:`fusegrasp.links.camera.SimCamera` frames (depth of the scene's table plane) or a replay.
 
 Timing: fgdevice runs in real time (one frame per frame period); replay can run as fast as the line.
@@ -22,12 +24,40 @@ from pathlib import Path
 
 import numpy as np
 
+from .canhub import INTERFACE as HUB_INTERFACE
+from .canhub import CanHub, TcpHubBus, is_loopback, split_channel
 from .device import FgDevice
 from .tap import CliTap, DataTap, Faults, frame_ticks
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Emulator", "ScanPlan", "simulate_for_emulation"]
+__all__ = ["Emulator", "ScanPlan", "simulate_for_emulation", "arm_bus", "arm_bus_exposed"]
+
+DEFAULT_ARM_CHANNELS = {HUB_INTERFACE: "127.0.0.1:0", "udp_multicast": "239.74.163.2", "virtual": "fusegrasp-emu"}
+
+
+def arm_bus_exposed(interface: str, channel: str) -> bool:
+    """Whether the arm bus ``interface:channel`` can be reached from outside this host's processes.
+
+    Only two buses stay inside: ``virtual`` (in-process) and a ``tcp_hub`` on a loopback address. Any
+    other (``udp_multicast`` binds every address; ``socketcan`` is a real or shared bus; a hub on another
+    address; any other python-can interface) lets whoever reaches it command the arm."""
+    if interface == HUB_INTERFACE:
+        return not is_loopback(split_channel(channel)[0])
+    return interface != "virtual"
+
+
+def arm_bus(interface: str | None, channel: str | None = None, allow_network: bool = False) -> str | None:
+    """The channel the simulated arm's bus uses (``channel`` or the interface's default);
+    ``ValueError`` for a bus :func:`arm_bus_exposed` calls reachable, unless ``allow_network``."""
+    if not interface:
+        return None
+    channel = channel if channel is not None else DEFAULT_ARM_CHANNELS.get(interface, "fusegrasp-emu")
+    if arm_bus_exposed(interface, channel) and not allow_network:
+        raise ValueError(f"arm bus {interface}:{channel} would be reachable from the network or a shared CAN bus, "
+                         f"so anything there could command the simulated arm; use {HUB_INTERFACE} on 127.0.0.1 "
+                         f"(the default) or opt in with --arm-allow-network")
+    return channel
 
 
 @dataclass
@@ -91,14 +121,17 @@ class Emulator:
     """Live emulated devices. Use as a context manager; ``radar_urls`` for :func:`open_radar`."""
 
     def __init__(self, plan: ScanPlan, *, faults: Faults | None = None, replay: bool = False,
-                 arm_interface: str | None = "virtual", arm_channel: str = "fusegrasp-emu",
+                 arm_interface: str | None = "virtual", arm_channel: str | None = None, arm_allow_network: bool = False,
                  arm_noise_m: float = 0.0, tick_rate_hz: int = 200_000_000, loop: bool = False,
                  workdir: str | Path | None = None, realtime: bool = True, lock_frames: int = 20):
         self.plan = plan
         self.faults = faults or Faults()
         self.replay = replay
         self.realtime = realtime
-        self.arm_interface, self.arm_channel, self.arm_noise_m = arm_interface, arm_channel, arm_noise_m
+        self.arm_interface, self.arm_noise_m = arm_interface, arm_noise_m
+        self.arm_channel = arm_bus(arm_interface, arm_channel, arm_allow_network)
+        self.arm_allow_network = arm_allow_network
+        self.can_hub: CanHub | None = None
         self.tick_rate_hz = tick_rate_hz
         self.loop = loop
         self.lock_frames = lock_frames
@@ -140,6 +173,9 @@ class Emulator:
         return FgDevice(self._adc_file(), tick_rate_hz=self.tick_rate_hz, loop=self.loop).start()
 
     def start(self) -> "Emulator":
+        if self.arm_interface == HUB_INTERFACE:       # first: a channel it cannot bind leaves nothing running
+            self.can_hub = CanHub(*split_channel(self.arm_channel), allow_network=self.arm_allow_network).start()
+            self.arm_channel = self.can_hub.channel
         self.device = self._start_device()
         baud = int(self.plan.cfg.link.data_baud)
         self.data_tap = DataTap(None if self.replay else self.device.data_addr, baud=baud, faults=self.faults,
@@ -148,12 +184,20 @@ class Emulator:
         if self.arm_interface:
             import can
 
+            if arm_bus_exposed(self.arm_interface, self.arm_channel):
+                log.warning("simulated arm on %s: reachable beyond this host's processes, anything there can "
+                            "command it", self.arm_url)
+
             from fusegrasp.links.arm import SimArm
 
             d = self.plan.position_fn
             start = tuple(d(np.array([0.0]))[0]) if d is not None else (0.0, 0.0, float(self.plan.cfg.scan.z0_m))
-            self.arm = SimArm(can.Bus(interface=self.arm_interface, channel=self.arm_channel,
-                                      **({"receive_own_messages": False} if self.arm_interface == "virtual" else {})),
+            if self.arm_interface == HUB_INTERFACE:
+                bus = TcpHubBus(self.arm_channel)
+            else:
+                bus = can.Bus(interface=self.arm_interface, channel=self.arm_channel,
+                              **({"receive_own_messages": False} if self.arm_interface == "virtual" else {}))
+            self.arm = SimArm(bus,
                               self.plan.cfg.workspace, start_xyz=start, position_noise_m=self.arm_noise_m).start()
         return self
 
@@ -265,7 +309,7 @@ class Emulator:
 
     # ------------------------------------------------------------------
     def close(self) -> None:
-        for x in (self.arm, self.cli_tap, self.data_tap):
+        for x in (self.arm, self.cli_tap, self.data_tap, self.can_hub):
             if x is not None:
                 try:
                     x.close()

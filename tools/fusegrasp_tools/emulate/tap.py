@@ -143,7 +143,11 @@ class _Tap:
                 continue
             c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             with self._lock:
-                if self.client is not None:
+                if self.client is not None:      # shut down first: a close alone does not end a recv()
+                    try:                         # blocked on it in another thread, so no EOF would reach
+                        self.client.shutdown(socket.SHUT_RDWR)   # the client it replaces
+                    except OSError:
+                        pass
                     self.client.close()
                 self.client = c
                 self.connects += 1

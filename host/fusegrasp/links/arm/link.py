@@ -82,10 +82,14 @@ def _open_bus(interface: str, channel, bitrate: int | None, **kw):
             args["bitrate"] = bitrate
         if interface == "udp_multicast":
             args.setdefault("fd", False)
+        if interface == "tcp_hub":        # this package's own: built here, so it works without an installed entry point
+            from .tcphub import TcpHubBus
+
+            return TcpHubBus(channel, **kw)
         return can.Bus(**args)
     except can.CanInterfaceNotImplementedError as exc:
         raise DeviceNotFound(f"CAN interface {interface!r} is not available ({exc}); python-can interfaces: "
-                             f"socketcan, virtual, udp_multicast, pcan, kvaser, … (check the driver is installed)") from exc
+                             f"socketcan, virtual, udp_multicast, tcp_hub, pcan, kvaser, … (check the driver is installed)") from exc
     except (can.CanInitializationError, OSError) as exc:
         hint = (f"check `ip link show {channel}` and bring it up: sudo ip link set {channel} up type can bitrate "
                 f"{bitrate or 1000000}" if interface == "socketcan" else "check the adapter is plugged in and free")
@@ -267,7 +271,8 @@ class ArmLink:
 
 def open_arm(interface: str = "virtual", channel="fusegrasp-arm", *, config=None, bitrate: int = 1_000_000,
              stall_timeout_s: float = 1.0, raw_log: bool = False, **kw) -> ArmLink:
-    """Open the arm on a python-can interface (``socketcan``/``can0``, ``virtual``, ``udp_multicast``, …).
+    """Open the arm on a python-can interface (``socketcan``/``can0``, ``virtual``, ``udp_multicast``,
+    ``tcp_hub``/``127.0.0.1:PORT`` (:mod:`.tcphub`, the emulator's loopback bus), …).
 
     ``interface`` may be ``"INTERFACE:CHANNEL"`` in one string (what ``FUSEGRASP_ARM`` holds)."""
     from ...config import default_config
