@@ -145,13 +145,14 @@ def add_subcommands(sub) -> None:
     e.add_argument("--faults", help="fault injection, e.g. latency=0.005,jitter=0.001,stall=100:1.5 (see docs/hil.md)")
     e.add_argument("--arm-interface", default="tcp_hub",
                    help="python-can interface for the simulated arm: tcp_hub (default: a bus other processes of this "
-                        "host join, bound to 127.0.0.1), udp_multicast (reachable from the LAN: needs "
-                        "--arm-allow-network), …")
+                        "host join, bound to 127.0.0.1), virtual (this process only); any other (udp_multicast, "
+                        "reachable from the LAN; socketcan, a real or shared bus; …) needs --arm-allow-network")
     e.add_argument("--arm-channel", help="its channel (tcp_hub: HOST:PORT to bind, default 127.0.0.1 and a free port; "
                                          "udp_multicast: the group, default 239.74.163.2)")
     e.add_argument("--arm-allow-network", action="store_true",
-                   help="allow an arm bus that other hosts can reach (udp_multicast, a tcp_hub on a non-loopback "
-                        "address): anyone there could command the simulated arm")
+                   help="allow an arm bus that reaches beyond this host's processes (udp_multicast, socketcan, a "
+                        "tcp_hub on a non-loopback address): anything there could command the simulated arm; "
+                        "a warning says so")
     e.add_argument("--fast", action="store_true", help="replay as fast as the line allows")
     e.add_argument("--loop", action="store_true", help="loop the ADC frames")
     e.add_argument("--seconds", type=float, help=argparse_suppress())

@@ -5,7 +5,8 @@
         arm.move_to((0.0, 0.0, 0.4))           # checked against cfg.workspace before anything is sent
         poses = arm.read_poses(100)
 
-Interfaces are python-can's (``socketcan``, ``virtual``, ``udp_multicast``, ``pcan``, …): python-can's
+Interfaces are python-can's (``socketcan``, ``virtual``, ``udp_multicast``, ``pcan``, …) and this package's
+``tcp_hub`` (:mod:`.tcphub`: a bus the processes of one host share on loopback); python-can's
 own interface table imports the backend lazily, so a missing driver only fails when it is used.
 """
 from .codec import DBC_PATH, PoseSample, bus_load, load_dbc
