@@ -43,8 +43,9 @@ def parse_faults(spec: str | None):
 
 def _cmd_emulate(args) -> int:
     from ..sim.cli import scan_config
-    from .emulator import Emulator, plan_from_session, simulate_for_emulation
+    from .emulator import Emulator, arm_bus, plan_from_session, simulate_for_emulation
 
+    arm_bus(args.arm_interface, args.arm_channel, args.arm_allow_network)    # refused before the long simulation
     if args.session:
         plan = plan_from_session(args.session, mode="replay" if args.replay else "adc")
     else:
@@ -54,7 +55,8 @@ def _cmd_emulate(args) -> int:
                  "empty": scenarios.empty_scene}[args.scene]()
         plan = simulate_for_emulation(scan_config(args), scene, seed=args.seed)
     emu = Emulator(plan, faults=parse_faults(args.faults), replay=args.replay, arm_interface=args.arm_interface,
-                   arm_channel=args.arm_channel, realtime=not args.fast, loop=args.loop)
+                   arm_channel=args.arm_channel, arm_allow_network=args.arm_allow_network, realtime=not args.fast,
+                   loop=args.loop)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *a: stop.set())
     with emu:
@@ -110,8 +112,9 @@ def _cmd_record(args) -> int:
                         frames=args.frames, duration_s=args.seconds, stop=stop, stall_timeout_s=args.stall_timeout,
                         scan=args.scan)
         except LinkError as exc:      # raised by record() after it closed the file: what came before is kept
-            print(f"error: {error_message(exc)} (recording ended; {args.out} keeps everything recorded before it)",
-                  file=sys.stderr)
+            n = radar.stats.frames if radar is not None else 0
+            print(f"error: recording ended: {error_message(exc)}; the {n} radar frames before it are kept in "
+                  f"{args.out}", file=sys.stderr)
             return 1
     except KeyboardInterrupt:
         return 130
@@ -136,8 +139,16 @@ def add_subcommands(sub) -> None:
     e.add_argument("--passes", type=int)
     e.add_argument("--seed", type=nonnegative_int, default=0)
     e.add_argument("--faults", help="fault injection, e.g. latency=0.005,jitter=0.001,stall=100:1.5 (see docs/hil.md)")
-    e.add_argument("--arm-interface", default="udp_multicast", help="python-can interface for the simulated arm")
-    e.add_argument("--arm-channel", default="239.74.163.2", help="its channel (udp_multicast group)")
+    e.add_argument("--arm-interface", default="tcp_hub",
+                   help="python-can interface for the simulated arm: tcp_hub (default: a bus other processes of this "
+                        "host join, bound to 127.0.0.1), virtual (this process only); any other (udp_multicast, "
+                        "reachable from the LAN; socketcan, a real or shared bus; …) needs --arm-allow-network")
+    e.add_argument("--arm-channel", help="its channel (tcp_hub: HOST:PORT to bind, default 127.0.0.1 and a free port; "
+                                         "udp_multicast: the group, default 239.74.163.2)")
+    e.add_argument("--arm-allow-network", action="store_true",
+                   help="allow an arm bus that reaches beyond this host's processes (udp_multicast, socketcan, a "
+                        "tcp_hub on a non-loopback address): anything there could command the simulated arm; "
+                        "a warning says so")
     e.add_argument("--fast", action="store_true", help="replay as fast as the line allows")
     e.add_argument("--loop", action="store_true", help="loop the ADC frames")
     e.add_argument("--seconds", type=float, help=argparse_suppress())
