@@ -23,15 +23,15 @@ hil: setup firmware-host
 
 hil-full: setup firmware-host
 	FUSEGRASP_HIL_FULL=1 $(PY) -m pytest -q -rA -s hil_tests/test_fullscan_hil.py
-	$(PY) -m fusegrasp_tools.emulate.clockres --out docs/figures/clock_residual.png
-	$(PY) -m fusegrasp_tools.emulate.faulttable
+	$(PY) scripts/clock_residual.py --out docs/figures/clock_residual.png
+	$(PY) scripts/fault_table.py
 
 firmware-host:
 	@$(MAKE) --no-print-directory -C firmware -s host qemu
 
 ## make demo: simulate a scan of a plastic and a glass bowl; write raw, calibrated and background-cancelled images
 demo: setup
-	$(PY) -m fusegrasp_tools.demo --out out/demo
+	$(PY) -m fusegrasp_sim.demo --out out/demo
 
 ## make bench: the budget benchmarks (print numbers, assert nothing)
 bench: setup

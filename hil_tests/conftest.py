@@ -74,7 +74,7 @@ class Target:
         self.cfg, self.lines, self.tmp = cfg, to_cfg_lines(cfg), tmp
 
     def _taps(self, cli_addr, data_addr):
-        from fusegrasp_tools.emulate.tap import CliTap, DataTap
+        from fusegrasp.emulate.tap import CliTap, DataTap
 
         self.cli_tap = CliTap(cli_addr)
         self.data_tap = DataTap(data_addr, baud=self.cfg.link.data_baud)
@@ -83,7 +83,7 @@ class Target:
 
     def inject(self, after: int = 3, **kw):
         """Faults on the frames ``after`` frames from now (keys as :class:`Faults`, values keyed 0, 1, …)."""
-        from fusegrasp_tools.emulate.tap import Faults
+        from fusegrasp.emulate.tap import Faults
 
         base = self.data_tap.n_in + after
         f = Faults(latency_s=kw.pop("latency_s", 0.0), jitter_s=kw.pop("jitter_s", 0.0))
@@ -116,14 +116,14 @@ class EmulatorTarget(Target):
 
     def __init__(self, tmp, cfg):
         super().__init__(tmp, cfg)
-        from fusegrasp_tools.emulate.device import FgDevice
+        from fusegrasp.emulate.device import FgDevice
 
         self.adc = _adc_file(tmp, 400, self.lines)
         self.dev = FgDevice(self.adc, loop=True).start()
         self._taps(self.dev.cli_addr, self.dev.data_addr)
 
     def restart(self) -> None:
-        from fusegrasp_tools.emulate.device import FgDevice
+        from fusegrasp.emulate.device import FgDevice
 
         self.dev.stop()
         self.dev = FgDevice(self.adc, loop=True).start()
@@ -168,7 +168,7 @@ class QemuTarget(Target):
                 time.sleep(0.05)
 
     def _taps(self, cli_addr, data_addr):
-        from fusegrasp_tools.emulate.tap import CliTap, DataTap
+        from fusegrasp.emulate.tap import CliTap, DataTap
 
         self.cli_tap = self._retry(lambda: CliTap(cli_addr))
         self.data_tap = self._retry(lambda: DataTap(data_addr, baud=self.cfg.link.data_baud))

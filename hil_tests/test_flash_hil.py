@@ -27,10 +27,10 @@ def target(tmp_path):
             pytest.skip("FUSEGRASP_FLASH_PORT is set but FUSEGRASP_FLASH_IMAGE is not: no image to flash")
         yield PORT, Path(IMAGE).read_bytes(), None
         return
-    from fusegrasp_tools.flash_fixtures import synthetic_image
+    from fusegrasp.flash.fixtures import synthetic_image
 
     out = tmp_path / "got.bin"
-    proc = subprocess.Popen([sys.executable, "-m", "fusegrasp_tools.bootloader_emu", "--out", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "fusegrasp.emulate.bootloader", "--out", str(out),
                              "--leading-zeros", "2", "--erase-s", "0.2", "--close-busy-polls", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:

@@ -6,7 +6,7 @@ import pytest
 
 @pytest.mark.parametrize("pause_s", [0.0, 0.1], ids=["steady", "device-frozen-0.1s"])
 def test_scan_recorded_through_emulator_images_like_the_simulation(tmp_path, pause_s):
-    from fusegrasp_tools.emulate.fullscan import run
+    from fusegrasp_sim.emulated_scan import run
 
     full = os.environ.get("FUSEGRASP_HIL_FULL") == "1"
     if full and pause_s:

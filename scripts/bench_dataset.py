@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from fusegrasp.config import default_config
-from fusegrasp_tools.dataset.generate import SETS, _one_scene, _Radar
-from fusegrasp_tools.radar_image import fast_radar_image, full_radar_image, reflectivity_points
-from fusegrasp_tools.scenes import random_scene
+from fusegrasp_sim.dataset.generate import SETS, _one_scene, _Radar
+from fusegrasp_sim.radar_image import fast_radar_image, full_radar_image, reflectivity_points
+from fusegrasp_sim.scenes import random_scene
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--scenes", type=int, default=6)
@@ -46,8 +46,8 @@ with tempfile.TemporaryDirectory() as tmp:
     print(f"radar fast path: {60 * len(scenes) / dt:.1f} pairs/min ({dt / len(scenes):.2f} s a pair, 1 process; "
           f"PSF bank built once per output folder)")
     if not args.no_full:
-        from fusegrasp_tools.radar_image.full import image_scan
-        from fusegrasp_tools.sim import Scene
+        from fusegrasp_sim.radar_image.full import image_scan
+        from fusegrasp_sim.sim import Scene
 
         _, bg = image_scan(cfg, Scene(), np.random.default_rng(1), workdir=tmp, name="bg", workers=args.workers)
         w = time.time()

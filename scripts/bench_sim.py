@@ -30,8 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 import numpy as np  # noqa: E402
 
 from fusegrasp.config import default_config, derive  # noqa: E402
-from fusegrasp_tools.sim import ModelOptions, simulate_scan  # noqa: E402
-from fusegrasp_tools.sim.cli import preset_scene  # noqa: E402
+from fusegrasp_sim.sim import ModelOptions, simulate_scan  # noqa: E402
+from fusegrasp_sim.sim.cli import preset_scene  # noqa: E402
 
 
 def _cpu() -> float:

@@ -21,7 +21,7 @@ from fusegrasp.infer import load_depth_model, stack_inputs, view_inputs
 from fusegrasp.models import MODELS_DIR
 from fusegrasp_models.data import load_set
 from fusegrasp_models.evaluate import evaluate_predictions
-from fusegrasp_tools.dataset.io import read_view, scan_dataset
+from fusegrasp_sim.dataset.io import read_view, scan_dataset
 
 ONNX_DIR = MODELS_DIR
 

@@ -11,10 +11,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from fusegrasp_tools.dataset.generate import _Radar
-from fusegrasp_tools.radar_image import to_camera_view, fast_radar_image, reflectivity_points
-from fusegrasp_tools.rgbd import D435_COLOR_640, artifact_statistics, capture_pose, expose, raw_depth, render_view
-from fusegrasp_tools.scenes import LIGHTING, random_scene
+from fusegrasp_sim.dataset.generate import _Radar
+from fusegrasp_sim.radar_image import to_camera_view, fast_radar_image, reflectivity_points
+from fusegrasp_sim.rgbd import D435_COLOR_640, artifact_statistics, capture_pose, expose, raw_depth, render_view
+from fusegrasp_sim.scenes import LIGHTING, random_scene
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--stats-scenes", type=int, default=24)

@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 
 from fusegrasp.config import default_config
-from fusegrasp_tools.radar_image import PSFBank, fast_radar_image, image_scan, make_psf_bank, reflectivity_points
-from fusegrasp_tools.scenes.catalogue import get_entry
-from fusegrasp_tools.scenes.placement import PlacedObject, TabletopScene, random_scene
-from fusegrasp_tools.sim import PointTarget, Scene
+from fusegrasp_sim.radar_image import PSFBank, fast_radar_image, image_scan, make_psf_bank, reflectivity_points
+from fusegrasp_sim.scenes.catalogue import get_entry
+from fusegrasp_sim.scenes.placement import PlacedObject, TabletopScene, random_scene
+from fusegrasp_sim.sim import PointTarget, Scene
 
 OBJECTS = [("plate_a_glass", (0.03, 0.01)), ("bowl_a_plastic", (0.10, -0.06)), ("cylinder_a_glass", (0.03, 0.01)),
            ("cup_a_glass", (-0.09, 0.07)), ("can_metal", (0.03, 0.01)), ("cylinder_t_glass", (0.12, 0.05)),

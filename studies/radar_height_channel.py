@@ -1,7 +1,7 @@
 """The radar *height* channel: how it compares with the full path, what it looks like, how good it is.
 
 The channel itself is made by the dataset generator (``radar_height1.npy`` next to ``radar1.npy``;
-``fusegrasp_tools.radar_image.zstack``) or added to an existing set with
+``fusegrasp_sim.radar_image.zstack``) or added to an existing set with
 ``fusegrasp dataset add-height <set>``. This script checks it:
 
     # fast vs full z-stack on a few held-out scenes (per-object median top height, table grid)
@@ -28,14 +28,14 @@ from tqdm import tqdm
 
 from fusegrasp.config import default_config
 from fusegrasp.radar.imaging import top_height_map
-from fusegrasp_tools.radar_image.fast import PSFBank, fast_radar_image, radar_full_scale, reflectivity_points
-from fusegrasp_tools.radar_image.zstack import TOP_FLOOR_DB, fast_stack, focus_banks
+from fusegrasp_sim.radar_image.fast import PSFBank, fast_radar_image, radar_full_scale, reflectivity_points
+from fusegrasp_sim.radar_image.zstack import TOP_FLOOR_DB, fast_stack, focus_banks
 
 
 def cmd_compare(a) -> None:
-    from fusegrasp_tools.radar_image.full import image_scan
-    from fusegrasp_tools.scenes import random_scene
-    from fusegrasp_tools.sim import Scene
+    from fusegrasp_sim.radar_image.full import image_scan
+    from fusegrasp_sim.scenes import random_scene
+    from fusegrasp_sim.sim import Scene
 
     cfg = default_config()
     table_bank = PSFBank.load(Path(a.cache) / "psf_bank.npz")

@@ -32,9 +32,9 @@ from tqdm import tqdm
 
 from fusegrasp.config import default_config
 from fusegrasp.radar.imaging import top_height_map
-from fusegrasp_tools.radar_image.full import image_scan
-from fusegrasp_tools.scenes import random_scene
-from fusegrasp_tools.sim import Scene
+from fusegrasp_sim.radar_image.full import image_scan
+from fusegrasp_sim.scenes import random_scene
+from fusegrasp_sim.sim import Scene
 
 SHOW_DB = -35.0           # the figure's height map hides pixels this far below the image's peak
 ESTIMATES = ("brightest_m", "top_m", "top_px_m")

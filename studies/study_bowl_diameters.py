@@ -18,8 +18,8 @@ from tqdm import tqdm
 from fusegrasp.figures import save_cdf
 from fusegrasp.radar.calibrate_scan import calibrate_session
 from fusegrasp.session import open_session
-from fusegrasp_tools.scenarios import Rig, calibration_scene, empty_scene
-from fusegrasp_tools.studies import bowl_diameter_errors, median_abs
+from fusegrasp_sim.scenarios import Rig, calibration_scene, empty_scene
+from fusegrasp_sim.studies import bowl_diameter_errors, median_abs
 
 
 def main(argv=None) -> int:

@@ -178,19 +178,6 @@ def _cmd_depth(args) -> int:
     return 0
 
 
-def _cmd_simulate(args) -> int:
-    from fusegrasp_tools.sim.cli import run as sim_run
-
-    return sim_run(args)
-
-
-class _Parser(argparse.ArgumentParser):
-    """``argparse`` with one-line errors (the usage is one ``--help`` away); subparsers inherit it."""
-
-    def error(self, message: str):
-        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="fusegrasp", description="FuseGrasp edge: radar-camera fusion for "
                                  "grasping transparent objects")
@@ -241,35 +228,16 @@ def build_parser() -> argparse.ArgumentParser:
     dp.add_argument("--out", type=output_dir, default="out/depth", help="output folder")
     dp.set_defaults(func=_cmd_depth)
 
-    s = sub.add_parser("simulate", help="simulate a scan session (scene simulator)")
-    try:
-        from fusegrasp_tools.sim.cli import add_arguments
-        add_arguments(s)
-    except ImportError:
-        pass
-    s.set_defaults(func=_cmd_simulate)
+    from .emulate.cli import add_subcommand as add_emulate
+    from .flash.cli import add_subcommands as add_flash
+    from .plugins import add_plugin_commands
+    from .record.cli import add_subcommand as add_record
 
-    from .flash.cli import add_subcommands as add_flash_subcommands  # metaimage, flash (issue 5)
-    add_flash_subcommands(sub)
-    from fusegrasp_tools.emulate.cli import add_subcommands as add_link_subcommands  # emulate, record (issue 4)
-    add_link_subcommands(sub)
-    from fusegrasp_tools.dataset.cli import add_subcommands as add_dataset_subcommands  # dataset (issue 6)
-    add_dataset_subcommands(sub)
+    add_flash(sub)          # metaimage, flash
+    add_record(sub)
+    add_emulate(sub)
+    add_plugin_commands(sub)    # simulate, dataset, ... from the simulator package (fusegrasp.plugins)
     return ap
-
-
-def _one_line(text: str) -> str:
-    return "; ".join(part.strip() for part in str(text).splitlines() if part.strip())
-
-
-def error_message(exc: BaseException) -> str:
-    """The one-line message for an expected failure: an OSError names its path and the reason."""
-    if isinstance(exc, OSError) and exc.filename is not None:
-        where = f"{exc.filename} -> {exc.filename2}" if exc.filename2 is not None else f"{exc.filename}"
-        return _one_line(f"{where}: {exc.strerror or exc}")
-    if isinstance(exc, struct.error):
-        return _one_line(f"malformed binary data ({exc})")
-    return _one_line(str(exc) or type(exc).__name__)
 
 
 def _fail(exc: BaseException, code: int) -> int:

@@ -3,20 +3,21 @@
 Paths are checked when the command line is read (an input exists and is a file or a folder, an output
 can be written), numbers for their range, so a bad argument is refused before any work starts, with a
 one-line message that names the option and the value. They are ``argparse`` ``type=`` callables; a
-subcommand plugged in from ``fusegrasp_tools`` uses them too, and the command-line tests find every
+subcommand plugged in from ``fusegrasp_sim`` uses them too, and the command-line tests find every
 path argument of every subcommand through them.
 """
 from __future__ import annotations
 
 import argparse
 import math
+import struct
 import os
 import tempfile
 from pathlib import Path
 
 __all__ = ["input_file", "input_dir", "output_file", "output_dir", "PATH_TYPES", "INPUT_TYPES", "OUTPUT_TYPES",
            "output_problem", "positive_int", "nonnegative_int", "finite_float", "positive_float",
-           "nonnegative_float"]
+           "nonnegative_float", "scan_config", "error_message"]
 
 
 def _refuse(text: str, why: str):
@@ -129,3 +130,31 @@ def positive_float(text: str) -> float:
 
 def nonnegative_float(text: str) -> float:
     return _float(text, lambda v: v >= 0, "a finite number >= 0")
+
+
+def scan_config(args: argparse.Namespace):
+    """The configuration of ``args.config`` (default: the built-in one) with ``--nx`` and ``--passes``
+    applied and the result validated: a raster the configuration checks refuse (``nx`` < 2, more passes
+    than the workspace holds) raises :class:`~fusegrasp.config.ConfigError` before anything is simulated."""
+    from .config import default_config, load_config, validate
+
+    cfg = load_config(args.config) if args.config else default_config()
+    scan = {k: getattr(args, k) for k in ("nx", "passes") if getattr(args, k, None) is not None}
+    if scan:
+        cfg = cfg.replace(scan=scan)
+        validate(cfg)
+    return cfg
+
+
+def _one_line(text: str) -> str:
+    return "; ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
+def error_message(exc: BaseException) -> str:
+    """The one-line message for an expected failure: an OSError names its path and the reason."""
+    if isinstance(exc, OSError) and exc.filename is not None:
+        where = f"{exc.filename} -> {exc.filename2}" if exc.filename2 is not None else f"{exc.filename}"
+        return _one_line(f"{where}: {exc.strerror or exc}")
+    if isinstance(exc, struct.error):
+        return _one_line(f"malformed binary data ({exc})")
+    return _one_line(str(exc) or type(exc).__name__)

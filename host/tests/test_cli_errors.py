@@ -141,7 +141,7 @@ def _good_input(dest: str, tmp_path, under_test: str) -> str:
 
     from fusegrasp.config import default_config, dumps_config, write_cfg
     from fusegrasp.session import SessionWriter
-    from fusegrasp_tools.flash_fixtures import synthetic_bss, synthetic_image, synthetic_mss_elf
+    from fusegrasp.flash.fixtures import synthetic_bss, synthetic_image, synthetic_mss_elf
 
     p = tmp_path / f"good-{dest}"
     if dest in ("session", "capture", "background"):
@@ -336,7 +336,7 @@ def test_emulate_refuses_the_same_rasters(capsys):
 
 def test_record_refuses_bad_limits(tmp_path):
     from fusegrasp.config import default_config
-    from fusegrasp_tools.record import record
+    from fusegrasp.record import record
 
     for kw, match in (({"frames": -5}, "frames=-5"), ({"frames": 0}, "frames=0"), ({"frames": 2.5}, "frames=2.5"),
                       ({"duration_s": float("nan")}, "duration_s=nan"), ({"duration_s": 0}, "duration_s=0"),

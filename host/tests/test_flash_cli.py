@@ -6,8 +6,8 @@ import pytest
 
 from fusegrasp.cli import main
 from fusegrasp.flash.metaimage import read_metaimage
-from fusegrasp_tools.bootloader_emu import Rfc2217Server, RomEmulator
-from fusegrasp_tools.flash_fixtures import synthetic_bss, synthetic_mss_elf
+from fusegrasp.emulate.bootloader import Rfc2217Server, RomEmulator
+from fusegrasp.flash.fixtures import synthetic_bss, synthetic_mss_elf
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # pyserial 3.5's rfc2217 client
 
@@ -100,7 +100,7 @@ def test_version_only_against_functional_firmware(capsys):
 
 def test_console_entry_point_with_emulator_process(inputs, capsys):
     img = build(inputs, capsys)
-    emu = subprocess.Popen([sys.executable, "-m", "fusegrasp_tools.bootloader_emu", "--out", str(inputs / "got.bin")],
+    emu = subprocess.Popen([sys.executable, "-m", "fusegrasp.emulate.bootloader", "--out", str(inputs / "got.bin")],
                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         url = emu.stdout.readline().strip()

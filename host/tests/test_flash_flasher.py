@@ -9,8 +9,8 @@ from fusegrasp.flash.flasher import (FILLER, BootloaderNotResponding, CommandRej
                                      FlashTimeout, IntegrityCheckFailed, LinkLost, flash_image)
 from fusegrasp.flash.metaimage import CORE_BSS, CORE_MSS, CoreFile, MetaImageError, build_metaimage, elf_to_rprc
 from fusegrasp.links.errors import LinkError, LinkIOError, LinkTimeout
-from fusegrasp_tools.bootloader_emu import EmulatorPort, Faults, RomEmulator
-from fusegrasp_tools.flash_fixtures import synthetic_bss, synthetic_image, synthetic_mss_elf
+from fusegrasp.emulate.bootloader import EmulatorPort, Faults, RomEmulator
+from fusegrasp.flash.fixtures import synthetic_bss, synthetic_image, synthetic_mss_elf
 
 FAST = dict(ack_timeout_s=0.15, break_timeout_s=0.3, break_attempts=2, settle_s=0.05, status_poll_s=0.01,
             close_timeout_s=1.0, erase_timeout_s=2.0)

@@ -8,7 +8,7 @@ import pytest
 
 from fusegrasp.flash import metaimage as M
 from fusegrasp.flash import protocol as P
-from fusegrasp_tools.flash_fixtures import (PT_ARM_EXIDX, PT_LOAD, minimal_elf32, synthetic_bss, synthetic_image,
+from fusegrasp.flash.fixtures import (PT_ARM_EXIDX, PT_LOAD, minimal_elf32, synthetic_bss, synthetic_image,
                                             synthetic_mss_elf)
 
 

@@ -21,7 +21,7 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 
 from fusegrasp.flash import metaimage as M  # noqa: E402
 from fusegrasp.infer.runtime import EXPECTED_INPUTS, EXPECTED_OUTPUT, DepthModel, ModelError, read_manifest  # noqa: E402
-from fusegrasp_tools.flash_fixtures import synthetic_bss, synthetic_image, synthetic_mss_elf  # noqa: E402
+from fusegrasp.flash.fixtures import synthetic_bss, synthetic_image, synthetic_mss_elf  # noqa: E402
 
 SHIPPED_MANIFEST = Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.json"
 GOOD_MANIFEST = json.loads(SHIPPED_MANIFEST.read_text())

@@ -1,7 +1,7 @@
 """Training and test data: the generated datasets (docs/datasets.md) read through the host's readers
 and preprocessing.
 
-:func:`load_set` reads a TransCG-layout folder with ``fusegrasp_tools.dataset.scan_dataset`` /
+:func:`load_set` reads a TransCG-layout folder with ``fusegrasp_sim.dataset.scan_dataset`` /
 ``read_view`` (ours or a real TransCG download) at 320 × 240, turns every view into network inputs
 with ``fusegrasp.infer.view_inputs`` (the host's ``prepare_inputs`` of the radar in dB of the view's
 stored full scale, the height channel where the set has ``radar_height1.npy``, the focus planes where
@@ -105,7 +105,7 @@ def load_set(root, split: str | None = None, *, limit: int | None = None, cache:
     limit : first ``limit`` views only
     cache : keep an ``_cache/depthset-<split>-<n>.npz`` next to the data (re-read when missing)
     """
-    from fusegrasp_tools.dataset import scan_dataset, read_view
+    from fusegrasp_sim.dataset import scan_dataset, read_view
 
     root = Path(root)
     if split is None:

@@ -490,7 +490,7 @@ def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
     import shutil
 
     from fusegrasp_models.data import load_set
-    from fusegrasp_tools.dataset.io import write_radar_height
+    from fusegrasp_sim.dataset.io import write_radar_height
 
     root = tmp_path / "tcg"
     shutil.copytree(Path(__file__).resolve().parents[2] / "tools" / "tests" / "fixtures" / "transcg_tiny", root)
@@ -500,7 +500,7 @@ def test_load_set_reads_the_height_channel_and_refuses_a_partial_one(tmp_path):
     write_radar_height(root / "scene1" / "0", np.full((120, 160), 0.05, np.float32))
     with pytest.raises(ValueError, match="scene1/1: no radar_height1.npy"):
         load_set(root, "train", cache=False)
-    from fusegrasp_tools.dataset.io import write_radar_planes
+    from fusegrasp_sim.dataset.io import write_radar_planes
 
     (root / "scene1" / "0" / "radar_height1.npy").unlink()
     write_radar_planes(root / "scene1" / "0", np.ones((5, 120, 160)), [0.03, 0.06, 0.09, 0.12, 0.15])

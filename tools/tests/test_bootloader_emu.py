@@ -9,8 +9,8 @@ import pytest
 import serial
 
 from fusegrasp.flash import protocol as P
-from fusegrasp_tools.bootloader_emu import EmulatorPort, Faults, Rfc2217Server, RomEmulator
-from fusegrasp_tools.flash_fixtures import synthetic_image
+from fusegrasp.emulate.bootloader import EmulatorPort, Faults, Rfc2217Server, RomEmulator
+from fusegrasp.flash.fixtures import synthetic_image
 
 # pyserial 3.5's RFC 2217 client uses Thread.setDaemon/setName
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
@@ -211,7 +211,7 @@ def test_command_line_serves_and_writes_the_file(tmp_path):
 
     img = synthetic_image(mss_size=400, bss_size=500)
     out, url_file = tmp_path / "got.bin", tmp_path / "url"
-    proc = subprocess.Popen([sys.executable, "-m", "fusegrasp_tools.bootloader_emu", "--out", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "fusegrasp.emulate.bootloader", "--out", str(out),
                              "--url-file", str(url_file), "--leading-zeros", "3"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import socket
 import time
 
-from fusegrasp_tools.emulate.tap import CliTap
+from fusegrasp.emulate.tap import CliTap
 
 
 def _device():

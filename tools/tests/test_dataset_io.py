@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from fusegrasp_tools.dataset import DatasetError, crop_to_aspect, generate, parse_shard, read_view, scan_dataset
-from fusegrasp_tools.dataset.generate import SETS, scene_plan
+from fusegrasp_sim.dataset import DatasetError, crop_to_aspect, generate, parse_shard, read_view, scan_dataset
+from fusegrasp_sim.dataset.generate import SETS, scene_plan
 
 FIX = Path(__file__).parent / "fixtures" / "transcg_tiny"
 
@@ -167,7 +167,7 @@ def test_broken_folders_are_reported_with_their_path(tmp_path):
 
 
 def test_radar_height_channel_round_trip_and_bad_files(tmp_path):
-    from fusegrasp_tools.dataset.io import write_radar_height
+    from fusegrasp_sim.dataset.io import write_radar_height
 
     root = _copy_fixture(tmp_path)
     v = root / "scene1" / "0"
@@ -186,7 +186,7 @@ def test_radar_height_channel_round_trip_and_bad_files(tmp_path):
         read_view(v, intr)
     with pytest.raises(ValueError, match="2-D"):
         write_radar_height(v, np.zeros(5))
-    from fusegrasp_tools.dataset.io import write_radar_planes
+    from fusegrasp_sim.dataset.io import write_radar_planes
 
     (v / "radar_height1.npy").unlink()
     planes = np.random.default_rng(0).random((5, 120, 160)).astype(np.float32)
@@ -202,7 +202,7 @@ def test_radar_height_channel_round_trip_and_bad_files(tmp_path):
         read_view(v, intr)
     with pytest.raises(ValueError, match="P heights"):
         write_radar_planes(v, planes, [0.03])
-    from fusegrasp_tools.dataset.generate import add_height_channel
+    from fusegrasp_sim.dataset.generate import add_height_channel
 
     with pytest.raises(ValueError, match="not a generated set with radar"):
         add_height_channel(root, progress=False)
@@ -276,9 +276,9 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
     from dataclasses import replace as dc_replace
 
     import fusegrasp.config
-    from fusegrasp_tools.dataset.generate import add_height_channel, generate
+    from fusegrasp_sim.dataset.generate import add_height_channel, generate
     from fusegrasp.infer import RADAR_PLANES_M
-    from fusegrasp_tools.radar_image import fast, zstack
+    from fusegrasp_sim.radar_image import fast, zstack
 
     small_cfg = fusegrasp.config.default_config()
     small_cfg = dc_replace(small_cfg, scan=dc_replace(small_cfg.scan, nx=61, passes=4))
@@ -340,7 +340,7 @@ def test_stage2_view_gets_the_height_channel_and_add_height_reproduces_it(tmp_pa
 def test_height_scale_stretches_only_the_heights_and_a_folder_holds_one_scale(tmp_path, capsys):
     import json as _json
 
-    from fusegrasp_tools.scenes import HEIGHT_RANGE_M, TabletopScene, with_height, get_entry
+    from fusegrasp_sim.scenes import HEIGHT_RANGE_M, TabletopScene, with_height, get_entry
 
     plain, tall = tmp_path / "plain", tmp_path / "tall"
     generate("stage1", plain, count=8, first=2, progress=False)

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from fusegrasp.config import default_config
-from fusegrasp_tools.radar_image import fast_radar_image, image_scan, make_psf_bank, to_camera_view
-from fusegrasp_tools.rgbd import D435_COLOR_640, capture_pose, project
-from fusegrasp_tools.sim import PointTarget, Scene
+from fusegrasp_sim.radar_image import fast_radar_image, image_scan, make_psf_bank, to_camera_view
+from fusegrasp_sim.rgbd import D435_COLOR_640, capture_pose, project
+from fusegrasp_sim.sim import PointTarget, Scene
 
 
 MAG_MAX, CPLX_MAX = 0.25, 0.3
@@ -120,8 +120,8 @@ def test_fast_path_models_the_table_under_and_beside_an_object(small, tmp_path):
     """A metal can 5 cm tall standing on the table near the centre, imaged with the table and its
     empty-table background subtracted (the full path the dataset uses): the fast path with the table
     terms (wall-table corner, shadow residue) fits it; without them it misses most of the image."""
-    from fusegrasp_tools.radar_image import reflectivity_points
-    from fusegrasp_tools.sim import Cylinder
+    from fusegrasp_sim.radar_image import reflectivity_points
+    from fusegrasp_sim.sim import Cylinder
 
     cfg, bank = small
     bg = tmp_path / "background.mcap"
@@ -143,7 +143,7 @@ def test_fast_path_models_the_table_under_and_beside_an_object(small, tmp_path):
 def test_height_channel_reads_a_top_where_the_camera_sees_it(small):
     """zstack.camera_top_map: planes resampled through their own homographies, then the strongest
     return above the table per camera pixel (here a top at 9 cm, weaker than the table's return)."""
-    from fusegrasp_tools.radar_image.zstack import camera_top_map
+    from fusegrasp_sim.radar_image.zstack import camera_top_map
 
     _, bank = small
     iy, ix, h_top = 250, 310, 0.09
@@ -166,7 +166,7 @@ def test_height_channel_reads_a_top_where_the_camera_sees_it(small):
     with pytest.raises(ValueError, match="ascend"):
         camera_top_map(table, planes[::-1], intr, pose, full_scale=1.0)
     # the focus planes themselves in the camera view: the 9 cm plane is brightest at the top's pixel
-    from fusegrasp_tools.radar_image.zstack import camera_plane_stack
+    from fusegrasp_sim.radar_image.zstack import camera_plane_stack
 
     mags, heights = camera_plane_stack(planes, intr, pose)
     assert mags.shape == (5, 120, 160) and mags.dtype == np.float32 and np.allclose(heights, hs)

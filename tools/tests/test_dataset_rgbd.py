@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from fusegrasp_tools.rgbd import (D435_COLOR_640, artifact_statistics, capture_pose, expose, project, raw_depth,
+from fusegrasp_sim.rgbd import (D435_COLOR_640, artifact_statistics, capture_pose, expose, project, raw_depth,
                                   render_view, table_homography)
-from fusegrasp_tools.scenes import CATALOGUE, LIGHTING, PlacedObject, TabletopScene, catalogue_split, random_scene
-from fusegrasp_tools.scenes.placement import objects_overlap
+from fusegrasp_sim.scenes import CATALOGUE, LIGHTING, PlacedObject, TabletopScene, catalogue_split, random_scene
+from fusegrasp_sim.scenes.placement import objects_overlap
 
 INTR = D435_COLOR_640.scaled(160, 120)
 

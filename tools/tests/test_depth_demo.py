@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("onnxruntime")
 
-from fusegrasp_tools.depth_demo import MODELS, complete_view, figure  # noqa: E402
+from fusegrasp_sim.depth_demo import MODELS, complete_view, figure  # noqa: E402
 
 FIXTURE = Path(__file__).resolve().parent / "fixtures" / "transcg_tiny"
 
@@ -20,7 +20,7 @@ def test_shipped_models_complete_a_view_without_torch(tmp_path):
     root = tmp_path / "tcg"
     shutil.copytree(FIXTURE, root)
     view, x, preds, metrics = complete_view(root / "scene1" / "0")
-    probe = ("import sys; from fusegrasp_tools.depth_demo import complete_view; "
+    probe = ("import sys; from fusegrasp_sim.depth_demo import complete_view; "
              f"complete_view({str(root / 'scene1' / '0')!r}); print('torch' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == "False"                                # the host runtime alone: no torch
@@ -36,7 +36,7 @@ def test_shipped_models_complete_a_view_without_torch(tmp_path):
 
 
 def test_a_view_without_its_files_is_a_clear_error(tmp_path):
-    from fusegrasp_tools.dataset.io import DatasetError
+    from fusegrasp_sim.dataset.io import DatasetError
 
     root = tmp_path / "tcg"
     shutil.copytree(FIXTURE, root)
@@ -50,7 +50,7 @@ def test_demo_completes_a_full_path_test_scene(tmp_path):
     (not the fast path the models trained on), the shipped models on the host runtime."""
     import json
 
-    from fusegrasp_tools.depth_demo import run
+    from fusegrasp_sim.depth_demo import run
 
     res = run(tmp_path, scene=1, workers=2)
     labels = json.loads((tmp_path / "depth_scene" / "scene1" / "0" / "labels1.json").read_text())
@@ -65,7 +65,7 @@ def test_demo_completes_a_full_path_test_scene(tmp_path):
 
 @pytest.mark.parametrize("scene", ["0", "101"])
 def test_demo_refuses_a_scene_outside_the_test_set(scene, capsys):
-    from fusegrasp_tools.demo import main
+    from fusegrasp_sim.demo import main
     with pytest.raises(SystemExit) as e:
         main(["--depth-scene", scene, "--out", "unused"])
     assert e.value.code == 2 and "1 … 100" in capsys.readouterr().err

@@ -30,12 +30,12 @@ from fusegrasp.eval import depth_metrics
 from fusegrasp.radar.calibration import CalibrationParams
 from fusegrasp.radar.full_scale import raster_fingerprint
 from fusegrasp.session import TOPIC_COLOR, TOPIC_DEPTH, TOPIC_INTRINSICS, SessionWriter
-from fusegrasp_tools.radar_image.fast import make_psf_bank, radar_full_scale
-from fusegrasp_tools.rgbd.camera import D435_COLOR_640, CameraPose
-from fusegrasp_tools.rgbd.depth_sensor import raw_depth
-from fusegrasp_tools.rgbd.render import expose, render_view
-from fusegrasp_tools.scenes import LIGHTING, background_texture, random_scene
-from fusegrasp_tools.sim import HardwareErrors, Scene, simulate_scan, write_session
+from fusegrasp_sim.radar_image.fast import make_psf_bank, radar_full_scale
+from fusegrasp_sim.rgbd.camera import D435_COLOR_640, CameraPose
+from fusegrasp_sim.rgbd.depth_sensor import raw_depth
+from fusegrasp_sim.rgbd.render import expose, render_view
+from fusegrasp_sim.scenes import LIGHTING, background_texture, random_scene
+from fusegrasp_sim.sim import HardwareErrors, Scene, simulate_scan, write_session
 
 FG = [sys.executable, "-m", "fusegrasp.cli"]
 FIG = Path(__file__).resolve().parents[2] / "out" / "test-figures"

@@ -16,8 +16,8 @@ import pytest
 from fusegrasp.cli import build_parser, main
 from fusegrasp.config import default_config
 from fusegrasp.links.arm import open_arm
-from fusegrasp_tools.emulate.canhub import CanHub
-from fusegrasp_tools.emulate.emulator import Emulator, ScanPlan
+from fusegrasp.emulate.canhub import CanHub
+from fusegrasp.emulate.emulator import Emulator, ScanPlan
 
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
 
@@ -120,7 +120,7 @@ def test_emulate_refuses_a_network_arm_bus_without_the_opt_in(argv, capsys):
 
 
 def test_a_network_arm_bus_with_the_opt_in_warns(caplog):
-    with caplog.at_level(logging.WARNING, logger="fusegrasp_tools.emulate.emulator"), \
+    with caplog.at_level(logging.WARNING, logger="fusegrasp.emulate.emulator"), \
             Emulator(ScanPlan(default_config(), None), arm_interface="tcp_hub", arm_channel="0.0.0.0:0",
                      arm_allow_network=True) as emu:
         assert emu.can_hub.host == "0.0.0.0"

@@ -11,7 +11,7 @@ import pytest
 
 from fusegrasp.config import default_config, to_cfg_lines
 from fusegrasp.links.radar import open_radar
-from fusegrasp_tools.emulate.emulator import Emulator, ScanPlan
+from fusegrasp.emulate.emulator import Emulator, ScanPlan
 
 
 @pytest.fixture

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from hypothesis import given, strategies as st
 
-from fusegrasp_tools.dataset import DatasetError, read_view, scan_dataset
+from fusegrasp_sim.dataset import DatasetError, read_view, scan_dataset
 
 FIX = Path(__file__).parent / "fixtures" / "transcg_tiny"
 

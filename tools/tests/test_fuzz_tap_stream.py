@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from fusegrasp.wire import MAGIC, decode_frame, encode_frame
-from fusegrasp_tools.emulate.tap import split_stream
+from fusegrasp.emulate.tap import split_stream
 
 FRAME = encode_frame(7, 123456, 200_000_000, [0, 1000], 4, np.ones((8, 3), complex))
 

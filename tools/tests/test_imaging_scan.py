@@ -22,10 +22,10 @@ from fusegrasp.radar.imaging import (chip_gain_scale, firmware_applies_gains, fi
 from fusegrasp.radar.metrics import image_entropy, mainlobe_width, pslr_db
 from fusegrasp.session import SessionError, SessionWriter, open_session
 from fusegrasp.sync import radar_frames_from_session, pose_track_from_session, synchronise
-from fusegrasp_tools.radar_image.fast import make_psf_bank, radar_full_scale
-from fusegrasp_tools.sim import HardwareErrors, PointTarget, Scene, simulate_scan, write_session
-from fusegrasp_tools.scenarios import REFLECTOR, Rig, calibration_scene, empty_scene
-from fusegrasp_tools.studies import bowl_diameter_errors, median_abs
+from fusegrasp_sim.radar_image.fast import make_psf_bank, radar_full_scale
+from fusegrasp_sim.sim import HardwareErrors, PointTarget, Scene, simulate_scan, write_session
+from fusegrasp_sim.scenarios import REFLECTOR, Rig, calibration_scene, empty_scene
+from fusegrasp_sim.studies import bowl_diameter_errors, median_abs
 
 FIG = Path(__file__).resolve().parents[2] / "out" / "test-figures"
 ROI = 0.03   # half-size of the window (m) around a point target where image metrics are taken

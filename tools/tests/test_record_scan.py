@@ -9,7 +9,7 @@ import pytest
 from fusegrasp.config import default_config
 from fusegrasp.links.arm import SimArm, WorkspaceError, open_arm, raster_waypoints
 from fusegrasp.session import open_session
-from fusegrasp_tools.record import record
+from fusegrasp.record import record
 
 
 def _arm(channel, cfg):

@@ -1,7 +1,7 @@
-"""`fusegrasp simulate` / `python -m fusegrasp_tools.sim` on a tiny raster."""
+"""`fusegrasp simulate` / `python -m fusegrasp_sim.sim` on a tiny raster."""
 import pytest
 
-from fusegrasp_tools.sim.cli import PRESETS, main, preset_scene
+from fusegrasp_sim.sim.cli import PRESETS, main, preset_scene
 
 
 def test_cli_writes_a_session(tmp_path, capsys):

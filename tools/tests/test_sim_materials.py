@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from fusegrasp_tools.sim.materials import (MATERIALS, C, db, first_null_thickness_m, get_material,
+from fusegrasp_sim.sim.materials import (MATERIALS, C, db, first_null_thickness_m, get_material,
                                            half_space_reflection, slab_reflection, slab_transmission)
 
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from fusegrasp.config import default_config, derive
-from fusegrasp_tools.sim import (Bowl, Cup, HardwareErrors, PointTarget, Scene, SimClocks, Table, simulate_scan,
+from fusegrasp_sim.sim import (Bowl, Cup, HardwareErrors, PointTarget, Scene, SimClocks, Table, simulate_scan,
                                  write_session)
 
 CFG = default_config().replace(scan={"nx": 21, "passes": 2})

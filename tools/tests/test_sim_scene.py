@@ -4,7 +4,7 @@ import pytest
 from scipy.spatial import cKDTree
 
 from fusegrasp.config import default_config, derive
-from fusegrasp_tools.sim import (Bowl, Cuboid, Cup, Cylinder, FrontEnd, ModelOptions, PointTarget, Scene,
+from fusegrasp_sim.sim import (Bowl, Cuboid, Cup, Cylinder, FrontEnd, ModelOptions, PointTarget, Scene,
                                  antenna_positions, default_facet_spacing_m, echo_samples)
 
 CFG = default_config()

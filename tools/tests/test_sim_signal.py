@@ -4,11 +4,11 @@ import pytest
 
 from fusegrasp.config import default_config, derive
 from fusegrasp.constants import C
-from fusegrasp_tools.sim import (Bowl, Cuboid, Cylinder, FrontEnd, HardwareErrors, ModelOptions, PointTarget, Scene,
+from fusegrasp_sim.sim import (Bowl, Cuboid, Cylinder, FrontEnd, HardwareErrors, ModelOptions, PointTarget, Scene,
                                  Table, adc_samples, adc_to_complex, antenna_positions, default_facet_spacing_m,
                                  echo_samples, gated_samples, range_fft_gate_rebuild)
-from fusegrasp_tools.sim.frontend import delay_for_range_bins
-from fusegrasp_tools.sim.signal import _class_spectra, gate_noise_covariance
+from fusegrasp_sim.sim.frontend import delay_for_range_bins
+from fusegrasp_sim.sim.signal import _class_spectra, gate_noise_covariance
 CFG = default_config()
 D = derive(CFG)
 SPACING = default_facet_spacing_m(D.freqs_hz.max())

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from fusegrasp.config import default_config, derive
-from fusegrasp_tools.sim import SimClocks, serpentine_trajectory, simulate_timing
+from fusegrasp_sim.sim import SimClocks, serpentine_trajectory, simulate_timing
 
 CFG = default_config()
 D = derive(CFG)

@@ -9,7 +9,7 @@ The port is any pyserial-like object (``read``, ``write``, ``in_waiting``, ``bre
 opened with a short read timeout; ``flash_image`` opens one by path or URL. BREAK needs a transport
 that carries it: a real UART (``/dev/ttyUSB0``, ``COM3``: pyserial's ``break_condition`` is the
 TIOCSBRK ioctl / SetCommBreak) or ``rfc2217://`` (RFC 2217 SET-CONTROL BREAK-ON/OFF, which the
-bootloader emulator in ``fusegrasp_tools.bootloader_emu`` serves). ``socket://`` and ``loop://``
+bootloader emulator in ``fusegrasp.emulate.bootloader`` serves). ``socket://`` and ``loop://``
 drop BREAK silently, so the ROM would never answer.
 
 Recovery rules (the protocol has no sequence numbers, so a lost answer is ambiguous):

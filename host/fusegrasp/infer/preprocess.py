@@ -208,7 +208,7 @@ def prepare_inputs(rgb, depth_m, radar01=None, radar_valid=None, radar_height_m=
 
 
 def view_inputs(view: dict, where: str = "view") -> dict:
-    """:func:`prepare_inputs` of one dataset view as ``fusegrasp_tools.dataset.io.read_view`` returns
+    """:func:`prepare_inputs` of one dataset view as ``fusegrasp_sim.dataset.io.read_view`` returns
     it (320 × 240): the radar in dB of the view's stored full scale (``labels["radar"]["full_scale"]``),
     its height channel (with its tops' depth from ``labels["camera_pose"]`` and the radar view's
     ``labels["radar"]["intrinsics"]``) and focus planes where the view has them. ``where`` names the

@@ -8,7 +8,7 @@ planes in the camera view comes the top-height map (:func:`~fusegrasp.radar.imag
 and from all of them the normalised inputs of :mod:`.preprocess`.
 
 The dataset generator makes its radar views with these same functions
-(``fusegrasp_tools.radar_image.view`` / ``zstack`` call them), so what the host feeds the network from
+(``fusegrasp_sim.radar_image.view`` / ``zstack`` call them), so what the host feeds the network from
 a live scan is what the network was trained on.
 """
 from __future__ import annotations

@@ -3,7 +3,7 @@
 The depth networks take the radar in dB below a fixed full scale (``fusegrasp.infer.radar_inputs``'s
 ``full_scale``). The training sets define it: a 0.01 m² point reflector on the table plane at the
 aperture centre has an image peak of half the full scale (−6.02 dB) in the table-plane image
-(``fusegrasp_tools.radar_image.fast.radar_full_scale``). A real rig's front-end gain differs from the
+(``fusegrasp_sim.radar_image.fast.radar_full_scale``). A real rig's front-end gain differs from the
 simulator's, so the rig's full scale has to be measured. This module does it from the calibration
 scan (``fusegrasp calibrate --reflector-rcs``/``--reflector-edge``): image the calibrated scan at the
 reflector's own height, read its peak (refined between pixels), and scale it to the definition's

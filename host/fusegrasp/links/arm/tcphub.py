@@ -1,6 +1,6 @@
 """python-can interface ``tcp_hub``: a member of a CAN bus shared by the processes of one host.
 
-The bus itself is a small TCP hub (``fusegrasp_tools.emulate.canhub.CanHub``, what ``fusegrasp emulate``
+The bus itself is a small TCP hub (``fusegrasp.emulate.canhub.CanHub``, what ``fusegrasp emulate``
 serves its simulated arm on) bound to loopback. python-can's ``virtual`` bus does not leave its process;
 ``udp_multicast`` does, but binds every address, so anyone on the LAN could command the arm::
 

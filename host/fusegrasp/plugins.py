@@ -1,0 +1,78 @@
+"""What other installed packages add to the host: subcommands and emulator scene sources.
+
+The host never imports the simulator: the simulator announces its parts as entry points of its
+distribution (``pyproject.toml``), and the host loads one only when it is used — the way python-can
+finds its interfaces. An entry point names the extra its dependencies come with
+(``name = "module:function [extra]"``); if loading it fails for a missing module, the command still
+appears and says which extra to install.
+
+* ``fusegrasp.commands``: ``name = "module:add"``; ``add(subparsers)`` adds the subcommand ``name``.
+* ``fusegrasp.scene_sources``: ``name = "module:make"``; ``make(cfg, scene, **options)`` returns what
+  the emulator plays (see :mod:`fusegrasp.emulate`).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib.metadata import EntryPoint, entry_points
+
+__all__ = ["COMMANDS", "SCENE_SOURCES", "PluginMissing", "add_plugin_commands", "load_scene_source",
+           "scene_source_names", "DISTRIBUTION"]
+
+COMMANDS = "fusegrasp.commands"
+SCENE_SOURCES = "fusegrasp.scene_sources"
+#: the distribution to name in "pip install" hints
+DISTRIBUTION = "fusegrasp-edge"
+
+
+class PluginMissing(RuntimeError):
+    """A plugin that is announced but cannot be loaded here (a missing dependency or package)."""
+
+
+def _entry_points(group: str) -> dict[str, EntryPoint]:
+    return {ep.name: ep for ep in sorted(entry_points(group=group), key=lambda e: e.name)}
+
+
+def _hint(ep: EntryPoint, exc: BaseException) -> str:
+    missing = getattr(exc, "name", None) or str(exc)
+    extra = ",".join(ep.extras)
+    how = f"pip install '{DISTRIBUTION}[{extra}]'" if extra else f"reinstall {DISTRIBUTION}"
+    return f"needs the {extra or 'full'} install (module {missing} is missing): {how}"
+
+
+def _load(ep: EntryPoint):
+    try:
+        return ep.load()
+    except ImportError as exc:
+        raise PluginMissing(_hint(ep, exc)) from None
+
+
+def add_plugin_commands(sub) -> None:
+    """Add every announced subcommand to the ``fusegrasp`` parser's ``sub``; one that cannot load gets a
+    stand-in that says what to install."""
+    for name, ep in _entry_points(COMMANDS).items():
+        try:
+            _load(ep)(sub)
+        except PluginMissing as exc:
+            p = sub.add_parser(name, help=f"(not available: {exc})", prefix_chars="\0")
+            p.add_argument("rest", nargs=argparse.REMAINDER)
+            p.set_defaults(func=lambda _args, _name=name, _why=str(exc): _missing(_name, _why))
+
+
+def _missing(name: str, why: str) -> int:
+    print(f"error: fusegrasp {name} {why}", file=sys.stderr)
+    return 2
+
+
+def scene_source_names() -> list[str]:
+    return list(_entry_points(SCENE_SOURCES))
+
+
+def load_scene_source(name: str):
+    """The scene source ``name``; PluginMissing says what to install when there is none or it cannot load."""
+    eps = _entry_points(SCENE_SOURCES)
+    if name not in eps:
+        have = ", ".join(eps) or "none installed"
+        raise PluginMissing(f"no emulator scene source {name!r} (have: {have}); the simulated scenes come with "
+                            f"the simulator package of {DISTRIBUTION}")
+    return _load(eps[name])
