@@ -22,11 +22,37 @@ LAMBDA_62GHZ_M = C / 62e9
 
 
 class ConfigError(ValueError):
-    """An invalid configuration value; ``key`` is its dotted path (``profile.freq_slope_mhz_per_us``)."""
+    """An invalid configuration value; ``key`` is its dotted path (``profile.freq_slope_mhz_per_us``),
+    a ``file:line`` or a file name."""
 
     def __init__(self, key: str, message: str):
         self.key = key
+        self.message = message
         super().__init__(f"{key}: {message}")
+
+    def located(self, where: str | Path) -> "ConfigError":
+        """The same error with the file it came from appended (``... (in cfg.toml)``)."""
+        return ConfigError(self.key, f"{self.message} (in {where})")
+
+
+def read_text(path: str | Path, what: str) -> str:
+    """The UTF-8 text of a settings file; a missing, unreadable or non-UTF-8 file is a
+    :class:`ConfigError` naming it (``what`` says which kind of file, for the message)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ConfigError(str(path), f"{what} does not exist") from None
+    except IsADirectoryError:
+        raise ConfigError(str(path), f"is a directory, not a {what}") from None
+    except OSError as exc:
+        raise ConfigError(str(path), f"cannot read the {what}: {exc.strerror or exc}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise ConfigError(f"{path}:{line}", f"byte 0x{data[exc.start]:02x} at offset {exc.start} is not UTF-8 "
+                          f"text (a {what} is UTF-8)") from None
 
 
 @dataclass(frozen=True)
@@ -188,7 +214,10 @@ def _coerce(key: str, hint: Any, value: Any) -> Any:
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(key, f"expected a number, got {value!r}")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:   # an integer beyond the double range
+            raise ConfigError(key, f"an integer of {len(str(abs(value)))} digits is not a finite number") from None
     if hint is int:
         if isinstance(value, bool) or not (isinstance(value, int) or (isinstance(value, float) and value.is_integer())):
             raise ConfigError(key, f"expected an integer, got {value!r}")
@@ -231,18 +260,17 @@ def load_config(path: str | Path | None = None) -> Config:
     """Read a TOML configuration (None: the defaults). Errors name the file and the key."""
     if path is None:
         return default_config()
-    path = Path(path)
+    text = read_text(path, "configuration file")
     try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError("<file>", f"configuration file {path} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError("<file>", f"{path} is not valid TOML: {exc}") from None
+        data = tomllib.loads(text)
+    except ValueError as exc:        # TOMLDecodeError, or an integer beyond Python's digit limit
+        raise ConfigError(str(path), f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(str(path), "not valid TOML: arrays or tables nested too deeply") from None
     try:
         return config_from_dict(data)
     except ConfigError as exc:
-        raise ConfigError(exc.key, f"{exc.args[0].split(': ', 1)[1]} (in {path})") from None
+        raise exc.located(path) from None
 
 
 def dumps_config(cfg: Config) -> str:

@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .schema import Config, ConfigError, default_config
-from .validate import validate
+from .limits import load_limits
+from .schema import Config, ConfigError, default_config, read_text
+from .validate import check_number, validate
 
 #: Demo commands a compatible firmware accepts and ignores (detection chain, monitors, LVDS)
 IGNORED_COMMANDS = frozenset({
@@ -115,17 +116,36 @@ class ParsedCfg:
     ignored: list[tuple[int, str]] = field(default_factory=list)   # (line number, command)
 
 
+#: profileCfg's 14 arguments, in order: the :class:`~fusegrasp.config.schema.ProfileConfig` fields
+PROFILE_ARGS = ("profile_id", "start_freq_ghz", "idle_time_us", "adc_start_time_us", "ramp_end_time_us",
+                "tx_out_power_backoff_db", "tx_phase_shifter", "freq_slope_mhz_per_us", "tx_start_time_us",
+                "num_adc_samples", "dig_out_sample_rate_ksps", "hpf_corner_freq1", "hpf_corner_freq2", "rx_gain_db")
+#: Commands a .cfg must carry: without them the firmware's first sensorStart fails, and the host
+#: would otherwise check the base configuration's values instead of the file's
+REQUIRED_COMMANDS = ("channelCfg", "profileCfg", "frameCfg")
+#: Ranges of the compRangeBiasAndRxChanPhase arguments the firmware accepts (firmware/core/cli.c):
+#: range bias in metres, gains as Q15 parts
+COMP_BIAS_MAX_M = 100.0
+COMP_GAIN_MAX = 1.0
+
+
 def parse_cfg(text: str, base: Config | None = None, source: str = "<cfg>") -> ParsedCfg:
-    """Parse ``.cfg`` text into a validated :class:`Config`; errors name ``source:line``."""
+    """Parse ``.cfg`` text into a validated :class:`Config`; errors name ``source:line``.
+
+    Every argument is a finite number (an integer where the command takes one), chirp and profile
+    indices are checked before they are used, and channelCfg, profileCfg and frameCfg must be given."""
     base = base or default_config()
     p = dataclasses.asdict(base.profile)
     c = dataclasses.asdict(base.chirp)
     gate = dataclasses.asdict(base.gate)
     proc = dataclasses.asdict(base.processing)
     link = dataclasses.asdict(base.link)
+    lim = load_limits()
+    max_chirp, max_profile = lim["frame"]["chirp_index_max"], lim["chirp"]["profile_id_max"]
     comp = RangePhaseComp()
-    chirps: dict[int, int] = {}
+    chirps: dict[int, tuple[int, int, str]] = {}     # index -> (profile id, txEnable, where)
     ignored = []
+    seen = set()
     frame_chirps = None
     for lineno, raw in enumerate(text.splitlines(), 1):
         line = raw.split("%", 1)[0].strip()
@@ -134,52 +154,73 @@ def parse_cfg(text: str, base: Config | None = None, source: str = "<cfg>") -> P
         cmd, *args = line.split()
         where = f"{source}:{lineno}"
 
-        def nums(n: int, kind=float):
-            if len(args) != n:
-                raise ConfigError(where, f"{cmd} takes {n} arguments, got {len(args)}: {raw.strip()!r}")
-            try:
-                return [kind(a) if kind is float else int(float(a)) for a in args]
-            except ValueError:
-                raise ConfigError(where, f"{cmd}: non-numeric argument in {raw.strip()!r}") from None
+        def nums(kinds: str) -> list:
+            """The arguments as numbers, ``kinds`` one letter each: ``i`` an integer, ``f`` a float."""
+            if len(args) != len(kinds):
+                raise ConfigError(where, f"{cmd} takes {len(kinds)} arguments, got {len(args)}: {raw.strip()!r}")
+            out = []
+            for i, (a, kind) in enumerate(zip(args, kinds), 1):
+                try:
+                    v = float(a)
+                except ValueError:
+                    raise ConfigError(where, f"{cmd}: non-numeric argument {i} {a[:40]!r}") from None
+                v = check_number(f"{where}: {cmd} argument {i}", v, integer=kind == "i")
+                out.append(int(v) if kind == "i" else v)
+            return out
 
+        def index(name: str, v: int, hi: int, limit: str) -> int:
+            return check_number(f"{where}: {cmd} {name}", v, 0, hi, "", f"IWR6843 limits: {limit}")
+
+        seen.add(cmd)
         if cmd in ("sensorStop", "sensorStart", "flushCfg"):
             continue
         if cmd == "dfeDataOutputMode":
-            (mode,) = nums(1, int)
+            (mode,) = nums("i")
             if mode != 1:
                 raise ConfigError(where, f"dfeDataOutputMode {mode}: only frame-based chirps (1) are supported")
         elif cmd == "channelCfg":
-            rx, tx, _casc = nums(3, int)
+            rx, tx, _casc = nums("iii")
             c["rx_channel_en"], c["tx_channel_en"] = rx, tx
         elif cmd in ("adcCfg", "adcbufCfg", "lowPower", "guiMonitor", "version"):
             continue
         elif cmd == "profileCfg":
-            v = nums(14)
-            names = ["profile_id", "start_freq_ghz", "idle_time_us", "adc_start_time_us", "ramp_end_time_us",
-                     "tx_out_power_backoff_db", "tx_phase_shifter", "freq_slope_mhz_per_us", "tx_start_time_us",
-                     "num_adc_samples", "dig_out_sample_rate_ksps", "hpf_corner_freq1", "hpf_corner_freq2", "rx_gain_db"]
-            for name, val in zip(names, v):
-                p[name] = int(val) if isinstance(p[name], int) else float(val)
+            v = nums("".join("i" if isinstance(p[name], int) else "f" for name in PROFILE_ARGS))
+            p.update(zip(PROFILE_ARGS, v))
         elif cmd == "chirpCfg":
-            v = nums(8)
-            for idx in range(int(v[0]), int(v[1]) + 1):
-                chirps[idx] = int(v[7])
+            start, end, profile, *variations, tx_enable = nums("iiiffffi")
+            index("startIdx", start, max_chirp, "frame.chirp_index_max")
+            index("endIdx", end, max_chirp, "frame.chirp_index_max")
+            index("profileId", profile, max_profile, "chirp.profile_id_max")
+            if start > end:
+                raise ConfigError(where, f"chirpCfg startIdx {start} is after endIdx {end}")
+            if any(variations):
+                raise ConfigError(where, f"chirpCfg variations {variations} must be 0: the imaging chain assumes "
+                                  "identical chirps")
+            for idx in range(start, end + 1):
+                chirps[idx] = (profile, tx_enable, where)
         elif cmd == "frameCfg":
-            v = nums(7)
-            frame_chirps = (int(v[0]), int(v[1]))
-            c["num_loops"], c["num_frames"], c["frame_period_ms"] = int(v[2]), int(v[3]), float(v[4])
+            start, end, loops, frames, period, _trigger, _delay = nums("iiiifif")
+            index("chirpStartIdx", start, max_chirp, "frame.chirp_index_max")
+            index("chirpEndIdx", end, max_chirp, "frame.chirp_index_max")
+            if start > end:
+                raise ConfigError(where, f"frameCfg chirpStartIdx {start} is after chirpEndIdx {end}")
+            frame_chirps = (start, end)
+            c["num_loops"], c["num_frames"], c["frame_period_ms"] = loops, frames, period
         elif cmd == "compRangeBiasAndRxChanPhase":
-            v = nums(25)
+            v = nums("f" * 25)
+            check_number(f"{where}: {cmd} rangeBias", v[0], -COMP_BIAS_MAX_M, COMP_BIAS_MAX_M, "m")
+            for i, part in enumerate(v[1:], 2):
+                check_number(f"{where}: {cmd} argument {i}", part, -COMP_GAIN_MAX, COMP_GAIN_MAX, "", "Q15")
             comp = RangePhaseComp(v[0], tuple(complex(v[1 + 2 * i], v[2 + 2 * i]) for i in range(12)))
         elif cmd == "configDataPort":
-            v = nums(2, int)
+            v = nums("ii")
             link["data_baud"] = v[0]
         elif cmd == "rangeGateCfg":
-            gate["first_bin"], gate["num_bins"] = nums(2, int)
+            gate["first_bin"], gate["num_bins"] = nums("ii")
         elif cmd == "sgFilterCfg":
-            proc["sg_window_length"], proc["sg_polyorder"] = nums(2, int)
+            proc["sg_window_length"], proc["sg_polyorder"] = nums("ii")
         elif cmd == "rangeWindowCfg":
-            (code,) = nums(1, int)
+            (code,) = nums("i")
             names = {v: k for k, v in WINDOW_CODES.items()}
             if code not in names:
                 raise ConfigError(where, f"rangeWindowCfg {code}: valid types are {sorted(names)}")
@@ -187,17 +228,23 @@ def parse_cfg(text: str, base: Config | None = None, source: str = "<cfg>") -> P
         elif cmd in IGNORED_COMMANDS:
             ignored.append((lineno, cmd))
         else:
-            raise ConfigError(where, f"unknown command {cmd!r}")
-    if frame_chirps is not None:
-        order = []
-        for idx in range(frame_chirps[0], frame_chirps[1] + 1):
-            if idx not in chirps:
-                raise ConfigError(source, f"frameCfg uses chirp {idx}, which no chirpCfg defines")
-            en = chirps[idx]
-            if en not in (1, 2, 4):
-                raise ConfigError(source, f"chirp {idx} enables TX mask {en}: TDM needs exactly one TX per chirp")
-            order.append({1: 1, 2: 2, 4: 3}[en])
-        c["tx_order"] = tuple(order)
+            raise ConfigError(where, f"unknown command {cmd[:40]!r}")
+    missing = [cmd for cmd in REQUIRED_COMMANDS if cmd not in seen]
+    if missing:
+        raise ConfigError(source, f"no {', '.join(missing)}: a .cfg must set the channels, the chirp profile "
+                          "and the frame")
+    order = []
+    for idx in range(frame_chirps[0], frame_chirps[1] + 1):
+        if idx not in chirps:
+            raise ConfigError(source, f"frameCfg uses chirp {idx}, which no chirpCfg defines")
+        profile, en, where = chirps[idx]
+        if profile != p["profile_id"]:
+            raise ConfigError(where, f"chirp {idx} uses profile {profile}, which no profileCfg defines "
+                              f"(profileCfg sets profile {p['profile_id']})")
+        if en not in (1, 2, 4):
+            raise ConfigError(where, f"chirp {idx} enables TX mask {en}: TDM needs exactly one TX per chirp")
+        order.append({1: 1, 2: 2, 4: 3}[en])
+    c["tx_order"] = tuple(order)
     cfg = dataclasses.replace(
         base,
         profile=type(base.profile)(**p),
@@ -209,9 +256,10 @@ def parse_cfg(text: str, base: Config | None = None, source: str = "<cfg>") -> P
     try:
         validate(cfg)
     except ConfigError as exc:
-        raise ConfigError(exc.key, f"{exc.args[0].split(': ', 1)[1]} (from {source})") from None
+        raise ConfigError(exc.key, f"{exc.message} (from {source})") from None
     return ParsedCfg(cfg, comp, ignored)
 
 
 def read_cfg(path: str | Path, base: Config | None = None) -> ParsedCfg:
-    return parse_cfg(Path(path).read_text(), base, source=str(path))
+    """Read a ``.cfg`` file (:func:`parse_cfg`); a missing, unreadable or non-UTF-8 file is a ConfigError."""
+    return parse_cfg(read_text(path, ".cfg file"), base, source=str(path))

@@ -1,46 +1,169 @@
 """Check a configuration against the IWR6843 limits table and the project's own constraints.
 
-Each failure is a :class:`ConfigError` naming the key, the value and the limit (with its figures).
-The firmware runs the same checks from the generated header (firmware/core/radar_cfg.c).
+Every numeric field passes one check (:func:`check_number`: a real number, finite, within the bounds
+of :data:`FIELD_LIMITS`), then the checks that relate fields to each other run on values known to be
+sane. Each failure is a :class:`ConfigError` naming the key, the value and the limit (with its
+figures). The firmware runs the same device checks from the generated header (firmware/core/radar_cfg.c).
 """
 from __future__ import annotations
 
 import math
+from numbers import Integral, Real
+from typing import Any, Iterator
 
 from .derived import Derived
 from .limits import load_limits
-from .schema import Config, ConfigError
+from .schema import Config, ConfigError, _from_dict, config_to_dict
 
 
 #: A wrist-mounted camera sits within this distance of the radar (catches a mount given in millimetres).
 MAX_CAMERA_OFFSET_M = 0.3
+#: Antenna positions are offsets from the tool point on the same wrist mount.
+MAX_ANTENNA_OFFSET_M = 0.3
+#: Scan and workspace coordinates around the table centre stay within an arm's reach over a table;
+#: the bound turns ±inf, or millimetres typed as metres, into an error instead of a target metres away.
+MAX_REACH_M = 2.0
+
+#: ``(lo, hi, unit)`` of every numeric field (dotted key; a tuple field bounds each element). A bound
+#: given as ``"section.key"`` is read from the IWR6843 limits table (a list stands for its smallest or
+#: largest entry). Plain figures: the argument ranges the firmware's CLI accepts (profileId aside,
+#: firmware/core/cli.c) for device fields without a table entry, and physically sensible ranges for
+#: the rig (a wrist-mounted radar over a table) elsewhere.
+FIELD_LIMITS: dict[str, tuple[Any, Any, str]] = {
+    "profile.profile_id": (0, "chirp.profile_id_max", ""),
+    "profile.start_freq_ghz": ("rf.freq_min_ghz", "rf.freq_max_ghz", "GHz"),
+    "profile.idle_time_us": ("chirp.idle_time_min_us", 1e6, "us"),
+    "profile.adc_start_time_us": ("chirp.adc_start_time_min_us", "chirp.ramp_end_time_max_us", "us"),
+    "profile.ramp_end_time_us": (0.0, "chirp.ramp_end_time_max_us", "us"),
+    "profile.tx_out_power_backoff_db": (0, "rf.tx_backoff_max_db", "dB"),
+    "profile.tx_phase_shifter": (0, 255, ""),
+    "profile.freq_slope_mhz_per_us": ("rf.slope_min_mhz_per_us", "rf.slope_max_mhz_per_us", "MHz/us"),
+    "profile.tx_start_time_us": (-1e6, 1e6, "us"),
+    "profile.num_adc_samples": ("adc.samples_min", "adc.samples_max_4rx", "samples"),
+    "profile.dig_out_sample_rate_ksps": ("adc.sample_rate_min_ksps", "adc.sample_rate_max_ksps", "ksps"),
+    "profile.hpf_corner_freq1": (0, "adc.hpf1_code_max", ""),
+    "profile.hpf_corner_freq2": (0, "adc.hpf2_code_max", ""),
+    "profile.rx_gain_db": (0, 255, ""),        # low 6 bits: the gain in dB (checked below); top 2: RF gain target
+    "chirp.rx_channel_en": (1, 15, ""),
+    "chirp.tx_channel_en": (1, 7, ""),
+    "chirp.tx_order": (1, "rf.num_tx", ""),
+    "chirp.num_loops": (1, "frame.loops_max", "loops"),
+    "chirp.num_frames": (0, "frame.frames_max", "frames"),
+    "chirp.frame_period_ms": ("frame.period_min_ms", "frame.period_max_ms", "ms"),
+    "antenna.tx_m": (-MAX_ANTENNA_OFFSET_M, MAX_ANTENNA_OFFSET_M, "m"),
+    "antenna.rx_m": (-MAX_ANTENNA_OFFSET_M, MAX_ANTENNA_OFFSET_M, "m"),
+    # A 0.7 m workspace holds about 580 positions at the λ/4 pitch and 72 passes of 2λ: the caps leave
+    # room for larger tables and keep a typo from sizing the aperture arrays.
+    "scan.nx": (2, 2048, "frames"),
+    "scan.passes": (1, 256, "passes"),
+    "scan.dx_m": (0.0, 0.05, "m"),             # 0 = the phase-centre pitch; a coarse calibration raster uses mm
+    "scan.z0_m": (0.0, MAX_REACH_M, "m"),
+    "scan.centre_xy_m": (-MAX_REACH_M, MAX_REACH_M, "m"),
+    "scan.turn_time_s": (0.0, 60.0, "s"),      # a minute per turn is already a unit error (ms given as s)
+    "scan.settle_time_s": (0.0, 60.0, "s"),
+    "workspace.x_m": (-MAX_REACH_M, MAX_REACH_M, "m"),
+    "workspace.y_m": (-MAX_REACH_M, MAX_REACH_M, "m"),
+    "workspace.z_m": (0.0, MAX_REACH_M, "m"),  # above the table
+    "workspace.table_size_m": (0.0, 2 * MAX_REACH_M, "m"),
+    "workspace.max_object_height_m": (0.0, MAX_REACH_M, "m"),
+    # > 0: a zero limit must not read as "unlimited"; 2 m/s and 20 m/s² are beyond any scan or grasp motion
+    "workspace.max_speed_m_s": (1e-3, 2.0, "m/s"),
+    "workspace.max_accel_m_s2": (1e-3, 20.0, "m/s^2"),
+    "gate.first_bin": (1, "adc.samples_max_4rx", "bins"),
+    "gate.num_bins": (1, "gate.max_bins", "bins"),
+    "processing.sg_window_length": (0, 31, ""),
+    "processing.sg_polyorder": (0, 30, ""),
+    "link.cli_baud": ("link.cli_baud", "link.cli_baud", "baud"),
+    "link.data_baud": ("link.data_baud_rates", "link.data_baud_rates", "baud"),
+    "camera.position_m": (-math.inf, math.inf, "m"),   # bounded by its distance from the radar (below)
+    "camera.rpy_deg": (-360.0, 360.0, "deg"),
+}
 
 
-def _range(key: str, value: float, lo: float, hi: float, unit: str, limit_key: str) -> None:
-    if not (lo <= value <= hi):
-        raise ConfigError(key, f"{value:g} {unit} is outside the IWR6843 range [{lo:g}, {hi:g}] {unit} ({limit_key})")
+def _show(value: Any) -> str:
+    """A value for an error message, short even for a 100,000-digit integer."""
+    if isinstance(value, Integral) and not isinstance(value, bool) and abs(value) >= 10 ** 15:
+        return f"an integer of {len(str(abs(value)))} digits"
+    if isinstance(value, float):
+        return f"{value:g}"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def check_number(key: str, value: Any, lo: float = -math.inf, hi: float = math.inf, unit: str = "",
+                 source: str = "", *, integer: bool = False) -> float | int:
+    """The check every numeric setting passes: a real number (not a bool), an integer if ``integer``,
+    finite, within ``[lo, hi]``. Returns it; raises :class:`ConfigError` naming ``key``, the value,
+    the bounds and ``source`` (where the bounds come from)."""
+    what = "an integer" if integer else "a number"
+    if isinstance(value, bool) or not isinstance(value, Real):
+        raise ConfigError(key, f"expected {what}, got {_show(value)}")
+    u = f" {unit}" if unit else ""
+    if not isinstance(value, Integral):
+        if not math.isfinite(value):
+            raise ConfigError(key, f"{_show(value)}{u} must be finite")
+        if integer and not float(value).is_integer():
+            raise ConfigError(key, f"expected {what}, got {_show(value)}")
+    if not lo <= value <= hi:
+        raise ConfigError(key, f"{_show(value)}{u} is outside [{lo:g}, {hi:g}]{u}" + (f" ({source})" if source else ""))
+    return value
+
+
+def _bound(lim: dict, spec: Any, pick) -> tuple[float, str | None]:
+    """A bound of :data:`FIELD_LIMITS`: a figure, or a limits-table key (then also returned)."""
+    if not isinstance(spec, str):
+        return spec, None
+    section, key = spec.split(".")
+    value = lim[section][key]
+    return (pick(value) if isinstance(value, list) else value), spec
+
+
+def _elements(key: str, value: Any) -> Iterator[tuple[str, Any]]:
+    if isinstance(value, list):
+        for i, v in enumerate(value):
+            yield from _elements(f"{key}[{i}]", v)
+    else:
+        yield key, value
+
+
+def _leaves(tree: dict, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    for name, value in tree.items():
+        if isinstance(value, dict):
+            yield from _leaves(value, f"{prefix}{name}.")
+        else:
+            yield f"{prefix}{name}", value
+
+
+def check_fields(cfg: Config) -> Config:
+    """Types (as :func:`~fusegrasp.config.schema.load_config` coerces them), then every numeric field
+    finite and within :data:`FIELD_LIMITS` (a field without an entry: finite). Returns the
+    configuration with its values coerced (``3.0`` in an integer field becomes ``3``)."""
+    plain = config_to_dict(cfg)
+    coerced = _from_dict(type(cfg), plain)
+    lim = load_limits()
+    for key, value in _leaves(plain):
+        lo_spec, hi_spec, unit = FIELD_LIMITS.get(key, (-math.inf, math.inf, ""))
+        lo, lo_src = _bound(lim, lo_spec, min)
+        hi, hi_src = _bound(lim, hi_spec, max)
+        sources = sorted({s for s in (lo_src, hi_src) if s})
+        source = f"IWR6843 limits: {', '.join(sources)}" if sources else "project limit"
+        for ekey, v in _elements(key, value):
+            if not isinstance(v, str):
+                check_number(ekey, v, lo, hi, unit, source)
+    return coerced
 
 
 def validate(cfg: Config) -> None:
+    cfg = check_fields(cfg)
     lim = load_limits()
-    rf, adc, ch, fr, ln = lim["rf"], lim["adc"], lim["chirp"], lim["frame"], lim["link"]
+    rf, adc, fr, ln = lim["rf"], lim["adc"], lim["frame"], lim["link"]
     p, c, s, g, w, pr = cfg.profile, cfg.chirp, cfg.scan, cfg.gate, cfg.workspace, cfg.processing
     d = Derived(cfg)
 
     # --- profile ----------------------------------------------------------------------------------
-    _range("profile.start_freq_ghz", p.start_freq_ghz, rf["freq_min_ghz"], rf["freq_max_ghz"], "GHz", "rf.freq_min/max_ghz")
-    _range("profile.freq_slope_mhz_per_us", p.freq_slope_mhz_per_us, rf["slope_min_mhz_per_us"],
-           rf["slope_max_mhz_per_us"], "MHz/us", "rf.slope_max_mhz_per_us")
-    _range("profile.dig_out_sample_rate_ksps", p.dig_out_sample_rate_ksps, adc["sample_rate_min_ksps"],
-           adc["sample_rate_max_ksps"], "ksps", "adc.sample_rate_min/max_ksps")
-    _range("profile.num_adc_samples", p.num_adc_samples, adc["samples_min"], adc["samples_max_4rx"], "samples",
-           "adc.samples_max_4rx")
-    _range("profile.idle_time_us", p.idle_time_us, ch["idle_time_min_us"], 1e6, "us", "chirp.idle_time_min_us")
-    _range("profile.adc_start_time_us", p.adc_start_time_us, ch["adc_start_time_min_us"], ch["ramp_end_time_max_us"],
-           "us", "chirp.adc_start_time_min_us")
-    _range("profile.ramp_end_time_us", p.ramp_end_time_us, 0.0, ch["ramp_end_time_max_us"], "us", "chirp.ramp_end_time_max_us")
-    _range("profile.tx_out_power_backoff_db", p.tx_out_power_backoff_db, 0, rf["tx_backoff_max_db"], "dB", "rf.tx_backoff_max_db")
-    _range("profile.rx_gain_db", p.rx_gain_db & 0x3F, 0, rf["rx_gain_max_db"], "dB", "rf.rx_gain_max_db")
+    if p.rx_gain_db & 0x3F > rf["rx_gain_max_db"]:
+        raise ConfigError("profile.rx_gain_db", f"{p.rx_gain_db}: the gain (low 6 bits) {p.rx_gain_db & 0x3F} dB is "
+                          f"above the IWR6843 limit {rf['rx_gain_max_db']} dB (rf.rx_gain_max_db)")
     end_ghz = d.ramp_end_freq_hz / 1e9
     if end_ghz > rf["freq_max_ghz"] + 1e-9:
         raise ConfigError("profile.ramp_end_time_us",
@@ -53,24 +176,23 @@ def validate(cfg: Config) -> None:
                           f"{p.ramp_end_time_us:g} us")
 
     # --- channels, chirps, frame -------------------------------------------------------------------
-    if not 1 <= c.rx_channel_en <= 15:
-        raise ConfigError("chirp.rx_channel_en", f"{c.rx_channel_en} is not an RX mask in 1..15")
-    if not 1 <= c.tx_channel_en <= 7:
-        raise ConfigError("chirp.tx_channel_en", f"{c.tx_channel_en} is not a TX mask in 1..7")
     if c.rx_channel_en != 15:
         raise ConfigError("chirp.rx_channel_en", f"{c.rx_channel_en}: the imaging chain needs all 4 RX (15)")
     for i, t in enumerate(c.tx_order):
-        if t not in (1, 2, 3):
-            raise ConfigError(f"chirp.tx_order[{i}]", f"TX{t} does not exist (TX1..TX{rf['num_tx']})")
         if not c.tx_channel_en & (1 << (t - 1)):
             raise ConfigError(f"chirp.tx_order[{i}]", f"TX{t} is not enabled in chirp.tx_channel_en={c.tx_channel_en}")
+        if t in c.tx_order[:i]:
+            raise ConfigError(f"chirp.tx_order[{i}]", f"TX{t} chirps twice per loop; TDM uses each TX once")
     if len(c.tx_order) != len(cfg.antenna.tx_m):
         raise ConfigError("chirp.tx_order", f"{len(c.tx_order)} chirps per loop but antenna.tx_m places {len(cfg.antenna.tx_m)} TX")
-    _range("chirp.num_loops", c.num_loops, 1, fr["loops_max"], "loops", "frame.loops_max")
-    if c.num_frames < 0:
-        raise ConfigError("chirp.num_frames", f"{c.num_frames} must be >= 0 (0 = until sensorStop)")
-    _range("chirp.frame_period_ms", c.frame_period_ms, fr["period_min_ms"], fr["period_max_ms"], "ms", "frame.period_min/max_ms")
+    try:
+        d.tx_positions_m
+    except ValueError as exc:
+        raise ConfigError("chirp.tx_order", str(exc).split(" ", 1)[1]) from None
     active_us = d.num_chirps * d.chirp_period_us
+    if d.num_chirps > fr["chirps_max"]:
+        raise ConfigError("chirp.num_loops", f"{d.num_chirps} chirps per frame, above the IWR6843 limit "
+                          f"{fr['chirps_max']} (frame.chirps_max)")
     if active_us + fr["idle_min_us"] > c.frame_period_ms * 1e3:
         raise ConfigError("chirp.frame_period_ms",
                           f"{d.num_chirps} chirps x {d.chirp_period_us:g} us = {active_us:g} us plus the "
@@ -79,11 +201,11 @@ def validate(cfg: Config) -> None:
     # --- antennas ---------------------------------------------------------------------------------
     if len(cfg.antenna.rx_m) != rf["num_rx"]:
         raise ConfigError("antenna.rx_m", f"{len(cfg.antenna.rx_m)} RX positions given, the IWR6843 has {rf['num_rx']}")
+    if not d.channel_pitch_m > 0:
+        raise ConfigError("antenna.rx_m", "the TX/RX positions give no phase-centre pitch along y (the array line)")
 
     # --- gate and IF bandwidth ---------------------------------------------------------------------
-    if g.num_bins < 1 or g.num_bins > lim["gate"]["max_bins"]:
-        raise ConfigError("gate.num_bins", f"{g.num_bins} is outside [1, {lim['gate']['max_bins']}] (gate.max_bins)")
-    if g.first_bin < 1 or g.first_bin + g.num_bins > p.num_adc_samples:
+    if g.first_bin + g.num_bins > p.num_adc_samples:
         raise ConfigError("gate.first_bin", f"bins {g.first_bin}..{g.first_bin + g.num_bins - 1} must lie in 1..{p.num_adc_samples - 1}")
     far_m = float(d.range_of_bin(g.first_bin + g.num_bins))
     if_needed_mhz = float(d.beat_freq_hz(far_m)) / 1e6
@@ -96,8 +218,6 @@ def validate(cfg: Config) -> None:
     # --- link budget --------------------------------------------------------------------------------
     if cfg.link.data_baud not in ln["data_baud_rates"]:
         raise ConfigError("link.data_baud", f"{cfg.link.data_baud} is not a supported data rate {ln['data_baud_rates']}")
-    if cfg.link.cli_baud != ln["cli_baud"]:
-        raise ConfigError("link.cli_baud", f"{cfg.link.cli_baud}: the demo CLI runs at {ln['cli_baud']} baud")
     if d.link_load > ln["budget_fraction"] + 1e-12:
         raise ConfigError("gate.num_bins",
                           f"{g.num_bins} bins make {d.frame_bytes} B frames; at {d.frame_rate_hz:g} fps that is "
@@ -109,24 +229,16 @@ def validate(cfg: Config) -> None:
     if pr.window not in ("hann", "rect"):
         raise ConfigError("processing.window", f"{pr.window!r} is not one of 'hann', 'rect'")
     if pr.sg_window_length:
-        if pr.sg_window_length % 2 == 0 or pr.sg_window_length < 3 or pr.sg_window_length > 31:
+        if pr.sg_window_length % 2 == 0 or pr.sg_window_length < 3:
             raise ConfigError("processing.sg_window_length", f"{pr.sg_window_length} must be odd, in 3..31 (0 = off)")
-        if not 0 <= pr.sg_polyorder < pr.sg_window_length:
+        if not pr.sg_polyorder < pr.sg_window_length:
             raise ConfigError("processing.sg_polyorder", f"{pr.sg_polyorder} must be in 0..{pr.sg_window_length - 1}")
 
     # --- scan and workspace ---------------------------------------------------------------------------
-    if s.z0_m <= 0:
-        raise ConfigError("scan.z0_m", f"{s.z0_m:g} m must be > 0")
-    if s.nx < 2 or s.passes < 1:
-        raise ConfigError("scan.nx", f"nx={s.nx}, passes={s.passes}: need nx >= 2 and passes >= 1")
-    if s.dx_m < 0:
-        raise ConfigError("scan.dx_m", f"{s.dx_m:g} m must be >= 0 (0 = the phase-centre pitch)")
     for axis in ("x_m", "y_m", "z_m"):
         lo, hi = getattr(w, axis)
         if not lo < hi:
             raise ConfigError(f"workspace.{axis}", f"[{lo:g}, {hi:g}] is empty")
-    if w.max_speed_m_s <= 0 or w.max_accel_m_s2 <= 0:
-        raise ConfigError("workspace.max_speed_m_s", "speed and acceleration limits must be > 0")
     if d.scan_speed_m_s > w.max_speed_m_s:
         raise ConfigError("scan.dx_m", f"scan speed {d.scan_speed_m_s:.3f} m/s (dx x frame rate) exceeds "
                           f"workspace.max_speed_m_s = {w.max_speed_m_s:g}")
@@ -143,9 +255,6 @@ def validate(cfg: Config) -> None:
 
     # --- camera mount ----------------------------------------------------------------------------------
     cam = cfg.camera
-    for key in ("position_m", "rpy_deg"):
-        if not all(math.isfinite(v) for v in getattr(cam, key)):
-            raise ConfigError(f"camera.{key}", f"{list(getattr(cam, key))} must be finite")
     if math.hypot(*cam.position_m) > MAX_CAMERA_OFFSET_M:
         raise ConfigError("camera.position_m", f"{list(cam.position_m)} m is {math.hypot(*cam.position_m):.3f} m from "
                           f"the radar; a wrist-mounted camera is within {MAX_CAMERA_OFFSET_M:g} m (metres, not mm?)")
