@@ -53,14 +53,13 @@ def _cmd_config(args) -> int:
 def _load_calibration(path):
     if not path:
         return None
-    from .radar.calibration import CalibrationParams
+    from .config import ConfigError
+    from .radar.calibration import load_calibration
 
     try:
-        return CalibrationParams.from_dict(json.loads(Path(path).read_text()))
-    except FileNotFoundError:
-        raise SystemExit(f"error: calibration file {path} does not exist") from None
-    except (ValueError, KeyError) as exc:
-        raise SystemExit(f"error: {path} is not a calibration file: {exc}") from None
+        return load_calibration(path)
+    except ConfigError as exc:
+        raise SystemExit(f"error: {exc}") from None
 
 
 def _cmd_image(args) -> int:

@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fusegrasp.config import (C, ConfigError, config_from_dict, default_config, derive, dump_config, load_config,
+from fusegrasp.config import (C, ConfigError, config_from_dict, config_to_dict, default_config, derive, dump_config, load_config,
                               load_limits, parse_cfg, read_cfg, to_cfg_lines)
 from fusegrasp.config.limits import c_header
 from fusegrasp.config.ticfg import RangePhaseComp
@@ -107,15 +107,142 @@ def test_ti_demo_cfg_is_read_with_ignored_commands():
     assert parsed.config.chirp.tx_order == (1, 3) and parsed.config.chirp.num_loops == 32
 
 
+def _cfg_with(*lines: str, drop: tuple[str, ...] = ()) -> str:
+    """The default configuration's .cfg text, each of ``lines`` replacing the line of its command (the
+    first one; added before sensorStart if none), the commands in ``drop`` left out."""
+    out = [line for line in to_cfg_lines(default_config()) if line.split()[0] not in drop]
+    for line in lines:
+        cmds = [old.split()[0] for old in out]
+        cmd = line.split()[0]
+        if cmd in cmds:
+            out[cmds.index(cmd)] = line
+        else:
+            out.insert(len(out) - 1, line)
+    return "\n".join(out)
+
+
 @pytest.mark.parametrize("line,match", [
-    ("profileCfg 0 60 7 3 62 0 0 61.875 1 256", r"<cfg>:1: profileCfg takes 14 arguments"),
+    ("profileCfg 0 60 7 3 62 0 0 61.875 1 256", r"<cfg>:\d+: profileCfg takes 14 arguments"),
     ("profileCfg 0 60 7 3 62 0 0 abc 1 256 4400 0 0 30", r"non-numeric"),
     ("fooCfg 1 2", r"unknown command 'fooCfg'"),
     ("profileCfg 0 60 7 3 62 0 0 300 1 256 4400 0 0 30", r"freq_slope_mhz_per_us.*250"),
 ])
 def test_cfg_errors(line, match):
     with pytest.raises(ConfigError, match=match):
-        parse_cfg(line)
+        parse_cfg(_cfg_with(line))
+
+
+@pytest.mark.parametrize("line,match", [
+    # non-finite or huge numbers: each named by its line and argument, never an OverflowError
+    ("profileCfg inf 60 7 3 62 0 0 61.875 1 256 4400 0 0 30", r"<cfg>:\d+: profileCfg argument 1: inf must be finite"),
+    ("profileCfg 0 60 7 3 62 0 0 61.875 1 1e400 4400 0 0 30", r"profileCfg argument 10: inf must be finite"),
+    ("profileCfg 0 60 7 3 62 0 0 61.875 1 " + "9" * 100_000 + " 4400 0 0 30", r"profileCfg argument 10: inf must be finite"),
+    ("profileCfg 0 60 7 3 62 0 0 61.875 nan 256 4400 0 0 30", r"profileCfg argument 9: nan must be finite"),
+    ("profileCfg 0 60 7 3 62 0 0 61.875 1 256.5 4400 0 0 30", r"profileCfg argument 10: expected an integer, got 256.5"),
+    ("channelCfg 15 5 " + "9" * 400, r"channelCfg argument 3: inf must be finite"),
+    # indices bounded before they are used (a billion chirps would be a billion loop turns)
+    ("chirpCfg 0 100000 0 0 0 0 0 1", r"chirpCfg endIdx: 100000 is outside \[0, 31\].*frame.chirp_index_max"),
+    ("chirpCfg 1 0 0 0 0 0 0 1", r"startIdx 1 is after endIdx 0"),
+    ("frameCfg 0 99999 1 0 10 1 0", r"frameCfg chirpEndIdx: 99999 is outside \[0, 31\]"),
+    ("chirpCfg 0 0 7 0 0 0 0 1", r"chirpCfg profileId: 7 is outside \[0, 3\].*chirp.profile_id_max"),
+    ("chirpCfg 0 0 2 0 0 0 0 1", r"chirp 0 uses profile 2, which no profileCfg defines"),
+    ("chirpCfg 0 0 0 0 0.5 0 0 1", r"variations \[0.0, 0.5, 0.0, 0.0\] must be 0"),
+    ("compRangeBiasAndRxChanPhase 0 " + "2 0 " * 12, r"compRangeBiasAndRxChanPhase argument 2: 2 is outside \[-1, 1\]"),
+    # fields of profileCfg that were not checked
+    ("profileCfg 9 60 7 3 62 0 0 61.875 1 256 4400 0 0 30", r"<cfg>:\d+: profileCfg profileId: 9 is outside \[0, 3\]"),
+    ("profileCfg 0 60 7 3 62 0 999 61.875 1 256 4400 0 0 30", r"profile.tx_phase_shifter: 999 is outside \[0, 255\]"),
+    ("profileCfg 0 60 7 3 62 0 0 61.875 1 256 4400 5 0 30", r"profile.hpf_corner_freq1: 5 is outside \[0, 3\]"),
+    ("profileCfg 0 60 7 3 62 0 0 61.875 1 256 4400 0 -1 30", r"profile.hpf_corner_freq2: -1 is outside \[0, 3\]"),
+    ("profileCfg 0 60 7 3 62 0 0 61.875 1 256 4400 0 0 -64", r"profile.rx_gain_db: -64 is outside \[0, 255\]"),
+])
+def test_cfg_numbers_and_indices_are_checked(line, match):
+    with pytest.raises(ConfigError, match=match):
+        parse_cfg(_cfg_with(line))
+
+
+@pytest.mark.parametrize("drop", [
+    ("channelCfg", "profileCfg", "frameCfg", "chirpCfg", "sensorStop", "sensorStart", "flushCfg"),  # nothing left
+    ("channelCfg",), ("profileCfg",), ("frameCfg",),
+])
+def test_cfg_without_channels_profile_or_frame_is_refused(drop):
+    text = _cfg_with(drop=drop)
+    missing = [cmd for cmd in ("channelCfg", "profileCfg", "frameCfg") if cmd in drop]
+    with pytest.raises(ConfigError, match=rf"<cfg>: no {', '.join(missing)}: a .cfg must set"):
+        parse_cfg(text)
+    with pytest.raises(ConfigError, match="<cfg>: no channelCfg, profileCfg, frameCfg"):
+        parse_cfg("")
+
+
+def test_settings_files_that_cannot_be_read_name_the_file(tmp_path):
+    (tmp_path / "dir.cfg").mkdir()
+    bad = tmp_path / "bad.cfg"
+    bad.write_bytes(_cfg_with().encode() + b"\n% caf\xe9\n")
+    for path, match in ((tmp_path / "missing.cfg", r"missing.cfg: .cfg file does not exist"),
+                        (tmp_path / "dir.cfg", r"dir.cfg: is a directory"),
+                        (bad, r"bad.cfg:\d+: byte 0xe9 at offset \d+ is not UTF-8")):
+        with pytest.raises(ConfigError, match=match):
+            read_cfg(path)
+    bad_toml = tmp_path / "bad.toml"
+    bad_toml.write_bytes(b"[scan]\nnx = 33 # \xff\n")
+    with pytest.raises(ConfigError, match=r"bad.toml:2: byte 0xff at offset 17 is not UTF-8"):
+        load_config(bad_toml)
+    with pytest.raises(ConfigError, match=r"dir.cfg: is a directory, not a configuration file"):
+        load_config(tmp_path / "dir.cfg")
+    for text, match in (("[scan]\nnx = " + "9" * 100_000, r"not valid TOML: Exceeds the limit"),
+                        ("[scan]\nz0_m = " + "9" * 400, r"scan.z0_m: an integer of 400 digits is not a finite"),
+                        ("a = " + "[" * 5000, r"not valid TOML: arrays or tables nested too deeply")):
+        bad_toml.write_text(text)
+        with pytest.raises(ConfigError, match=match):
+            load_config(bad_toml)
+
+
+@pytest.mark.parametrize("section,key,value,match", [
+    ("scan", "dx_m", float("nan"), r"scan.dx_m: nan m must be finite"),
+    ("scan", "centre_xy_m", [float("nan"), 0.0], r"scan.centre_xy_m\[0\]: nan m must be finite"),
+    ("scan", "turn_time_s", float("inf"), r"scan.turn_time_s: inf s must be finite"),
+    ("scan", "settle_time_s", float("nan"), r"scan.settle_time_s: nan s must be finite"),
+    ("scan", "turn_time_s", 1e6, r"scan.turn_time_s: 1e\+06 s is outside \[0, 60\] s"),
+    ("workspace", "x_m", [float("-inf"), float("inf")], r"workspace.x_m\[0\]: -inf m must be finite"),
+    ("workspace", "y_m", [-0.35, 350.0], r"workspace.y_m\[1\]: 350 m is outside \[-2, 2\] m"),
+    ("workspace", "max_speed_m_s", float("nan"), r"workspace.max_speed_m_s: nan m/s must be finite"),
+    ("workspace", "max_speed_m_s", float("inf"), r"workspace.max_speed_m_s: inf m/s must be finite"),
+    ("workspace", "max_speed_m_s", 0.0, r"workspace.max_speed_m_s: 0 m/s is outside \[0.001, 2\]"),
+    ("antenna", "rx_m", [[0.0, float("nan"), 0.0]] * 4, r"antenna.rx_m\[0\]\[1\]: nan m must be finite"),
+    ("profile", "profile_id", 4, r"profile.profile_id: 4 is outside \[0, 3\] \(IWR6843 limits: chirp.profile_id_max\)"),
+    ("profile", "tx_phase_shifter", -1, r"profile.tx_phase_shifter: -1 is outside \[0, 255\]"),
+    ("profile", "hpf_corner_freq1", 4, r"profile.hpf_corner_freq1: 4 is outside \[0, 3\]"),
+    ("profile", "tx_start_time_us", float("nan"), r"profile.tx_start_time_us: nan us must be finite"),
+    ("chirp", "num_frames", 10 ** 6, r"chirp.num_frames: 1000000 frames is outside \[0, 65535\]"),
+    ("chirp", "tx_order", [1, 1], r"chirp.tx_order\[1\]: TX1 chirps twice"),
+    ("scan", "nx", 10 ** 9, r"scan.nx: 1000000000 frames is outside \[2, 2048\]"),
+])
+def test_every_numeric_field_is_finite_and_within_its_limit(section, key, value, match):
+    with pytest.raises(ConfigError, match=match):
+        config_from_dict({section: {key: value}})
+
+
+def _with_leaf(tree: dict, key: str, value) -> dict:
+    """A copy of the nested ``tree`` with the field ``key`` (its first element, for an array) set."""
+    section, name = key.split(".")
+    field = tree[section][name]
+    if isinstance(field, list):
+        field = [_with_leaf({"s": {"f": field[0]}}, "s.f", value)["s"]["f"]] + field[1:]
+    else:
+        field = value
+    return {section: {name: field}}
+
+
+def test_every_numeric_field_has_a_limit_and_refuses_nan_inf_and_overflow():
+    from fusegrasp.config.validate import FIELD_LIMITS, _leaves
+
+    tree = config_to_dict(default_config())
+    numeric = {k for k, v in _leaves(tree) if not isinstance(v, str)}
+    assert numeric == set(FIELD_LIMITS)
+    for key in numeric:
+        for bad in (float("nan"), float("inf"), float("-inf"), 10 ** 400, True, "1"):
+            with pytest.raises(ConfigError) as info:
+                config_from_dict(_with_leaf(tree, key, bad))
+            assert info.value.key.startswith(key), (key, bad, str(info.value))
 
 
 def test_limits_header_has_every_key():

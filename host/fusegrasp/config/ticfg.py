@@ -185,6 +185,7 @@ def parse_cfg(text: str, base: Config | None = None, source: str = "<cfg>") -> P
             continue
         elif cmd == "profileCfg":
             v = nums("".join("i" if isinstance(p[name], int) else "f" for name in PROFILE_ARGS))
+            index("profileId", v[0], max_profile, "chirp.profile_id_max")
             p.update(zip(PROFILE_ARGS, v))
         elif cmd == "chirpCfg":
             start, end, profile, *variations, tx_enable = nums("iiiffffi")

@@ -190,9 +190,6 @@ def validate(cfg: Config) -> None:
     except ValueError as exc:
         raise ConfigError("chirp.tx_order", str(exc).split(" ", 1)[1]) from None
     active_us = d.num_chirps * d.chirp_period_us
-    if d.num_chirps > fr["chirps_max"]:
-        raise ConfigError("chirp.num_loops", f"{d.num_chirps} chirps per frame, above the IWR6843 limit "
-                          f"{fr['chirps_max']} (frame.chirps_max)")
     if active_us + fr["idle_min_us"] > c.frame_period_ms * 1e3:
         raise ConfigError("chirp.frame_period_ms",
                           f"{d.num_chirps} chirps x {d.chirp_period_us:g} us = {active_us:g} us plus the "

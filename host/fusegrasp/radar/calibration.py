@@ -51,12 +51,16 @@ Peak interpolation: the three-point parabola through the log-magnitude (a Gaussi
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from fusegrasp.config import C, RangePhaseComp
+from fusegrasp.config import C, ConfigError, RangePhaseComp, load_limits
+from fusegrasp.config.schema import read_text
+from fusegrasp.config.validate import check_number
 
 from .ranging import (TriangulationResult, _check_freqs, _check_pad, _finite_array, _refined_peak, measure_ranges,
                       triangulate_point_target)
@@ -68,12 +72,30 @@ __all__ = [
     "TriangulationResult",
     "apply_calibration",
     "estimate_calibration",
+    "load_calibration",
     "measure_ranges",
     "reference_signal",
     "triangulate_point_target",
 ]
 
 _FORMAT = "fusegrasp.calibration/1"
+
+# Bounds a calibration file's values must keep (docs/calibration.md §3): physically sensible for the
+# ISK on a wrist, so that a corrupt or hand-edited file is refused instead of imaging garbage.
+#: The common range bias is the radar's internal path (feed lines, on-chip delays): centimetres. Half
+#: a metre would be a wrong height of the whole rig (z0 is 0.4 m), not a channel error.
+MAX_RANGE_BIAS_M = 0.5
+#: Per-channel residual delays are fractions of a range bin (1 / B ≈ 0.28 ns at B = 3.6 GHz); 1 ns is
+#: 15 cm of path, far beyond what the estimator's search (±2 bins in all) can return.
+MAX_CHANNEL_DELAY_S = 1e-9
+#: Gain magnitudes relative to the reference channel: the receive chains of one chip differ by a few
+#: dB; outside ±40 dB a channel is dead or disconnected, and its 1 / G compensation would swamp the
+#: others (the comp line scales every channel by the largest).
+GAIN_MAGNITUDE_RANGE = (1e-2, 1e2)
+#: The calibration target sits on the table, within the arm's reach (the workspace bound).
+MAX_TARGET_M = 2.0
+#: The radar–arm latency left after the clock model is milliseconds (the estimator searches ±30 ms).
+MAX_LATENCY_S = 0.5
 
 
 # ---------------------------------------------------------------------------------------- model
@@ -180,36 +202,81 @@ class CalibrationParams:
 
     @classmethod
     def from_dict(cls, data: dict) -> "CalibrationParams":
-        """Rebuild from :meth:`to_dict`'s output; raises ValueError on a malformed dict."""
+        """Rebuild from :meth:`to_dict`'s output. Every value is checked: its type, finite, and within
+        the module's physical bounds (``MAX_RANGE_BIAS_M`` …); a bad one raises :class:`ConfigError`
+        naming its key (``calibration.gains[3]``)."""
         if not isinstance(data, dict):
-            raise ValueError(f"calibration: expected a dict, got {type(data).__name__}")
+            raise ConfigError("calibration", f"expected a JSON object, got {type(data).__name__}")
         if data.get("format") != _FORMAT:
-            raise ValueError(f"calibration: format {data.get('format')!r} is not {_FORMAT!r}")
+            raise ConfigError("calibration.format", f"{str(data.get('format'))[:40]!r} is not {_FORMAT!r}")
         missing = [k for k in ("gains", "delays_s", "range_bias_m", "target_m", "ref_freq_hz") if k not in data]
         if missing:
-            raise ValueError(f"calibration: missing key(s) {missing}")
-        g = _finite_array("calibration.gains", data["gains"], complex_ok=False).astype(float)
-        if g.ndim != 2 or g.shape[1] != 2:
-            raise ValueError(f"calibration.gains: expected [[re, im], ...], got shape {g.shape}")
-        delays = _finite_array("calibration.delays_s", data["delays_s"], complex_ok=False).astype(float).ravel()
-        if delays.size != g.shape[0]:
-            raise ValueError(f"calibration: {g.shape[0]} gains but {delays.size} delays")
-        target = _finite_array("calibration.target_m", data["target_m"], complex_ok=False).astype(float).ravel()
-        if target.size != 3:
-            raise ValueError(f"calibration.target_m: expected 3 values, got {target.size}")
+            raise ConfigError("calibration", f"missing key(s) {missing}")
+        pairs = _array("calibration.gains", data["gains"])
+        if not pairs:
+            raise ConfigError("calibration.gains", "no channels")
+        lo, hi = GAIN_MAGNITUDE_RANGE
+        gains = []
+        for i, pair in enumerate(pairs):
+            re, im = _numbers(f"calibration.gains[{i}]", pair, 2, -hi, hi)
+            check_number(f"calibration.gains[{i}]: magnitude", abs(complex(re, im)), lo, hi, "",
+                         "relative to the reference channel")
+            gains.append(complex(re, im))
+        delays = _numbers("calibration.delays_s", data["delays_s"], len(gains), -MAX_CHANNEL_DELAY_S,
+                          MAX_CHANNEL_DELAY_S, "s")
+        target = _numbers("calibration.target_m", data["target_m"], 3, -MAX_TARGET_M, MAX_TARGET_M, "m")
+        rf = load_limits()["rf"]
         fs = data.get("full_scale")
         if fs is not None and not (isinstance(fs, (int, float)) and not isinstance(fs, bool) and np.isfinite(fs) and fs > 0):
-            raise ValueError(f"calibration.full_scale: expected a finite number > 0 or null, got {fs!r}")
+            raise ConfigError("calibration.full_scale", f"expected a finite number > 0 or null, got {str(fs)[:40]!r}")
+        diagnostics = data.get("diagnostics") or {}
+        if not isinstance(diagnostics, dict):
+            raise ConfigError("calibration.diagnostics", f"expected a JSON object, got {type(diagnostics).__name__}")
+        if "latency_s" in diagnostics:
+            check_number("calibration.diagnostics.latency_s", diagnostics["latency_s"], -MAX_LATENCY_S, MAX_LATENCY_S, "s")
         return cls(
-            gains=g[:, 0] + 1j * g[:, 1],
-            delays_s=delays,
-            range_bias_m=float(data["range_bias_m"]),
-            target_m=target,
-            ref_freq_hz=float(data["ref_freq_hz"]),
-            reference_channel=int(data.get("reference_channel", 0)),
-            diagnostics=dict(data.get("diagnostics") or {}),
+            gains=np.array(gains, complex),
+            delays_s=np.array(delays, float),
+            range_bias_m=float(check_number("calibration.range_bias_m", data["range_bias_m"], -MAX_RANGE_BIAS_M,
+                                            MAX_RANGE_BIAS_M, "m")),
+            target_m=np.array(target, float),
+            ref_freq_hz=float(check_number("calibration.ref_freq_hz", data["ref_freq_hz"], rf["freq_min_ghz"] * 1e9,
+                                           rf["freq_max_ghz"] * 1e9, "Hz", "IWR6843 limits: rf.freq_min/max_ghz")),
+            reference_channel=int(check_number("calibration.reference_channel", data.get("reference_channel", 0), 0,
+                                               len(gains) - 1, integer=True)),
+            diagnostics=dict(diagnostics),
             full_scale=None if fs is None else float(fs),
         )
+
+
+def _array(key: str, value: Any, n: int | None = None) -> list:
+    """A JSON array (of ``n`` entries if given)."""
+    if not isinstance(value, list):
+        raise ConfigError(key, f"expected an array, got {type(value).__name__}")
+    if n is not None and len(value) != n:
+        raise ConfigError(key, f"expected {n} values, got {len(value)}")
+    return value
+
+
+def _numbers(key: str, value: Any, n: int | None, lo: float, hi: float, unit: str = "") -> list:
+    """A JSON array of numbers in [lo, hi] (:func:`~fusegrasp.config.validate.check_number` each)."""
+    return [check_number(f"{key}[{i}]", v, lo, hi, unit) for i, v in enumerate(_array(key, value, n))]
+
+
+def load_calibration(path: str | Path) -> CalibrationParams:
+    """Read a calibration JSON file (``fusegrasp calibrate --out``). A missing, unreadable or
+    malformed file, or a bad value, raises :class:`ConfigError` naming the file and the key or line."""
+    text = read_text(path, "calibration file")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{path}:{exc.lineno}", f"not valid JSON: {exc.msg} (column {exc.colno})") from None
+    except (ValueError, RecursionError) as exc:    # an integer beyond Python's digit limit; nesting too deep
+        raise ConfigError(str(path), f"not valid JSON: {exc}") from None
+    try:
+        return CalibrationParams.from_dict(data)
+    except ConfigError as exc:
+        raise exc.located(path) from None
 
 
 def _jsonable(obj: Any) -> Any:
