@@ -297,6 +297,87 @@ def test_params_to_dict_from_dict_round_trip():
             CalibrationParams.from_dict({**p.to_dict(), "full_scale": v})
 
 
+def _valid_calibration_dict() -> dict:
+    gains, tau = injected(np.random.default_rng(3))
+    d = _params_from_truth(gains, tau, BIAS, float(FREQS_32.mean())).to_dict()
+    d["diagnostics"] = {"latency_s": 0.004}
+    return d
+
+
+def _set(d: dict, key: str, value) -> dict:
+    """A copy of the calibration dict ``d`` with ``key`` (``gains``, ``gains.3``, ``diagnostics.latency_s``) set."""
+    d = json.loads(json.dumps(d))
+    *path, last = key.split(".")
+    node = d
+    for k in path:
+        node = node[int(k)] if isinstance(node, list) else node[k]
+    node[int(last) if isinstance(node, list) else last] = value
+    return d
+
+
+@pytest.mark.parametrize("key,value,match", [
+    # out of the physical bounds (module constants; docs/calibration.md §3)
+    ("range_bias_m", 1e9, r"calibration.range_bias_m: 1e\+09 m is outside \[-0.5, 0.5\] m"),
+    ("delays_s.2", 1.0, r"calibration.delays_s\[2\]: 1 s is outside \[-1e-09, 1e-09\] s"),
+    ("ref_freq_hz", 0, r"calibration.ref_freq_hz: 0 Hz is outside \[6e\+10, 6.4e\+10\] Hz"),
+    ("gains.1", [1e300, 0.0], r"calibration.gains\[1\]\[0\]: 1e\+300 is outside \[-100, 100\]"),
+    ("gains.1", [1e-4, 0.0], r"calibration.gains\[1\]: magnitude: 0.0001 is outside \[0.01, 100\]"),
+    ("target_m", [0.0, 0.0, 40.0], r"calibration.target_m\[2\]: 40 m is outside \[-2, 2\] m"),
+    ("reference_channel", 8, r"calibration.reference_channel: 8 is outside \[0, 7\]"),
+    ("diagnostics.latency_s", 30.0, r"calibration.diagnostics.latency_s: 30 s is outside \[-0.5, 0.5\] s"),
+    # not finite
+    ("range_bias_m", float("nan"), r"calibration.range_bias_m: nan m must be finite"),
+    ("delays_s.0", float("inf"), r"calibration.delays_s\[0\]: inf s must be finite"),
+    # wrong types: a one-line error naming the key, not a traceback
+    ("range_bias_m", "abc", r"calibration.range_bias_m: expected a number, got 'abc'"),
+    ("range_bias_m", None, r"calibration.range_bias_m: expected a number, got None"),
+    ("ref_freq_hz", [62e9], r"calibration.ref_freq_hz: expected a number, got \[62000000000.0\]"),
+    ("reference_channel", 1.5, r"calibration.reference_channel: expected an integer, got 1.5"),
+    ("reference_channel", "0", r"calibration.reference_channel: expected an integer, got '0'"),
+    ("gains", "x", r"calibration.gains: expected an array, got str"),
+    ("gains.0", [1.0], r"calibration.gains\[0\]: expected 2 values, got 1"),
+    ("gains.0", True, r"calibration.gains\[0\]: expected an array, got bool"),
+    ("delays_s", [[0.0]] * 8, r"calibration.delays_s\[0\]: expected a number, got \[0.0\]"),
+    ("target_m", {"x": 1}, r"calibration.target_m: expected an array, got dict"),
+    ("diagnostics", [1, 2], r"calibration.diagnostics: expected a JSON object, got list"),
+    ("diagnostics.latency_s", "4 ms", r"calibration.diagnostics.latency_s: expected a number, got '4 ms'"),
+])
+def test_calibration_values_are_type_and_range_checked(tmp_path, key, value, match):
+    from fusegrasp.config import ConfigError
+    from fusegrasp.radar.calibration import load_calibration
+
+    bad = _set(_valid_calibration_dict(), key, value)
+    with pytest.raises(ConfigError, match=match):
+        CalibrationParams.from_dict(bad)
+    path = tmp_path / "cal.json"
+    path.write_text(json.dumps(bad))
+    with pytest.raises(ConfigError, match=match + r".*\(in .*cal.json\)$"):
+        load_calibration(path)
+
+
+def test_calibration_file_that_cannot_be_read_names_the_file(tmp_path):
+    from fusegrasp.config import ConfigError
+    from fusegrasp.radar.calibration import load_calibration
+
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(_valid_calibration_dict()))
+    params = load_calibration(good)
+    assert params.n_channels == 8 and params.diagnostics["latency_s"] == 0.004
+    (tmp_path / "dir.json").mkdir()
+    cases = {"missing.json": (None, r"missing.json: calibration file does not exist"),
+             "dir.json": (None, r"dir.json: is a directory, not a calibration file"),
+             "latin1.json": (b'{"format": "caf\xe9"}', r"latin1.json:1: byte 0xe9 at offset 15 is not UTF-8"),
+             "broken.json": (b'{"gains": [1, 2,\n', r"broken.json:2: not valid JSON: Expecting value"),
+             "deep.json": (b"[" * 100_000, r"deep.json: not valid JSON: maximum recursion depth"),
+             "digits.json": (b"[" + b"9" * 5000 + b"]", r"digits.json: not valid JSON: Exceeds the limit"),
+             "list.json": (b"[]", r"calibration: expected a JSON object, got list \(in .*list.json\)")}
+    for name, (content, match) in cases.items():
+        if content is not None:
+            (tmp_path / name).write_bytes(content)
+        with pytest.raises(ConfigError, match=match):
+            load_calibration(tmp_path / name)
+
+
 # ------------------------------------------------------------------------------------ bad inputs
 
 def test_bad_inputs_raise_value_errors_naming_the_problem():

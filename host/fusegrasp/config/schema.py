@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import tomllib
 from dataclasses import dataclass, field, fields, is_dataclass
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, get_type_hints
 
@@ -229,8 +230,13 @@ def _coerce(key: str, hint: Any, value: Any) -> Any:
     return value
 
 
+@lru_cache(maxsize=None)
+def _hints(cls: type) -> dict:
+    return get_type_hints(cls)
+
+
 def _from_dict(cls: type, data: dict, prefix: str = "") -> Any:
-    hints = get_type_hints(cls)
+    hints = _hints(cls)
     names = {f.name for f in fields(cls)}
     for k in data:
         if k not in names:

@@ -103,6 +103,11 @@ def write_cfg(cfg: Config, path: str | Path, comp: RangePhaseComp | None = None)
     Path(path).write_text("\n".join(to_cfg_lines(cfg, comp)) + "\n")
 
 
+def _clip(text: str, n: int = 80) -> str:
+    """``text`` cut for an error message (a line may hold a 100,000-digit number)."""
+    return text if len(text) <= n else text[:n - 3] + "..."
+
+
 def _fmt(v) -> str:
     if isinstance(v, float):
         return f"{v:g}" if v != int(v) else str(int(v))
@@ -157,13 +162,13 @@ def parse_cfg(text: str, base: Config | None = None, source: str = "<cfg>") -> P
         def nums(kinds: str) -> list:
             """The arguments as numbers, ``kinds`` one letter each: ``i`` an integer, ``f`` a float."""
             if len(args) != len(kinds):
-                raise ConfigError(where, f"{cmd} takes {len(kinds)} arguments, got {len(args)}: {raw.strip()!r}")
+                raise ConfigError(where, f"{cmd} takes {len(kinds)} arguments, got {len(args)}: {_clip(raw.strip())!r}")
             out = []
             for i, (a, kind) in enumerate(zip(args, kinds), 1):
                 try:
                     v = float(a)
                 except ValueError:
-                    raise ConfigError(where, f"{cmd}: non-numeric argument {i} {a[:40]!r}") from None
+                    raise ConfigError(where, f"{cmd}: non-numeric argument {i} {_clip(a)!r}") from None
                 v = check_number(f"{where}: {cmd} argument {i}", v, integer=kind == "i")
                 out.append(int(v) if kind == "i" else v)
             return out
@@ -229,7 +234,7 @@ def parse_cfg(text: str, base: Config | None = None, source: str = "<cfg>") -> P
         elif cmd in IGNORED_COMMANDS:
             ignored.append((lineno, cmd))
         else:
-            raise ConfigError(where, f"unknown command {cmd[:40]!r}")
+            raise ConfigError(where, f"unknown command {_clip(cmd)!r}")
     missing = [cmd for cmd in REQUIRED_COMMANDS if cmd not in seen]
     if missing:
         raise ConfigError(source, f"no {', '.join(missing)}: a .cfg must set the channels, the chirp profile "
