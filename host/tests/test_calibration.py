@@ -316,7 +316,7 @@ def _set(d: dict, key: str, value) -> dict:
 
 
 @pytest.mark.parametrize("key,value,match", [
-    # out of the physical bounds (module constants; docs/calibration.md §3)
+    # out of the physical bounds (calibration_limits; tabled in docs/configuration.md)
     ("range_bias_m", 1e9, r"calibration.range_bias_m: 1e\+09 m is outside \[-0.5, 0.5\] m"),
     ("delays_s.2", 1.0, r"calibration.delays_s\[2\]: 1 s is outside \[-1e-09, 1e-09\] s"),
     ("ref_freq_hz", 0, r"calibration.ref_freq_hz: 0 Hz is outside \[6e\+10, 6.4e\+10\] Hz"),
@@ -353,6 +353,40 @@ def test_calibration_values_are_type_and_range_checked(tmp_path, key, value, mat
     path.write_text(json.dumps(bad))
     with pytest.raises(ConfigError, match=match + r".*\(in .*cal.json\)$"):
         load_calibration(path)
+
+
+def test_documented_calibration_limits_are_the_ones_enforced():
+    """Each bound of the calibration table in docs/configuration.md: the value at it loads, just
+    outside it is refused naming the key."""
+    import re
+    from pathlib import Path
+
+    from fusegrasp.config import ConfigError
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "configuration.md").read_text()
+    block = re.search(r"<!-- limits:calibration -->\n(.*?)<!-- /limits:calibration -->", doc, re.S).group(1)
+    rows = {}
+    for line in block.splitlines()[2:]:
+        key, lo, hi = (cell.strip() for cell in line.strip("|").split("|")[:3])
+        rows[key.strip("`")] = (float(lo), float(hi))
+    # where in the file each documented number sits (the second entry of an array)
+    paths = {"delays_s[i]": "delays_s.1", "range_bias_m": "range_bias_m",
+             "target_m[i]": "target_m.1", "ref_freq_hz": "ref_freq_hz", "diagnostics.latency_s": "diagnostics.latency_s"}
+    assert set(rows) == set(paths) | {"gains[i][0], gains[i][1]", "gains[i] magnitude"}
+    good = _valid_calibration_dict()
+    for key, (lo, hi) in rows.items():
+        for bound, outside in ((lo, -1), (hi, 1)):
+            beyond = bound + outside * max(abs(bound), 1e-12) * 1e-3
+            if key.startswith("gains"):   # a real gain: its magnitude is its real part
+                at, out = _set(good, "gains.1", [bound, 0.0]), _set(good, "gains.1", [beyond, 0.0])
+                name = "gains[1]" if "magnitude" in key else "gains[1][0]"
+            else:
+                at, out, name = _set(good, paths[key], bound), _set(good, paths[key], beyond), paths[key]
+                name = re.sub(r"\.(\d+)", r"[\1]", name)
+            CalibrationParams.from_dict(at)
+            with pytest.raises(ConfigError, match=r"is outside") as info:
+                CalibrationParams.from_dict(out)
+            assert info.value.key.startswith(f"calibration.{name}"), (key, str(info.value))
 
 
 def test_calibration_file_that_cannot_be_read_names_the_file(tmp_path):

@@ -1,4 +1,5 @@
 """Configuration: defaults of DESIGN.md §3, derived quantities, limits, TI .cfg round trip, errors."""
+import math
 from pathlib import Path
 
 import numpy as np
@@ -243,6 +244,63 @@ def test_every_numeric_field_has_a_limit_and_refuses_nan_inf_and_overflow():
             with pytest.raises(ConfigError) as info:
                 config_from_dict(_with_leaf(tree, key, bad))
             assert info.value.key.startswith(key), (key, bad, str(info.value))
+
+
+CONFIG_DOC = Path(__file__).resolve().parents[2] / "docs" / "configuration.md"
+
+
+def _doc_rows(table: str) -> dict[str, tuple[float, float]]:
+    """``{field: (min, max)}`` of one limits table of docs/configuration.md."""
+    import re
+
+    block = re.search(rf"<!-- limits:{table} -->\n(.*?)<!-- /limits:{table} -->", CONFIG_DOC.read_text(), re.S)
+    assert block, f"docs/configuration.md has no {table} table"
+    rows = {}
+    for line in block.group(1).splitlines()[2:]:
+        key, lo, hi = (cell.strip() for cell in line.strip("|").split("|")[:3])
+        rows[key.strip("`")] = tuple(float("inf") if v == "unbounded" else float(v) for v in (lo, hi))
+    return rows
+
+
+def test_limits_doc_matches_the_code(tmp_path):
+    from fusegrasp.config.limits_doc import main, render
+    from fusegrasp.config.validate import FIELD_LIMITS
+
+    doc = CONFIG_DOC.read_text()
+    assert render(doc) == doc, "docs/configuration.md is stale: python -m fusegrasp.config.limits_doc --write it"
+    assert {k.removesuffix("[i]") for k in _doc_rows("config")} == set(FIELD_LIMITS)
+    assert main(["--check", str(CONFIG_DOC)]) == 0
+    # a hand-edited figure, or a table dropped from the doc, is caught
+    stale = tmp_path / "configuration.md"
+    stale.write_text(doc.replace("| `scan.nx` | 2 | 2048 |", "| `scan.nx` | 2 | 4096 |"))
+    assert stale.read_text() != doc and main(["--check", str(stale)]) == 1
+    assert main(["--write", str(stale)]) == 0 and stale.read_text() == doc
+    stale.write_text(doc.replace("<!-- /limits:cfg -->", ""))
+    assert main(["--check", str(stale)]) == 2
+    assert main(["--check", str(tmp_path / "missing.md")]) == 2
+
+
+def test_documented_field_limits_are_the_ones_enforced():
+    """Just outside each documented bound is refused, naming the field; the bounds themselves pass
+    the field check."""
+    from fusegrasp.config import Config
+    from fusegrasp.config.schema import _from_dict
+    from fusegrasp.config.validate import check_fields
+
+    tree = config_to_dict(default_config())
+    for key, (lo, hi) in _doc_rows("config").items():
+        key = key.removesuffix("[i]")
+        section, name = key.split(".")
+        leaf = tree[section][name]
+        while isinstance(leaf, list):
+            leaf = leaf[0]
+        for bound, outside in ((lo, -1), (hi, 1)):
+            step = 1 if isinstance(leaf, int) else max(abs(bound), 1.0) * 1e-6
+            with pytest.raises(ConfigError, match=r"is outside") as info:
+                config_from_dict(_with_leaf(tree, key, bound + outside * step))
+            assert info.value.key.startswith(key), (key, str(info.value))
+            if math.isfinite(bound):    # the bound itself is inside (the checks between fields aside)
+                check_fields(_from_dict(Config, _with_leaf(tree, key, bound)))
 
 
 def test_limits_header_has_every_key():

@@ -75,7 +75,7 @@ FIELD_LIMITS: dict[str, tuple[Any, Any, str]] = {
     "processing.sg_polyorder": (0, 30, ""),
     "link.cli_baud": ("link.cli_baud", "link.cli_baud", "baud"),
     "link.data_baud": ("link.data_baud_rates", "link.data_baud_rates", "baud"),
-    "camera.position_m": (-math.inf, math.inf, "m"),   # bounded by its distance from the radar (below)
+    "camera.position_m": (-MAX_CAMERA_OFFSET_M, MAX_CAMERA_OFFSET_M, "m"),   # and its distance from the radar (below)
     "camera.rpy_deg": (-360.0, 360.0, "deg"),
 }
 

@@ -52,6 +52,7 @@ Peak interpolation: the three-point parabola through the log-magnitude (a Gaussi
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -80,7 +81,7 @@ __all__ = [
 
 _FORMAT = "fusegrasp.calibration/1"
 
-# Bounds a calibration file's values must keep (docs/calibration.md §3): physically sensible for the
+# Bounds a calibration file's values must keep (tabled in docs/configuration.md): physically sensible for the
 # ISK on a wrist, so that a corrupt or hand-edited file is refused instead of imaging garbage.
 #: The common range bias is the radar's internal path (feed lines, on-chip delays): centimetres. Half
 #: a metre would be a wrong height of the whole rig (z0 is 0.4 m), not a channel error.
@@ -96,6 +97,25 @@ GAIN_MAGNITUDE_RANGE = (1e-2, 1e2)
 MAX_TARGET_M = 2.0
 #: The radar–arm latency left after the clock model is milliseconds (the estimator searches ±30 ms).
 MAX_LATENCY_S = 0.5
+
+
+def calibration_limits() -> dict[str, tuple[float, float, str, str]]:
+    """``(lo, hi, unit, source)`` of every number a calibration file holds, by key (``[i]``: each
+    entry). :meth:`CalibrationParams.from_dict` checks each value against its entry, and the table
+    in docs/configuration.md is made from this (``python -m fusegrasp.config.limits_doc``)."""
+    rf = load_limits()["rf"]
+    glo, ghi = GAIN_MAGNITUDE_RANGE
+    project = "project limit"
+    return {
+        "gains[i][0], gains[i][1]": (-ghi, ghi, "", project),
+        "gains[i] magnitude": (glo, ghi, "", "relative to the reference channel"),
+        "delays_s[i]": (-MAX_CHANNEL_DELAY_S, MAX_CHANNEL_DELAY_S, "s", project),
+        "range_bias_m": (-MAX_RANGE_BIAS_M, MAX_RANGE_BIAS_M, "m", project),
+        "target_m[i]": (-MAX_TARGET_M, MAX_TARGET_M, "m", project),
+        "ref_freq_hz": (rf["freq_min_ghz"] * 1e9, rf["freq_max_ghz"] * 1e9, "Hz",
+                        "IWR6843 limits: rf.freq_min_ghz, rf.freq_max_ghz"),
+        "diagnostics.latency_s": (-MAX_LATENCY_S, MAX_LATENCY_S, "s", project),
+    }
 
 
 # ---------------------------------------------------------------------------------------- model
@@ -203,7 +223,7 @@ class CalibrationParams:
     @classmethod
     def from_dict(cls, data: dict) -> "CalibrationParams":
         """Rebuild from :meth:`to_dict`'s output. Every value is checked: its type, finite, and within
-        the module's physical bounds (``MAX_RANGE_BIAS_M`` …); a bad one raises :class:`ConfigError`
+        the bounds of :func:`calibration_limits`; a bad one raises :class:`ConfigError`
         naming its key (``calibration.gains[3]``)."""
         if not isinstance(data, dict):
             raise ConfigError("calibration", f"expected a JSON object, got {type(data).__name__}")
@@ -212,36 +232,41 @@ class CalibrationParams:
         missing = [k for k in ("gains", "delays_s", "range_bias_m", "target_m", "ref_freq_hz") if k not in data]
         if missing:
             raise ConfigError("calibration", f"missing key(s) {missing}")
+        lim = calibration_limits()
+
+        def number(key: str, value: Any, limit: str, *, integer: bool = False) -> float:
+            lo, hi, unit, source = lim[limit]
+            return check_number(f"calibration.{key}", value, lo, hi, unit, source, integer=integer)
+
+        def numbers(key: str, value: Any, n: int, limit: str) -> list:
+            return [number(f"{key}[{i}]", v, limit) for i, v in enumerate(_array(f"calibration.{key}", value, n))]
+
         pairs = _array("calibration.gains", data["gains"])
         if not pairs:
             raise ConfigError("calibration.gains", "no channels")
-        lo, hi = GAIN_MAGNITUDE_RANGE
         gains = []
         for i, pair in enumerate(pairs):
-            re, im = _numbers(f"calibration.gains[{i}]", pair, 2, -hi, hi)
-            check_number(f"calibration.gains[{i}]: magnitude", abs(complex(re, im)), lo, hi, "",
-                         "relative to the reference channel")
-            gains.append(complex(re, im))
-        delays = _numbers("calibration.delays_s", data["delays_s"], len(gains), -MAX_CHANNEL_DELAY_S,
-                          MAX_CHANNEL_DELAY_S, "s")
-        target = _numbers("calibration.target_m", data["target_m"], 3, -MAX_TARGET_M, MAX_TARGET_M, "m")
-        rf = load_limits()["rf"]
+            g = complex(*numbers(f"gains[{i}]", pair, 2, "gains[i][0], gains[i][1]"))
+            number(f"gains[{i}]: magnitude", abs(g), "gains[i] magnitude")
+            gains.append(g)
+        delays = numbers("delays_s", data["delays_s"], len(gains), "delays_s[i]")
+        target = numbers("target_m", data["target_m"], 3, "target_m[i]")
         fs = data.get("full_scale")
-        if fs is not None and not (isinstance(fs, (int, float)) and not isinstance(fs, bool) and np.isfinite(fs) and fs > 0):
-            raise ConfigError("calibration.full_scale", f"expected a finite number > 0 or null, got {str(fs)[:40]!r}")
+        if fs is not None:
+            check_number("calibration.full_scale", fs, 0.0, math.inf)
+            if not fs > 0:
+                raise ConfigError("calibration.full_scale", f"{fs} must be > 0 (or null: not measured)")
         diagnostics = data.get("diagnostics") or {}
         if not isinstance(diagnostics, dict):
             raise ConfigError("calibration.diagnostics", f"expected a JSON object, got {type(diagnostics).__name__}")
         if "latency_s" in diagnostics:
-            check_number("calibration.diagnostics.latency_s", diagnostics["latency_s"], -MAX_LATENCY_S, MAX_LATENCY_S, "s")
+            number("diagnostics.latency_s", diagnostics["latency_s"], "diagnostics.latency_s")
         return cls(
             gains=np.array(gains, complex),
             delays_s=np.array(delays, float),
-            range_bias_m=float(check_number("calibration.range_bias_m", data["range_bias_m"], -MAX_RANGE_BIAS_M,
-                                            MAX_RANGE_BIAS_M, "m")),
+            range_bias_m=float(number("range_bias_m", data["range_bias_m"], "range_bias_m")),
             target_m=np.array(target, float),
-            ref_freq_hz=float(check_number("calibration.ref_freq_hz", data["ref_freq_hz"], rf["freq_min_ghz"] * 1e9,
-                                           rf["freq_max_ghz"] * 1e9, "Hz", "IWR6843 limits: rf.freq_min/max_ghz")),
+            ref_freq_hz=float(number("ref_freq_hz", data["ref_freq_hz"], "ref_freq_hz")),
             reference_channel=int(check_number("calibration.reference_channel", data.get("reference_channel", 0), 0,
                                                len(gains) - 1, integer=True)),
             diagnostics=dict(diagnostics),
@@ -256,11 +281,6 @@ def _array(key: str, value: Any, n: int | None = None) -> list:
     if n is not None and len(value) != n:
         raise ConfigError(key, f"expected {n} values, got {len(value)}")
     return value
-
-
-def _numbers(key: str, value: Any, n: int | None, lo: float, hi: float, unit: str = "") -> list:
-    """A JSON array of numbers in [lo, hi] (:func:`~fusegrasp.config.validate.check_number` each)."""
-    return [check_number(f"{key}[{i}]", v, lo, hi, unit) for i, v in enumerate(_array(key, value, n))]
 
 
 def load_calibration(path: str | Path) -> CalibrationParams:
