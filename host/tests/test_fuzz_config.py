@@ -8,7 +8,7 @@ import string
 import numpy as np
 import pytest
 import tomli_w
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from fusegrasp.config import ConfigError, config_to_dict, default_config, load_config, parse_cfg, read_cfg, to_cfg_lines
@@ -33,6 +33,13 @@ CONFIG_KEYS = [k for k, _ in _leaves(CONFIG_TREE)]
 
 def _one_line(exc: ConfigError) -> None:
     assert "\n" not in str(exc) and len(str(exc)) < 1000, str(exc)
+
+
+def _all_finite(cfg) -> None:
+    """Every number of an accepted configuration is finite (checked apart from the limits table)."""
+    for key, value in _leaves(config_to_dict(cfg)):
+        for v in np.ravel(np.asarray(value, dtype=object)):
+            assert isinstance(v, str) or math.isfinite(v), (key, value)
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +67,13 @@ def cfg_texts(draw):
     return "\n".join(" ".join(words) for words in lines)
 
 
+def _base_with(old: str, new: str) -> str:
+    return "\n".join(BASE_LINES).replace(old, new)
+
+
 @given(cfg_texts())
+@example(_base_with("channelCfg 15 5 0", "channelCfg 15 5 inf"))
+@example(_base_with("61.875 1 256", "61.875 nan 256"))     # profileCfg txStartTime
 def test_cfg_reader_gives_a_valid_config_or_a_config_error(text):
     try:
         parsed = parse_cfg(text)
@@ -68,6 +81,7 @@ def test_cfg_reader_gives_a_valid_config_or_a_config_error(text):
         _one_line(exc)
         return
     validate(parsed.config)
+    _all_finite(parsed.config)
     assert all(math.isfinite(abs(g)) and abs(g.real) <= 1 and abs(g.imag) <= 1 for g in parsed.comp.gains)
 
 
@@ -102,6 +116,8 @@ def config_dicts(draw):
 
 
 @given(config_dicts())
+@example({"workspace": {"max_speed_m_s": math.nan}})
+@example({"scan": {"z0_m": 10 ** 400}})
 def test_toml_loader_gives_a_valid_config_or_a_config_error(workdir, overrides):
     path = workdir / "cfg.toml"
     path.write_text(tomli_w.dumps(overrides))
@@ -111,6 +127,7 @@ def test_toml_loader_gives_a_valid_config_or_a_config_error(workdir, overrides):
         _one_line(exc)
         return
     validate(cfg)
+    _all_finite(cfg)
 
 
 @given(st.binary(max_size=200))
@@ -155,6 +172,9 @@ def calibration_dicts(draw):
 
 
 @given(calibration_dicts())
+@example({**VALID_CAL, "range_bias_m": 1e9})
+@example({**VALID_CAL, "ref_freq_hz": 0})
+@example({**VALID_CAL, "full_scale": 10 ** 400})
 def test_calibration_loader_gives_sane_params_or_a_config_error(workdir, data):
     path = workdir / "cal.json"
     path.write_text(json.dumps(data))
@@ -166,6 +186,7 @@ def test_calibration_loader_gives_sane_params_or_a_config_error(workdir, data):
     assert np.all(np.isfinite(p.gains)) and np.all(np.abs(p.gains) > 0)
     assert np.all(np.abs(p.delays_s) <= MAX_CHANNEL_DELAY_S) and abs(p.range_bias_m) <= MAX_RANGE_BIAS_M
     assert 0 <= p.reference_channel < p.n_channels == p.delays_s.size
+    assert 60e9 <= p.ref_freq_hz <= 64e9 and (p.full_scale is None or 0 < p.full_scale < math.inf)
 
 
 @given(st.one_of(st.binary(max_size=200), JSON_VALUES.map(lambda v: json.dumps(v).encode())))

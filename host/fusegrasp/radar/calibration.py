@@ -52,7 +52,7 @@ Peak interpolation: the three-point parabola through the log-magnitude (a Gaussi
 from __future__ import annotations
 
 import json
-import math
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -253,7 +253,7 @@ class CalibrationParams:
         target = numbers("target_m", data["target_m"], 3, "target_m[i]")
         fs = data.get("full_scale")
         if fs is not None:
-            check_number("calibration.full_scale", fs, 0.0, math.inf)
+            check_number("calibration.full_scale", fs, 0.0, sys.float_info.max)    # a float once read
             if not fs > 0:
                 raise ConfigError("calibration.full_scale", f"{fs} must be > 0 (or null: not measured)")
         diagnostics = data.get("diagnostics") or {}
