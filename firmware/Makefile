@@ -27,7 +27,7 @@ COMMON    := -std=c99 -pedantic -O2 -g -ffp-contract=off -fno-strict-aliasing $(
 HOST      := $(BUILD)/host
 HOST_CC   ?= gcc
 HOST_CFLAGS := $(COMMON) -D_POSIX_C_SOURCE=200809L
-SAN       := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+SAN       := -fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer -fno-sanitize-recover=all
 HOST_OBJ  := $(patsubst core/%.c,$(HOST)/core/%.o,$(CORE_SRC))
 
 # ---------------------------------------------------------------- Cortex-R4F (arm-none-eabi-gcc)
@@ -47,7 +47,7 @@ QEMU_RUN  := $(QEMU) -M versatilepb -cpu cortex-r5f -m 64M -nographic -monitor n
 # ---------------------------------------------------------------- fuzzing (clang libFuzzer)
 FUZZ_CC   ?= clang
 FUZZ_DIR  := $(BUILD)/fuzz
-FUZZ_CFLAGS := -std=c99 -O1 -g -fsanitize=fuzzer,address,undefined -Icore -I$(GEN)
+FUZZ_CFLAGS := -std=c99 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -Icore -I$(GEN)
 FUZZ_SECONDS ?= 600
 FUZZ_SHORT_SECONDS ?= 10
 

@@ -72,14 +72,17 @@ static int arg_num(args_t *a, int i, double lo, double hi, double *out)
     return 0;
 }
 
+/* The range is checked on the token's digits (fg_parse_int) before anything is converted, so no value
+ * reaches a cast it does not fit; a number that is not written as an integer is refused as such. */
 static int arg_int(args_t *a, int i, long lo, long hi, long *out)
 {
     double v;
-    if (!fg_parse_double(a->argv[i], &v))
-        return bad_arg(a, i, "is not a number");
-    if (v != (double)(long)v || v > 2147483647.0 || v < -2147483648.0)
-        return bad_arg(a, i, "is not an integer");
-    if (v < (double)lo || v > (double)hi) {
+    const fg_status st = fg_parse_int(a->argv[i], lo, hi, out);
+    if (st == FG_OK)
+        return 0;
+    if (st == FG_ERR_FORMAT)
+        return bad_arg(a, i, fg_parse_double(a->argv[i], &v) ? "is not an integer" : "is not a number");
+    {
         char tmp[96];
         fg_strbuf t;
         fg_sb_init(&t, tmp, sizeof tmp);
@@ -90,8 +93,6 @@ static int arg_int(args_t *a, int i, long lo, long hi, long *out)
         fg_sb_puts(&t, "]");
         return bad_arg(a, i, tmp);
     }
-    *out = (long)v;
-    return 0;
 }
 
 static int err_line(fg_cli *cli, const char *msg)

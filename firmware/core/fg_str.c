@@ -1,5 +1,6 @@
 #include "fg_str.h"
 
+#include <limits.h>
 #include <math.h>
 #include <string.h>
 
@@ -232,26 +233,30 @@ bool fg_parse_double(const char *s, double *out)
     return true;
 }
 
-bool fg_parse_int(const char *s, long lo, long hi, long *out)
+fg_status fg_parse_int(const char *s, long lo, long hi, long *out)
 {
     long long v = 0;
-    int neg = 0, any = 0;
+    int neg = 0, any = 0, huge = 0;
     if (!s)
-        return false;
-    if (*s == '+' || *s == '-')
-        neg = (*s++ == '-');
+        return FG_ERR_FORMAT;
+    if (*s == '-') {
+        neg = 1;
+        s++;
+    }
     for (; *s >= '0' && *s <= '9'; s++) {
+        const int d = *s - '0';
         any = 1;
-        v = v * 10 + (*s - '0');
-        if (v > 0x7FFFFFFFFFLL)
-            return false;
+        if (huge || v > (LLONG_MAX - d) / 10)
+            huge = 1; /* beyond any long: out of range, whatever digits follow */
+        else
+            v = v * 10 + d;
     }
     if (!any || *s != '\0')
-        return false;
+        return FG_ERR_FORMAT;
     if (neg)
         v = -v;
-    if (v < lo || v > hi)
-        return false;
+    if (huge || v < (long long)lo || v > (long long)hi)
+        return FG_ERR_ARG;
     *out = (long)v;
-    return true;
+    return FG_OK;
 }

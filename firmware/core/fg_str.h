@@ -33,7 +33,10 @@ void fg_sb_uint_pad(fg_strbuf *sb, unsigned long v, int width);
  *  [+-].digits. Returns false on anything else (empty, trailing garbage, inf/nan, hex, overflow
  *  beyond 1e300). */
 bool fg_parse_double(const char *s, double *out);
-/** Parse a whole token as a decimal integer in [lo, hi]. A value written "4.0" is rejected. */
-bool fg_parse_int(const char *s, long lo, long hi, long *out);
+/** Parse a whole token as a decimal integer in [lo, hi]: an optional '-' and digits, nothing else
+ *  ("4.0", "1.6e1", "+4", "0x4" are not integers). FG_OK and *out; FG_ERR_FORMAT when the token is not
+ *  written as an integer; FG_ERR_ARG when it is but lies outside [lo, hi] (checked on the digits before
+ *  any conversion, so no length of token overflows). *out is only written on FG_OK. */
+fg_status fg_parse_int(const char *s, long lo, long hi, long *out);
 
 #endif /* FG_STR_H */

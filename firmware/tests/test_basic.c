@@ -55,10 +55,22 @@ void test_str(void)
     T_CHECK(!fg_parse_double("-", &v));
     T_CHECK(!fg_parse_double("1e999", &v));
     T_CHECK(fg_parse_double("1e-999", &v) && v == 0.0);
-    T_CHECK(fg_parse_int("-1", -1, 0, &i) && i == -1);
-    T_CHECK(!fg_parse_int("2", -1, 0, &i));
-    T_CHECK(!fg_parse_int("4.0", 0, 10, &i));
-    T_CHECK(!fg_parse_int("99999999999999999999", 0, 10, &i));
+    T_CHECK(fg_parse_int("-1", -1, 0, &i) == FG_OK && i == -1);
+    T_CHECK(fg_parse_int("2", -1, 0, &i) == FG_ERR_ARG);
+    /* integers are written as digits with an optional '-': no fraction, exponent, '+' or hex */
+    T_CHECK(fg_parse_int("4.0", 0, 10, &i) == FG_ERR_FORMAT);
+    T_CHECK(fg_parse_int("1.6e1", 0, 100, &i) == FG_ERR_FORMAT);
+    T_CHECK(fg_parse_int("+4", 0, 10, &i) == FG_ERR_FORMAT);
+    T_CHECK(fg_parse_int("0x4", 0, 10, &i) == FG_ERR_FORMAT);
+    T_CHECK(fg_parse_int("-", 0, 10, &i) == FG_ERR_FORMAT);
+    T_CHECK(fg_parse_int("", 0, 10, &i) == FG_ERR_FORMAT);
+    /* the range is decided on the digits: values beyond 32 and 64 bits are out of range, not wrapped */
+    i = 7;
+    T_CHECK(fg_parse_int("99999999999999999999", 0, 10, &i) == FG_ERR_ARG && i == 7);
+    T_CHECK(fg_parse_int("4294967311", 0, 15, &i) == FG_ERR_ARG && i == 7);
+    T_CHECK(fg_parse_int("-99999999999999999999", -1, 10, &i) == FG_ERR_ARG && i == 7);
+    T_CHECK(fg_parse_int("2147483647", 0, 2147483647L, &i) == FG_OK && i == 2147483647L);
+    T_CHECK(fg_parse_int("-2147483647", -2147483647L, 0, &i) == FG_OK && i == -2147483647L);
 }
 
 void test_timing(void)

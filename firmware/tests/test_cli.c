@@ -214,6 +214,24 @@ static void every_command_invalid(void)
     T_ERR("profileCfg 0 60 7 3 62 0 0 61.875 1 256.5 4400 0 0 30");
     T_HAS("is not an integer");
     T_ERR("chirpCfg 0 0 0 0 0 0 0 1.5");
+    /* an integer argument is digits with an optional '-': a number in another spelling is refused */
+    T_ERR("channelCfg 15.0 5 0");
+    T_HAS("argument 1 (rxChannelEn) '15.0' is not an integer");
+    T_ERR("channelCfg 1.5e1 5 0");
+    T_HAS("'1.5e1' is not an integer");
+    T_ERR("channelCfg +15 5 0");
+    T_HAS("'+15' is not an integer");
+    T_ERR("profileCfg 0 60 7 3 62 0 0 61.875 1 256.0 4400 0 0 30");
+    T_HAS("'256.0' is not an integer");
+    /* values beyond the 64-bit (host) and 32-bit (R4F) long are out of range, never converted */
+    T_ERR("channelCfg 1e19 5 0");
+    T_HAS("'1e19' is not an integer");
+    T_ERR("channelCfg 4294967311 5 0");
+    T_HAS("'4294967311' is outside [");
+    T_ERR("channelCfg 99999999999999999999999 5 0");
+    T_HAS("is outside [");
+    T_ERR("channelCfg -99999999999999999999999 5 0");
+    T_HAS("is outside [");
     T_ERR("frameCfg 0 1 1 0 ten 1 0");
     T_ERR("compRangeBiasAndRxChanPhase 0.0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 nan");
     /* out of range, each with the figures */

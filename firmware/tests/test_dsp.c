@@ -114,7 +114,8 @@ static void sg_coeff_file(const char *file, double tol, const char *label)
         }
         if (nt < 4)
             continue;
-        if (!fg_parse_int(tok[0], 1, 31, &w) || !fg_parse_int(tok[1], 0, 30, &o) || !fg_parse_int(tok[2], 0, 30, &pos)
+        if (fg_parse_int(tok[0], 1, 31, &w) != FG_OK || fg_parse_int(tok[1], 0, 30, &o) != FG_OK
+            || fg_parse_int(tok[2], 0, 30, &pos) != FG_OK
             || nt != 3 + w) {
             T_CHECK(0);
             continue;
