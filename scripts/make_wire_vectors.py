@@ -29,7 +29,7 @@ def main():
     rng = np.random.default_rng(20261213)
     p = (rng.standard_normal((8, 16)) + 1j * rng.standard_normal((8, 16))) * 3000.0
     write("basic", 42, 123_456_789_012, 200_000_000, [0, 13_800], 4, p)
-    big = (rng.standard_normal((8, 20)) + 1j * rng.standard_normal((8, 20))) * 2.5e7
+    big = (rng.standard_normal((8, 19)) + 1j * rng.standard_normal((8, 19))) * 2.5e7   # the largest gate at 921600 baud
     write("max_gate", 0xFFFFFFFF, 2 ** 33 + 17, 62_500_000, [0, 4312], 3, big, sat=0x81)
     small = (rng.standard_normal((8, 12)) + 1j * rng.standard_normal((8, 12))) * 0.01
     write("small", 1, 5, 1_000_000_000, [0, 69_000], 6, small)

@@ -26,6 +26,31 @@ static uint32_t get32(const uint8_t *p)
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
 }
 
+/* CRC-32 (zlib's) four bits at a time: k_crc_nibble[n] is the CRC register after shifting the 4-bit value n
+ * through the reflected polynomial 0xEDB88320, so two look-ups advance one byte (64 bytes of table, about
+ * a quarter of the bitwise loop's work). */
+static const uint32_t k_crc_nibble[16] = {
+    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u, 0x4DB26158u, 0x5005713Cu,
+    0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu, 0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu};
+
+uint32_t tlv_crc32(uint32_t crc, const uint8_t *p, size_t n)
+{
+    uint32_t c = ~crc;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        c ^= p[i];
+        c = (c >> 4) ^ k_crc_nibble[c & 15u];
+        c = (c >> 4) ^ k_crc_nibble[c & 15u];
+    }
+    return ~c;
+}
+
+uint32_t tlv_frame_crc(const uint8_t *buf, size_t total, size_t value_at)
+{
+    const size_t after = value_at + TLV_CRC_BYTES;
+    return tlv_crc32(tlv_crc32(0, buf, value_at), buf + after, total - after);
+}
+
 int tlv_block_exponent(const fg_cf32 *v, size_t count)
 {
     float peak = 0.0f;
@@ -47,10 +72,10 @@ int tlv_block_exponent(const fg_cf32 *v, size_t count)
         e++;
     /* (fusegrasp.wire bumps e while the rounded peak exceeds 32767; with peak * 2^-e <= 32767 it never
      * does, so there is nothing more to do) */
-    if (e < -128)
-        e = -128;
-    if (e > 127)
-        e = 127;
+    if (e < TLV_BLOCK_EXPONENT_MIN)
+        e = TLV_BLOCK_EXPONENT_MIN;
+    if (e > TLV_BLOCK_EXPONENT_MAX)
+        e = TLV_BLOCK_EXPONENT_MAX;
     return e;
 }
 
@@ -71,7 +96,7 @@ static int16_t quant(float v, int e, float scale)
 
 fg_status tlv_pack_frame(const tlv_frame_info *fi, uint8_t *out, size_t cap, size_t *written)
 {
-    size_t total, body, prof_len, tim_len, pos, i, count;
+    size_t total, body, prof_len, tim_len, pos, i, count, crc_at;
     int e;
     if (!fi || !out || (!fi->profiles && fi->num_channels * fi->num_bins != 0)
         || (!fi->chirp_offsets && fi->num_chirps))
@@ -81,7 +106,7 @@ fg_status tlv_pack_frame(const tlv_frame_info *fi, uint8_t *out, size_t cap, siz
     count = (size_t)fi->num_channels * fi->num_bins;
     prof_len = TLV_PROFILES_FIXED_BYTES + 4u * count;
     tim_len = TLV_TIMING_FIXED_BYTES + 4u * (size_t)fi->num_chirps;
-    body = TLV_HEADER_BYTES + TLV_TL_BYTES + prof_len + TLV_TL_BYTES + tim_len;
+    body = TLV_HEADER_BYTES + TLV_TL_BYTES + prof_len + TLV_TL_BYTES + tim_len + TLV_TL_BYTES + TLV_CRC_BYTES;
     total = (body + TLV_ALIGN - 1u) / TLV_ALIGN * TLV_ALIGN;
     if (total > cap)
         return FG_ERR_SIZE;
@@ -93,7 +118,7 @@ fg_status tlv_pack_frame(const tlv_frame_info *fi, uint8_t *out, size_t cap, siz
     put32(out + 20, fi->frame_number);
     put32(out + 24, (uint32_t)fi->frame_start_ticks);
     put32(out + 28, 0);
-    put32(out + 32, 2);
+    put32(out + 32, 3);
     put32(out + 36, fi->subframe_number);
     pos = TLV_HEADER_BYTES;
     put32(out + pos, TLV_TYPE_GATED_PROFILES);
@@ -125,7 +150,11 @@ fg_status tlv_pack_frame(const tlv_frame_info *fi, uint8_t *out, size_t cap, siz
     pos += TLV_TIMING_FIXED_BYTES;
     for (i = 0; i < fi->num_chirps; i++, pos += 4)
         put32(out + pos, fi->chirp_offsets[i]);
-    memset(out + pos, 0, total - pos);
+    put32(out + pos, TLV_TYPE_CRC);
+    put32(out + pos + 4, TLV_CRC_BYTES);
+    crc_at = pos + TLV_TL_BYTES;
+    memset(out + crc_at, 0, total - crc_at);
+    put32(out + crc_at, tlv_frame_crc(out, total, crc_at));
     if (written)
         *written = total;
     return FG_OK;
@@ -133,7 +162,7 @@ fg_status tlv_pack_frame(const tlv_frame_info *fi, uint8_t *out, size_t cap, siz
 
 fg_status tlv_unpack_frame(const uint8_t *buf, size_t len, tlv_frame_view *v)
 {
-    size_t pos, end;
+    size_t pos, end, crc_at = 0;
     uint32_t i;
     if (!buf || !v)
         return FG_ERR_ARG;
@@ -179,7 +208,8 @@ fg_status tlv_unpack_frame(const uint8_t *buf, size_t len, tlv_frame_view *v)
             v->block_exponent = (int8_t)p[5];
             v->saturation_mask = p[6];
             v->flags = p[7];
-            if ((size_t)tlen != TLV_PROFILES_FIXED_BYTES + 4u * (size_t)v->num_channels * v->num_bins)
+            if ((size_t)tlen != TLV_PROFILES_FIXED_BYTES + 4u * (size_t)v->num_channels * v->num_bins
+                || v->block_exponent < TLV_BLOCK_EXPONENT_MIN || v->block_exponent > TLV_BLOCK_EXPONENT_MAX)
                 return FG_ERR_FORMAT;
             v->iq = p + TLV_PROFILES_FIXED_BYTES;
             v->has_profiles = 1;
@@ -193,10 +223,16 @@ fg_status tlv_unpack_frame(const uint8_t *buf, size_t len, tlv_frame_view *v)
                 return FG_ERR_FORMAT;
             v->chirp_offsets = p + TLV_TIMING_FIXED_BYTES;
             v->has_timing = 1;
+        } else if (type == TLV_TYPE_CRC) {
+            if (tlen != TLV_CRC_BYTES || crc_at)
+                return FG_ERR_FORMAT;
+            crc_at = (size_t)(p - buf);
         } else {
             v->unknown_tlvs++;
         }
     }
+    if (!crc_at || get32(buf + crc_at) != tlv_frame_crc(buf, end, crc_at))
+        return FG_ERR_FORMAT;
     return v->has_profiles ? FG_OK : FG_ERR_FORMAT;
 }
 

@@ -325,7 +325,7 @@ static void every_command_valid(void)
     T_EQ_INT(g_baud, 921600);
     T_DONE("sgFilterCfg 0 0");
     T_DONE("rangeWindowCfg 0");
-    T_DONE("rangeGateCfg 5 20");
+    T_DONE("rangeGateCfg 5 19");
     T_DONE("configDataPort 460800 1");
     T_EQ_INT(g_acks, 1);
     T_EQ_INT(g_baud, 460800);
@@ -408,10 +408,10 @@ static void state_machine(void)
     configure();
     T_DONE("rangeGateCfg 4 40");
     T_ERR("sensorStart");
-    T_HAS("40 bins make 1376 B frames; at 100 fps that is 137600 B/s = 149.3% of the 921600 baud line rate, "
-          "over the 80% budget (at most 20 bins; link.budget_fraction)");
+    T_HAS("40 bins make 1408 B frames; at 100 fps that is 140800 B/s = 152.8% of the 921600 baud line rate, "
+          "over the 80% budget (at most 19 bins; link.budget_fraction)");
     T_EQ_INT(g_cli.state, FG_SENSOR_STOPPED);
-    T_DONE("rangeGateCfg 4 20");
+    T_DONE("rangeGateCfg 4 19");
     T_DONE("sensorStart");
     T_EQ_INT(g_started, 4);
 }
@@ -422,8 +422,10 @@ static void start_validation(void)
     struct {
         const char *line, *expect;
     } cases[] = {
-        {"rangeGateCfg 4 21", "21 bins make 768 B frames; at 100 fps that is 76800 B/s = 83.3% of the 921600 "
-                              "baud line rate, over the 80% budget (at most 20 bins"},
+        {"rangeGateCfg 4 20", "20 bins make 768 B frames; at 100 fps that is 76800 B/s = 83.3% of the 921600 "
+                              "baud line rate, over the 80% budget (at most 19 bins"},
+        {"rangeGateCfg 4 21", "21 bins make 800 B frames; at 100 fps that is 80000 B/s = 86.8% of the 921600 "
+                              "baud line rate, over the 80% budget (at most 19 bins"},
         {"rangeGateCfg 250 10", "bins 250..259 must lie in 1..255"},
         {"frameCfg 0 1 1 0 0.1 1 0", "2 chirps x 69 us = 138 us plus the 50 us inter-frame minimum exceed the "
                                       "frame period 0.1 ms"},
@@ -455,10 +457,11 @@ static void start_validation(void)
         if (!has(cases[i].expect))
             t_note(g_out);
     }
-    /* the 80% budget holds exactly at 20 bins, 921600 baud, 100 fps (DESIGN.md §3) */
+    /* 19 bins are the most the 80% budget holds at 921600 baud and 100 fps: 736 B frames (the CRC TLV's
+     * 12 bytes push 20 bins to 768 B) */
     fresh();
     configure();
-    T_DONE("rangeGateCfg 4 20");
+    T_DONE("rangeGateCfg 4 19");
     T_DONE("sensorStart");
     T_EQ_INT(IWR6843_GATE_MAX_BINS, 64);
 }
@@ -542,12 +545,13 @@ void test_cfg(void)
     T_EQ_INT(d.chirps_per_frame, 2);
     T_EQ_INT(d.tx_of_slot[0], 1);
     T_EQ_INT(d.tx_of_slot[1], 3);
-    T_EQ_INT(d.frame_bytes, 608);
-    T_EQ_INT(d.max_gate_bins, 20);
+    T_EQ_INT(d.frame_bytes, 640);
+    T_EQ_INT(d.max_gate_bins, 19);
     T_EQ_INT(d.iq_order, FG_IQ_Q_FIRST);
     T_CHECK(d.chirp_period_us == 69.0);
-    T_EQ_INT(fg_cfg_frame_bytes(8, 20, 2), 736);
-    T_EQ_INT(fg_cfg_frame_bytes(8, 16, 2), 608);
+    T_EQ_INT(fg_cfg_frame_bytes(8, 19, 2), 736);
+    T_EQ_INT(fg_cfg_frame_bytes(8, 20, 2), 768);
+    T_EQ_INT(fg_cfg_frame_bytes(8, 16, 2), 640);
     /* a board with smaller accumulators refuses with the figures */
     caps.accumulator_bytes = 8192;
     fg_sb_reset(&e);

@@ -64,7 +64,7 @@ def test_rangeproc_refuses_bad_cfg(scene, tmp_path):
     r = subprocess.run([str(BUILD / "rangeproc"), "--cfg", str(bad), "--adc", str(d / "adc.iq"), "--adc-format",
                         "iq", "--out", str(tmp_path / "o.bin"), "--cli-log", str(log)], capture_output=True, text=True)
     assert r.returncode == 2 and "failed" in r.stderr
-    assert "30 bins make 1056 B frames" in log.read_text()
+    assert "30 bins make 1088 B frames" in log.read_text()
 
 
 def test_every_host_ignored_command_is_ignored_by_the_firmware(scene, tmp_path):

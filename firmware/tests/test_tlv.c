@@ -1,5 +1,6 @@
 /* TLV packing against the shared wire vectors (tests/vectors/frame_*.txt -> .bin, byte for byte),
  * padding, the C decoder and its resynchronising stream. */
+#include <math.h>
 #include <string.h>
 
 #include "fg_test.h"
@@ -16,6 +17,14 @@ typedef struct {
     tlv_frame_info fi;
     unsigned long long ticks;
 } vec_t;
+
+static void put_le32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)v;
+    p[1] = (uint8_t)(v >> 8);
+    p[2] = (uint8_t)(v >> 16);
+    p[3] = (uint8_t)(v >> 24);
+}
 
 static char *next_line(char **p)
 {
@@ -158,7 +167,7 @@ static void vectors(void)
         T_EQ_INT(view.num_bins, v.fi.num_bins);
         T_EQ_INT(view.first_bin, v.fi.first_bin);
         T_EQ_INT(view.saturation_mask, v.fi.saturation_mask);
-        T_EQ_INT(view.num_tlvs, 2);
+        T_EQ_INT(view.num_tlvs, 3);
         T_EQ_INT(view.version, FG_FIRMWARE_VERSION);
         {
             const fg_cf32 a = tlv_view_value(&view, 3, 2), b = g_prof[3 * v.fi.num_bins + 2];
@@ -188,12 +197,26 @@ static void block_exponent_rule(void)
     T_EQ_INT(tlv_block_exponent(v, 2), 85);
     v[0].re = 1e-40f;      /* subnormal: clamped */
     T_EQ_INT(tlv_block_exponent(v, 1), -128);
+    v[0].re = 3e38f;       /* needs 114: clamped to the largest exponent whose int16 values stay finite */
+    T_EQ_INT(tlv_block_exponent(v, 1), TLV_BLOCK_EXPONENT_MAX);
+    T_CHECK(isfinite(ldexpf(-32768.0f, TLV_BLOCK_EXPONENT_MAX)));
+    T_CHECK(!isfinite(ldexpf(-32768.0f, TLV_BLOCK_EXPONENT_MAX + 1)));
+}
+
+static void crc32_rule(void)
+{
+    static const uint8_t check[] = "123456789";
+    /* the standard CRC-32 check value (zlib.crc32(b"123456789")), in one piece and continued */
+    T_EQ_INT(tlv_crc32(0, check, 9), 0xCBF43926u);
+    T_EQ_INT(tlv_crc32(tlv_crc32(0, check, 4), check + 4, 5), 0xCBF43926u);
+    T_EQ_INT(tlv_crc32(0, check, 0), 0);
 }
 
 static void decoder_rejects(void)
 {
     vec_t v;
     long n = 0;
+    size_t k;
     tlv_frame_view view;
     uint8_t bad[1024];
     T_CHECK(load_vector("basic", &v, &n));
@@ -217,6 +240,31 @@ static void decoder_rejects(void)
     memcpy(bad, g_bin, (size_t)n);
     bad[50] = 17;     /* num_bins no longer matches the TLV length */
     T_CHECK(tlv_unpack_frame(bad, (size_t)n, &view) == FG_ERR_FORMAT);
+    memcpy(bad, g_bin, (size_t)n);
+    bad[53] += 17;    /* the block exponent: every other check passes, the CRC does not */
+    T_CHECK(tlv_unpack_frame(bad, (size_t)n, &view) == FG_ERR_FORMAT);
+    /* an exponent beyond the packer's range is refused even with the CRC recomputed over it */
+    for (k = 0; k < 3; k++) {
+        static const int8_t e[] = {TLV_BLOCK_EXPONENT_MAX + 1, 127, TLV_BLOCK_EXPONENT_MAX};
+        const size_t crc_at = TLV_HEADER_BYTES + 8 + 8 + 8 * 16 * 4 + 8 + 16 + 8 + TLV_TL_BYTES;
+        memcpy(bad, g_bin, (size_t)n);
+        bad[53] = (uint8_t)e[k];
+        put_le32(bad + crc_at, tlv_frame_crc(bad, (size_t)n, crc_at));
+        T_CHECK(tlv_unpack_frame(bad, (size_t)n, &view) == (k < 2 ? FG_ERR_FORMAT : FG_OK));
+    }
+    /* any one flipped bit anywhere in the packet (header, TLVs, CRC, padding) is refused */
+    for (k = 0; k < (size_t)n; k++) {
+        int bit;
+        for (bit = 0; bit < 8; bit++) {
+            memcpy(bad, g_bin, (size_t)n);
+            bad[k] ^= (uint8_t)(1u << bit);
+            if (tlv_unpack_frame(bad, (size_t)n, &view) == FG_OK) {
+                T_EQ_INT(k, -1); /* names the byte that got through */
+                return;
+            }
+        }
+    }
+    T_CHECK(tlv_unpack_frame(g_bin, (size_t)n, &view) == FG_OK);
 }
 
 static void stream_resync(void)
@@ -262,6 +310,7 @@ static void stream_resync(void)
 void test_tlv(void)
 {
     vectors();
+    crc32_rule();
     block_exponent_rule();
     decoder_rejects();
     stream_resync();

@@ -48,9 +48,9 @@ def test_errors_name_the_problem(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[gate]\nnum_bins = 40\n")
     p = _run("config", "--config", str(bad), "--summary", ok=False)
-    assert p.returncode == 2 and "gate.num_bins" in p.stderr and "at most 20 bins" in p.stderr
+    assert p.returncode == 2 and "gate.num_bins" in p.stderr and "at most 19 bins" in p.stderr
     p = _run("config", "--summary")
-    assert "link load 66.0%" in p.stdout and "max 20 bins" in p.stdout
+    assert "frame 640 B, link load 69.4%" in p.stdout and "max 19 bins" in p.stdout
     assert "camera mount [0.0, 0.0, 0.0] mm, rpy [180.0, 0.0, 0.0] deg (position_m and rpy_deg the default" in p.stdout
 
 

@@ -34,16 +34,16 @@ def test_defaults_match_design():
 
 def test_gate_and_link_budget():
     d = derive(default_config())
-    assert d.frame_bytes == 608
-    assert d.max_gate_bins() == 20
+    assert d.frame_bytes == 640      # 40 header + 528 profiles + 32 timing + 12 CRC TLV, padded to 32
+    assert d.max_gate_bins() == 19
     lo, hi = d.gate_range_m
     need_lo, need_hi = d.required_gate_range_m()
     assert lo <= need_lo and hi >= need_hi
     assert d.gate_freqs_hz.shape == (16,)
     assert np.allclose(d.gate_freqs_hz, d.freqs_hz[::16])
-    with pytest.raises(ConfigError, match=r"gate.num_bins.*at most 20 bins"):
-        config_from_dict({"gate": {"num_bins": 21}})
-    config_from_dict({"gate": {"num_bins": 20}})
+    with pytest.raises(ConfigError, match=r"gate.num_bins.*at most 19 bins"):
+        config_from_dict({"gate": {"num_bins": 20}})
+    config_from_dict({"gate": {"num_bins": 19}})
 
 
 @pytest.mark.parametrize("section,key,value,match", [

@@ -4,13 +4,15 @@ foreign bytes (docs/wire-format.md)."""
 from __future__ import annotations
 
 import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fusegrasp.wire import (ALIGN, MAGIC, PLATFORM_XWR6843, FrameDecoder, WireError, decode_frame, decode_frames,
-                            encode_frame)
+from fusegrasp.config import default_config, derive
+from fusegrasp.wire import (ALIGN, MAGIC, PLATFORM_XWR6843, TLV_CRC, FrameDecoder, WireError, decode_frame,
+                            decode_frames, encode_frame, seal_frame)
 
 VECTORS = Path(__file__).resolve().parents[2] / "firmware" / "tests" / "vectors"
 NAMES = ["basic", "max_gate", "small", "zeros"]
@@ -60,11 +62,61 @@ def test_vectors_encode_and_decode(name):
 
 def test_padding_and_sizes():
     meta, data = read_vector("basic")
-    body = 40 + 8 + 8 + 8 * 16 * 4 + 8 + 16 + 8
-    assert len(data) == -(-body // 32) * 32 == 608
+    body = 40 + 8 + 8 + 8 * 16 * 4 + 8 + 16 + 8 + 8 + 4     # header, profiles, timing, CRC TLV
+    assert len(data) == -(-body // 32) * 32 == derive(default_config()).frame_bytes
+    assert data[body - 12:body - 4] == struct.pack("<2I", TLV_CRC, 4)
+    assert struct.unpack_from("<I", data, body - 4)[0] == zlib.crc32(data[:body - 4] + data[body:])
     assert data[body:] == bytes(len(data) - body)
     _, big = read_vector("max_gate")
-    assert len(big) == 736   # 20 bins: the most a 921600-baud link carries at 100 fps (DESIGN.md §3)
+    # the largest gate the 80 % budget of a 921600-baud link carries at 100 fps
+    assert derive(default_config().replace(gate={"num_bins": 19})).frame_bytes == len(big) <= 0.8 * 92160 / 100
+    assert derive(default_config().replace(gate={"num_bins": 20})).frame_bytes > 0.8 * 92160 / 100
+    assert derive(default_config()).max_gate_bins() == 19
+
+
+def test_flipped_exponent_is_dropped_and_counted():
+    """A corrupted block exponent passes every structural check: only the CRC stops it being imaged."""
+    _, f = read_vector("basic")
+    bad = bytearray(f)
+    bad[40 + 8 + 5] = (bad[40 + 8 + 5] + 17) % 256   # the profiles TLV's i8 block exponent: values 2**17 x too high
+    with pytest.raises(WireError, match=r"frame 42 at byte 0: CRC 0x[0-9A-F]{8} does not match"):
+        decode_frame(bytes(bad))
+    dec = FrameDecoder()
+    frames = dec.feed(f + bytes(bad) + f)
+    assert [fr.block_exponent for fr in frames] == [decode_frame(f).block_exponent] * 2
+    assert dec.stats.frames == 2 and dec.stats.corrupt_frames == 1 and dec.stats.dropped_bytes == len(f)
+    assert "CRC" in dec.stats.errors[-1]
+
+
+def test_every_flipped_bit_is_refused():
+    _, f = read_vector("max_gate")
+    for k in range(len(f)):
+        for bit in range(8):
+            bad = bytearray(f)
+            bad[k] ^= 1 << bit
+            with pytest.raises(WireError):
+                decode_frame(bytes(bad))
+
+
+def test_frames_need_one_crc_tlv():
+    _, f = read_vector("basic")
+    crc_tlv = 40 + 528 + 32
+    no_crc = bytearray(f)
+    no_crc[crc_tlv:crc_tlv + 8] = struct.pack("<2I", 7, 4)    # the CRC TLV retyped as an unknown one
+    with pytest.raises(WireError, match="0 CRC TLVs"):
+        decode_frame(bytes(no_crc))
+    two = bytearray(f)
+    two[crc_tlv + 12:crc_tlv + 24] = struct.pack("<3I", TLV_CRC, 4, 0)    # a second CRC TLV in the padding
+    two[32:36] = struct.pack("<I", 4)
+    with pytest.raises(WireError, match="2 CRC TLVs"):
+        decode_frame(bytes(two))
+    # sealing recomputes the CRC of an edited frame (a tool editing it as the device would have sent it)
+    edited = bytearray(f)
+    edited[20:24] = struct.pack("<I", 43)
+    with pytest.raises(WireError, match="CRC"):
+        decode_frame(bytes(edited))
+    assert decode_frame(seal_frame(bytes(edited))).frame_number == 43
+    assert seal_frame(f) == f
 
 
 def _stream(*parts: bytes) -> bytes:
@@ -115,12 +167,12 @@ def test_foreign_frames_and_unknown_tlvs():
     ti[16:20] = struct.pack("<I", 0xA1642)
     # a frame with an extra TLV type the host does not know is kept, the TLV handed over
     extra = struct.pack("<2I", 7, 8) + b"\x01" * 8
-    frame = bytearray(f[:40]) + f[40:40 + 8 + 8 + 512] + f[40 + 528:40 + 528 + 32] + extra
-    frame[32:36] = struct.pack("<I", 3)
+    frame = bytearray(f[:40]) + f[40:40 + 528 + 32] + extra + f[40 + 528 + 32:40 + 528 + 32 + 12]
+    frame[32:36] = struct.pack("<I", 4)
     frame += bytes(-len(frame) % 32)
     frame[12:16] = struct.pack("<I", len(frame))
     dec = FrameDecoder()
-    out = dec.feed(bytes(ti) + bytes(frame) + b"\xff" * 300)
+    out = dec.feed(bytes(ti) + seal_frame(bytes(frame)) + b"\xff" * 300)
     assert len(out) == 1 and out[0].unknown_tlvs == [(7, b"\x01" * 8)]
     assert dec.stats.corrupt_frames == 1
     assert decode_frames(b"") == [] and decode_frames(b"\x00" * 100) == []

@@ -24,14 +24,16 @@ FRAME_HEADER_BYTES = 40
 TLV_HEADER_BYTES = 8
 PROFILES_TLV_FIXED_BYTES = 8
 TIMING_TLV_FIXED_BYTES = 16
+CRC_TLV_VALUE_BYTES = 4
 FRAME_ALIGN_BYTES = 32
 
 
 def frame_bytes(num_channels: int, num_bins: int, num_chirps: int) -> int:
-    """Size of one wire frame (header, profiles TLV, timing TLV, padded to 32 B)."""
+    """Size of one wire frame (header, profiles TLV, timing TLV, CRC TLV, padded to 32 B)."""
     n = (FRAME_HEADER_BYTES
          + TLV_HEADER_BYTES + PROFILES_TLV_FIXED_BYTES + num_channels * num_bins * 4
-         + TLV_HEADER_BYTES + TIMING_TLV_FIXED_BYTES + 4 * num_chirps)
+         + TLV_HEADER_BYTES + TIMING_TLV_FIXED_BYTES + 4 * num_chirps
+         + TLV_HEADER_BYTES + CRC_TLV_VALUE_BYTES)
     return -(-n // FRAME_ALIGN_BYTES) * FRAME_ALIGN_BYTES
 
 
@@ -262,10 +264,12 @@ class Derived:
         return nbytes * load_limits()["link"]["bits_per_byte"] / self.cfg.link.data_baud
 
     def max_gate_bins(self) -> int:
-        """Largest gate that fits the link budget at this frame rate and baud rate."""
-        budget = load_limits()["link"]["budget_fraction"] * self.line_rate_bytes_s / self.frame_rate_hz
+        """Largest gate that fits the link budget at this frame rate and baud rate, at most the firmware's
+        gate.max_bins (as the firmware's sensorStart check computes it)."""
+        lim = load_limits()
+        budget = lim["link"]["budget_fraction"] * self.line_rate_bytes_s / self.frame_rate_hz
         m = 0
-        while frame_bytes(self.num_channels, m + 1, self.num_chirps) <= budget:
+        while m < lim["gate"]["max_bins"] and frame_bytes(self.num_channels, m + 1, self.num_chirps) <= budget:
             m += 1
         return m
 

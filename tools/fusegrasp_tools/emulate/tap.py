@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fusegrasp.wire import MAGIC, WireError, decode_frame
+from fusegrasp.wire import MAGIC, WireError, decode_frame, seal_frame
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +76,8 @@ def split_stream(buf: bytearray) -> list[bytes]:
 
 
 def patch_ticks(wire: bytes, delta_ticks: int) -> bytes:
-    """The frame with ``delta_ticks`` added to its frame-start ticks (header low word and timing TLV)."""
+    """The frame with ``delta_ticks`` added to its frame-start ticks (header low word and timing TLV) and its
+    CRC recomputed: a device whose clock jumped sends such frames intact."""
     b = bytearray(wire)
     t64 = None
     off, ntlv = 40, int.from_bytes(b[32:36], "little")
@@ -86,9 +87,10 @@ def patch_ticks(wire: bytes, delta_ticks: int) -> bytes:
             t64 = struct.unpack_from("<Q", b, off + 8)[0] + delta_ticks
             struct.pack_into("<Q", b, off + 8, t64 & (2 ** 64 - 1))
         off += 8 + ln
-    if t64 is not None:
-        struct.pack_into("<I", b, 24, t64 & 0xFFFFFFFF)
-    return bytes(b)
+    if t64 is None:
+        return bytes(b)
+    struct.pack_into("<I", b, 24, t64 & 0xFFFFFFFF)
+    return seal_frame(bytes(b))
 
 
 def _listen() -> socket.socket:
