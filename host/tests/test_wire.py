@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from fusegrasp.config import default_config, derive
-from fusegrasp.wire import (ALIGN, MAGIC, PLATFORM_XWR6843, TLV_CRC, FrameDecoder, WireError, decode_frame,
-                            decode_frames, encode_frame, seal_frame)
+from fusegrasp.wire import (ALIGN, BLOCK_EXPONENT_MAX, MAGIC, PLATFORM_XWR6843, TLV_CRC, FrameDecoder, WireError,
+                            block_exponent, decode_frame, decode_frames, encode_frame, seal_frame)
 
-VECTORS = Path(__file__).resolve().parents[2] / "firmware" / "tests" / "vectors"
+ROOT = Path(__file__).resolve().parents[2]
+VECTORS = ROOT / "firmware" / "tests" / "vectors"
 NAMES = ["basic", "max_gate", "small", "zeros"]
 
 
@@ -86,6 +87,37 @@ def test_flipped_exponent_is_dropped_and_counted():
     assert [fr.block_exponent for fr in frames] == [decode_frame(f).block_exponent] * 2
     assert dec.stats.frames == 2 and dec.stats.corrupt_frames == 1 and dec.stats.dropped_bytes == len(f)
     assert "CRC" in dec.stats.errors[-1]
+
+
+def test_exponent_outside_the_encoders_range_is_refused_even_sealed():
+    """An exponent the encoder never writes is refused on its own, CRC or not: past 112 the int16 values
+    times 2**e are no longer finite float32."""
+    _, f = read_vector("basic")
+    for e in (BLOCK_EXPONENT_MAX + 1, 127):
+        bad = bytearray(f)
+        bad[40 + 8 + 5] = e
+        with pytest.raises(WireError, match=rf"frame 42 at byte 0: block exponent {e} outside \[-128, 112\]"):
+            decode_frame(seal_frame(bytes(bad)))
+        dec = FrameDecoder()
+        assert dec.feed(seal_frame(bytes(bad)) + f) and dec.stats.corrupt_frames == 1
+    edge = bytearray(f)
+    edge[40 + 8 + 5] = BLOCK_EXPONENT_MAX
+    assert np.isfinite(decode_frame(seal_frame(bytes(edge))).profiles).all()
+    # the encoder clamps there: a block near the float32 maximum saturates instead of decoding as inf
+    huge = np.array([[3e38 + 0j, -3.4e38j, 1.0]], np.complex64)
+    assert block_exponent(huge) == BLOCK_EXPONENT_MAX
+    got = decode_frame(encode_frame(0, 0, 1, [], 1, huge)).profiles
+    assert np.isfinite(got).all() and got[0, 0].real == np.float32(32767 * 2.0 ** 112)
+
+
+def test_link_budget_table_in_the_docs_is_what_the_script_prints():
+    import os
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "link_budget.py")], capture_output=True, text=True,
+                         check=True, env=dict(os.environ, PYTHONPATH=str(ROOT / "host"))).stdout
+    assert "| 921600 | 737 B | 19 | 736 B | 79.9 % |" in out
+    assert out.strip() in (ROOT / "docs" / "wire-format.md").read_text()
 
 
 def test_every_flipped_bit_is_refused():

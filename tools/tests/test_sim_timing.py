@@ -58,7 +58,7 @@ def test_clocks_airtime_latency_drift_and_ticks():
     tl = simulate_timing(CFG, 5.0, clocks, np.random.default_rng(0))
     air = D.frame_bytes * 10 / CFG.link.data_baud
     np.testing.assert_allclose(tl.airtime_s, air)                               # bytes × 10 / baud
-    assert air == pytest.approx(6.597e-3, rel=1e-3)
+    assert air == pytest.approx(6.944e-3, rel=1e-3)      # 640 B frames
     # host receive = true + arm latency + radar–arm latency + airtime (no jitter here)
     radar_delay = tl.host_time_s - clocks.host_epoch_s - tl.t_true_s - tl.airtime_s
     arm_delay = tl.arm_host_time_s - clocks.host_epoch_s - tl.arm_t_true_s
