@@ -212,9 +212,11 @@ def record(path, cfg, *, radar=None, cfg_lines=None, arm=None, camera=None, came
             if raster is not None and stats.ended_by != "scan":   # ended early: the arm must not go on alone
                 cancel.set()                                      # before stop(): no move is sent after it
                 try:
-                    arm.stop()
+                    arm.stop()                                    # needs no pose: it goes out whatever the arm's
                 except Exception as exc:                          # noqa: BLE001 — go on closing the file
-                    log.error("could not stop the arm after the recording ended (%s): STOP IT BY HAND", exc)
+                    why = f"could not stop the arm after the recording ended ({type(exc).__name__}: {exc})"
+                    log.error("%s: STOP IT BY HAND", why)
+                    stats.error = f"{stats.error}; {why}" if stats.error else why     # kept in the session too
                 raster.join(timeout=2.0)
                 if raster.is_alive():
                     log.error("the raster thread did not end within 2 s of the stop")

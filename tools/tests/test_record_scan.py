@@ -90,3 +90,44 @@ def test_an_arm_that_refuses_a_move_ends_the_recording_with_the_error(tmp_path):
     stats = s.json("/record/stats")
     assert stats["ended_by"] == "error" and "arm raster: LinkIOError" in stats["error"]
     assert len(s.poses()) >= 1                                       # what came before the refusal is kept
+
+
+def test_a_recording_that_ends_early_stops_an_arm_that_starts_outside_the_workspace(tmp_path):
+    # x = 0.6 m is beyond workspace.x_m: the raster's first move brings the arm in, and the recording
+    # ends while it is still outside; the stop must go out all the same
+    cfg = default_config()
+    sim = SimArm(can.Bus(interface="virtual", channel="rec-out"), cfg.workspace, start_xyz=(0.6, 0.0, 0.4)).start()
+    try:
+        with open_arm("virtual:rec-out", config=cfg) as arm:
+            st = record(tmp_path / "s.mcap", cfg, arm=arm, scan=True, duration_s=0.5)
+            assert st.ended_by == "duration" and st.error == ""
+            deadline = time.monotonic() + 1.0
+            while sim.move is not None and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert sim.move is None and sim.pos[0] > cfg.workspace.x_m[1]   # stopped, still outside
+            a = sim.pos.copy()
+            time.sleep(0.3)
+            assert sim.move is None and np.allclose(sim.pos, a)              # and no further motion
+            assert not np.allclose(a, (0.6, 0.0, 0.4), atol=1e-3)            # it had moved
+    finally:
+        sim.close()
+
+
+def test_a_stop_that_fails_is_reported_in_the_session(tmp_path, monkeypatch):
+    from fusegrasp.links.errors import LinkIOError
+
+    cfg = default_config()
+    sim = _arm("rec-stopfail", cfg)
+    try:
+        with open_arm("virtual:rec-stopfail", config=cfg) as arm:
+            def broken_stop():
+                raise LinkIOError("CAN send failed (bus-off)")
+            monkeypatch.setattr(arm, "stop", broken_stop)
+            st = record(tmp_path / "s.mcap", cfg, arm=arm, scan=True, duration_s=0.3)
+            monkeypatch.undo()
+            arm.stop()
+    finally:
+        sim.close()
+    assert st.ended_by == "duration" and "could not stop the arm" in st.error and "bus-off" in st.error
+    stats = open_session(tmp_path / "s.mcap").json("/record/stats")
+    assert "could not stop the arm" in stats["error"] and len(open_session(tmp_path / "s.mcap").poses()) >= 1

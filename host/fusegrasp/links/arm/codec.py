@@ -19,6 +19,7 @@ __all__ = ["DBC_PATH", "PoseSample", "load_dbc", "encode_pose", "PoseAssembler",
 DBC_PATH = Path(__file__).with_name("fusegrasp_arm.dbc")
 POSE_IDS = (0x110, 0x111, 0x112)
 CMD_TARGET, CMD_EXEC, STATUS = 0x080, 0x081, 0x120
+MODE_MOVE, MODE_HOLD, MODE_STOP = 0, 1, 2      # ARM_CMD_TARGET.MODE
 ARM_TIME_WRAP_S = 2 ** 32 * 1e-6
 STATES = {0: "idle", 1: "moving", 2: "rejected", 3: "fault"}
 ERRORS = {0: "none", 1: "outside_workspace", 2: "speed_limit", 3: "accel_limit", 4: "bad_sequence"}

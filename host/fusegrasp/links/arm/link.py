@@ -10,7 +10,7 @@ from collections import deque
 import numpy as np
 
 from ..errors import DeviceNotFound, LinkIOError, LinkTimeout, OpenFailed
-from .codec import CMD_EXEC, CMD_TARGET, ERRORS, STATES, STATUS, PoseAssembler, PoseSample, load_dbc
+from .codec import CMD_EXEC, CMD_TARGET, ERRORS, MODE_MOVE, MODE_STOP, STATES, STATUS, PoseAssembler, PoseSample, load_dbc
 
 log = logging.getLogger(__name__)
 
@@ -21,24 +21,42 @@ class WorkspaceError(ValueError):
     """A motion target outside the configured workspace or limits; nothing was sent."""
 
 
+def _number(value, what: str, desc: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise WorkspaceError(f"{desc}: {what} {value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise WorkspaceError(f"{desc}: {what} {v} is not finite")
+    return v
+
+
 def check_target(xyz, workspace, *, speed_m_s: float | None = None, accel_m_s2: float | None = None,
                  label: str = "target") -> None:
-    """Raise :class:`WorkspaceError` naming the pose and the limit it breaks (``cfg.workspace``)."""
-    xyz = tuple(float(v) for v in xyz)
+    """Raise :class:`WorkspaceError` naming the pose and the limit it breaks (``cfg.workspace``).
+
+    Every value must be a finite number; a speed or acceleration must lie in (0, limit] (0 is refused:
+    a move at speed 0 never ends). Comparisons are written so that a NaN limit refuses the target too."""
+    try:
+        xyz = tuple(float(v) for v in xyz)
+    except (TypeError, ValueError):
+        raise WorkspaceError(f"{label} {xyz!r} is not an (x, y, z) position in metres") from None
     if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
         raise WorkspaceError(f"{label} {xyz} is not a finite (x, y, z) position in metres")
     desc = f"{label} (x={xyz[0]:.4f}, y={xyz[1]:.4f}, z={xyz[2]:.4f}) m"
     for v, (lo, hi), name in zip(xyz, (workspace.x_m, workspace.y_m, workspace.z_m), "xyz"):
-        if v < lo:
+        if not v >= lo:
             raise WorkspaceError(f"{desc}: {name} = {v:.4f} m is below workspace.{name}_m minimum {lo} m")
-        if v > hi:
+        if not v <= hi:
             raise WorkspaceError(f"{desc}: {name} = {v:.4f} m is above workspace.{name}_m maximum {hi} m")
-    if speed_m_s is not None and not (0 < speed_m_s <= workspace.max_speed_m_s):
-        raise WorkspaceError(f"{desc}: speed {speed_m_s} m/s is outside (0, workspace.max_speed_m_s = "
-                             f"{workspace.max_speed_m_s}] m/s")
-    if accel_m_s2 is not None and not (0 < accel_m_s2 <= workspace.max_accel_m_s2):
-        raise WorkspaceError(f"{desc}: acceleration {accel_m_s2} m/s² is outside (0, workspace.max_accel_m_s2 = "
-                             f"{workspace.max_accel_m_s2}] m/s²")
+    for value, limit, what, unit, key in ((speed_m_s, workspace.max_speed_m_s, "speed", "m/s", "max_speed_m_s"),
+                                          (accel_m_s2, workspace.max_accel_m_s2, "acceleration", "m/s²",
+                                           "max_accel_m_s2")):
+        if value is None:
+            continue
+        v = _number(value, what, desc)
+        if not 0 < v <= limit:
+            raise WorkspaceError(f"{desc}: {what} {v} {unit} is outside (0, workspace.{key} = {limit}] {unit}")
 
 
 def raster_waypoints(cfg) -> list[tuple[tuple[float, float, float], float]]:
@@ -67,7 +85,7 @@ def check_raster(cfg, waypoints=None, accel_m_s2: float | None = None, workspace
     that breaks a limit."""
     ws = workspace if workspace is not None else cfg.workspace
     wps = list(waypoints) if waypoints is not None else raster_waypoints(cfg)
-    accel = accel_m_s2 or ws.max_accel_m_s2
+    accel = ws.max_accel_m_s2 if accel_m_s2 is None else accel_m_s2
     for i, (xyz, v) in enumerate(wps):
         check_target(xyz, ws, speed_m_s=v, accel_m_s2=accel, label=f"raster waypoint {i}")
     return wps
@@ -181,16 +199,29 @@ class ArmLink:
             raise LinkIOError(f"arm {self.name}: CAN send failed ({exc}); check the cable, termination and that "
                               f"another node acknowledges (bus-off?)") from exc
 
-    def send_move(self, xyz, *, speed_m_s: float, accel_m_s2: float, mode: int = 0) -> int:
-        """Check the target, then send ARM_CMD_TARGET + ARM_CMD_EXEC; the command's sequence number."""
+    def _encode(self, frame_id: int, signals: dict, desc: str) -> bytes:
+        """One command frame from the DBC; a value the DBC cannot carry is refused (nothing sent)."""
+        import cantools
+
+        msg = load_dbc().get_message_by_frame_id(frame_id)
+        try:
+            return msg.encode(signals)
+        except (cantools.database.EncodeError, ValueError, TypeError, OverflowError, KeyError) as exc:
+            raise WorkspaceError(f"arm {self.name}: {desc} does not fit {msg.name} as the DBC declares it "
+                                 f"({exc or type(exc).__name__}); nothing was sent") from None
+
+    def send_move(self, xyz, *, speed_m_s: float, accel_m_s2: float) -> int:
+        """Check the target, encode ARM_CMD_TARGET and ARM_CMD_EXEC, then send both; the command's
+        sequence number. A check or encoding failure raises :class:`WorkspaceError` with nothing sent."""
         check_target(xyz, self.workspace, speed_m_s=speed_m_s, accel_m_s2=accel_m_s2)
-        db = load_dbc()
-        self._cmd_seq = (self._cmd_seq + 1) & 0xFF
-        s = self._cmd_seq
-        self._send(CMD_TARGET, db.get_message_by_frame_id(CMD_TARGET).encode(
-            {"CMD_SEQ": s, "X": xyz[0], "Y": xyz[1], "MODE": mode}))
-        self._send(CMD_EXEC, db.get_message_by_frame_id(CMD_EXEC).encode(
-            {"CMD_SEQ": s, "Z": xyz[2], "SPEED": speed_m_s, "ACCEL": accel_m_s2}))
+        s = (self._cmd_seq + 1) & 0xFF
+        desc = f"move {tuple(float(v) for v in xyz)} m at {speed_m_s} m/s, {accel_m_s2} m/s²"
+        frames = [(CMD_TARGET, self._encode(CMD_TARGET, {"CMD_SEQ": s, "X": xyz[0], "Y": xyz[1], "MODE": MODE_MOVE}, desc)),
+                  (CMD_EXEC, self._encode(CMD_EXEC, {"CMD_SEQ": s, "Z": xyz[2], "SPEED": speed_m_s,
+                                                     "ACCEL": accel_m_s2}, desc))]
+        self._cmd_seq = s
+        for arb_id, data in frames:       # encoded whole above: a command goes out whole or not at all
+            self._send(arb_id, data)
         return s
 
     def wait_done(self, cmd_seq: int, timeout_s: float, cancel: threading.Event | None = None) -> dict:
@@ -219,8 +250,9 @@ class ArmLink:
                 timeout_s: float | None = None, cancel: threading.Event | None = None) -> dict:
         """Move and wait until done. With ``cancel``: nothing is sent once it is set (checked under the
         command lock that :meth:`stop` takes, so no move follows a stop), and the wait ends when it is set."""
-        speed = speed_m_s or self.workspace.max_speed_m_s
-        accel = accel_m_s2 or self.workspace.max_accel_m_s2
+        speed = self.workspace.max_speed_m_s if speed_m_s is None else speed_m_s
+        accel = self.workspace.max_accel_m_s2 if accel_m_s2 is None else accel_m_s2
+        check_target(xyz, self.workspace, speed_m_s=speed, accel_m_s2=accel)
         cur = self.latest().xyz_m
         dist = float(np.linalg.norm(np.subtract(xyz, cur)))
         t_est = dist / speed + speed / accel
@@ -234,7 +266,7 @@ class ArmLink:
                    cancel: threading.Event | None = None) -> int:
         """Execute the serpentine raster (:func:`check_raster` first: every waypoint is checked before the
         first is sent) until done or ``cancel`` is set; returns the number of moves sent."""
-        accel = accel_m_s2 or self.workspace.max_accel_m_s2
+        accel = self.workspace.max_accel_m_s2 if accel_m_s2 is None else accel_m_s2
         wps = check_raster(cfg, waypoints, accel, workspace=self.workspace)   # the limits every move is sent under
         for i, (xyz, v) in enumerate(wps):
             if cancel is not None and cancel.is_set():
@@ -243,10 +275,15 @@ class ArmLink:
         return len(wps)
 
     def stop(self) -> None:
-        """Stop where the arm is (MODE 2), after any move being sent has gone out."""
-        cur = self.latest().xyz_m
+        """Stop where the arm is: one ARM_CMD_TARGET frame with MODE stop, which the controller acts on at
+        once. It carries no target (X, Y are 0 and ignored), so it is neither checked nor dependent on the
+        pose: it goes out whatever the arm's pose, known or not. Sent under the command lock, after any
+        move being sent has gone out whole."""
         with self._cmd_lock:
-            self.send_move(cur, speed_m_s=self.workspace.max_speed_m_s, accel_m_s2=self.workspace.max_accel_m_s2, mode=2)
+            s = (self._cmd_seq + 1) & 0xFF
+            frame = self._encode(CMD_TARGET, {"CMD_SEQ": s, "X": 0, "Y": 0, "MODE": MODE_STOP}, "stop")
+            self._cmd_seq = s
+            self._send(CMD_TARGET, frame)
 
     # ------------------------------------------------------------------
     @property

@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from .codec import CMD_EXEC, CMD_TARGET, STATUS, encode_pose, load_dbc
+from .codec import CMD_EXEC, CMD_TARGET, MODE_STOP, STATUS, encode_pose, load_dbc
 
 __all__ = ["SimArm", "TrapezoidMove"]
 
@@ -178,8 +178,16 @@ class SimArm:
                 continue
             sig = db.decode_message(msg.arbitration_id, bytes(msg.data), decode_choices=False)
             s = int(sig["CMD_SEQ"])
+            if msg.arbitration_id == CMD_TARGET and int(sig["MODE"]) == MODE_STOP:
+                with self._lock:                   # a stop acts at once: no target, no ARM_CMD_EXEC
+                    now = time.monotonic()
+                    cur = self.move.position(now) if self.move is not None else self.pos
+                    self.pos, self.move, self.state, self.error, self.ack = cur, None, 0, 0, s
+                    self._staged.clear()
+                    self._status()
+                continue
             if msg.arbitration_id == CMD_TARGET:
-                self._staged[s] = (float(sig["X"]), float(sig["Y"]), int(sig["MODE"]))
+                self._staged[s] = (float(sig["X"]), float(sig["Y"]))
                 continue
             with self._lock:
                 self.ack = s
@@ -187,14 +195,12 @@ class SimArm:
                     self.state, self.error = 2, 4
                     self._status()
                     continue
-                x, y, mode = self._staged.pop(s)
+                x, y = self._staged.pop(s)
                 target = np.array([x, y, float(sig["Z"])])
                 v, a = float(sig["SPEED"]), float(sig["ACCEL"])
                 now = time.monotonic()
                 cur = self.move.position(now) if self.move is not None else self.pos
-                if mode == 2:                      # stop where it is
-                    self.pos, self.move, self.state, self.error = cur, None, 0, 0
-                elif not all(lo <= c <= hi for c, (lo, hi) in zip(target, (self.ws.x_m, self.ws.y_m, self.ws.z_m))):
+                if not all(lo <= c <= hi for c, (lo, hi) in zip(target, (self.ws.x_m, self.ws.y_m, self.ws.z_m))):
                     self.state, self.error = 2, 1
                 elif not 0 < v <= self.ws.max_speed_m_s + 1e-5:
                     self.state, self.error = 2, 2
