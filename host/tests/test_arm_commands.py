@@ -9,9 +9,9 @@ import pytest
 
 from fusegrasp.config import default_config
 from fusegrasp.links.arm import ArmLink, PoseSample, SimArm, WorkspaceError, open_arm
-from fusegrasp.links.arm.codec import CMD_EXEC, CMD_TARGET
+from fusegrasp.links.arm.codec import CMD_EXEC, CMD_ORIENT, CMD_TARGET
 
-CMD_IDS = (CMD_TARGET, CMD_EXEC)
+CMD_IDS = (CMD_TARGET, CMD_ORIENT, CMD_EXEC)
 
 
 def _commands(spy) -> list:
@@ -71,7 +71,7 @@ def test_a_move_the_dbc_cannot_carry_is_refused_with_nothing_sent():
                 arm.send_move((0.0, 0.0, 0.4), speed_m_s=speed, accel_m_s2=accel)
             assert _commands(spy) == []
         s = arm.send_move((0.0, 0.0, 0.4), speed_m_s=0.5, accel_m_s2=5.0)      # in range: both frames
-        assert [(m.arbitration_id, m.data[0]) for m in _commands(spy)] == [(CMD_TARGET, s), (CMD_EXEC, s)]
+        assert [(m.arbitration_id, m.data[0]) for m in _commands(spy)] == [(CMD_TARGET, s), (CMD_ORIENT, s), (CMD_EXEC, s)]
     spy.shutdown()
 
 

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from fusegrasp.config import default_config
 from fusegrasp.links.arm import ArmLink, WorkspaceError
-from fusegrasp.links.arm.codec import CMD_EXEC, CMD_TARGET, MODE_STOP, load_dbc
+from fusegrasp.links.arm.codec import CMD_EXEC, CMD_ORIENT, CMD_TARGET, GRIP_CMD, GRIP_STOP, MODE_STOP, load_dbc
 
 value = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10, 10), st.none(), st.text(max_size=3),
                   st.floats(-1.0, 1.0))
@@ -41,11 +41,12 @@ def test_fuzz_a_move_goes_out_whole_or_not_at_all(link, xyz, speed, accel):
         assert _sent(spy) == []
     else:
         frames = _sent(spy)
-        assert [m.arbitration_id for m in frames] == [CMD_TARGET, CMD_EXEC]
-        t, e = (load_dbc().decode_message(m.arbitration_id, bytes(m.data)) for m in frames)
-        assert t["CMD_SEQ"] == e["CMD_SEQ"] == s
+        assert [m.arbitration_id for m in frames] == [CMD_TARGET, CMD_ORIENT, CMD_EXEC]
+        t, o, e = (load_dbc().decode_message(m.arbitration_id, bytes(m.data)) for m in frames)
+        assert t["CMD_SEQ"] == o["CMD_SEQ"] == e["CMD_SEQ"] == s
         assert abs(t["X"] - xyz[0]) < 1e-6 and abs(e["Z"] - xyz[2]) < 1e-6 and abs(e["SPEED"] - speed) < 1e-5
     arm.stop()
-    (m,) = _sent(spy)
-    assert m.arbitration_id == CMD_TARGET
-    assert load_dbc().decode_message(CMD_TARGET, bytes(m.data), decode_choices=False)["MODE"] == MODE_STOP
+    a, g = _sent(spy)
+    assert (a.arbitration_id, g.arbitration_id) == (CMD_TARGET, GRIP_CMD)
+    assert load_dbc().decode_message(CMD_TARGET, bytes(a.data), decode_choices=False)["MODE"] == MODE_STOP
+    assert load_dbc().decode_message(GRIP_CMD, bytes(g.data), decode_choices=False)["MODE"] == GRIP_STOP

@@ -37,8 +37,11 @@ def test_pose_codec_resolution_and_unwrap():
 def test_bus_load_numbers():
     from fusegrasp.links.arm import bus_load
 
-    b = bus_load()
-    assert b["frames_per_s"] == 3100 and 0.34 < b["load_min"] < 0.35 and 0.41 < b["load_max"] < 0.42
+    b = bus_load()       # 1 kHz poses (3 frames), arm and gripper status at 100 Hz, commands at 100 Hz each
+    assert b["frames_per_s"] == 3000 + 100 + 100 + 300 + 100
+    assert b["load_min"] == pytest.approx(3600 * 111 / 1e6) and b["load_max"] == pytest.approx(3600 * 135 / 1e6)
+    assert b["load_max"] < 0.5                                   # fits classic CAN at 1 Mbit/s
+    assert bus_load(500_000)["load_max"] > 0.9                   # and would not at 500 kbit/s
 
 
 def test_workspace_checks_before_sending():

@@ -101,6 +101,20 @@ class WorkspaceConfig:
     max_object_height_m: float = 0.20
     max_speed_m_s: float = 0.25
     max_accel_m_s2: float = 1.0
+    #: the tool's orientation in a motion target: its axis within this cone about the vertical (the radar
+    #: looking down is 0), and its yaw about the vertical within this range (a parallel gripper is
+    #: symmetric under a half turn, so ±90° reaches every grasp angle)
+    max_tilt_deg: float = 30.0
+    yaw_deg: tuple[float, float] = (-90.0, 90.0)
+
+
+@dataclass(frozen=True)
+class GripperConfig:
+    """Limits of the parallel gripper's commands (checked before anything is sent). The defaults are
+    those of a common 85 mm-stroke gripper; set them from your gripper's datasheet."""
+    opening_m: tuple[float, float] = (0.0, 0.085)
+    force_n: tuple[float, float] = (5.0, 100.0)
+    speed_m_s: tuple[float, float] = (0.01, 0.15)
 
 
 @dataclass(frozen=True)
@@ -150,6 +164,7 @@ class Config:
     processing: ProcessingConfig = field(default_factory=ProcessingConfig)
     link: LinkConfig = field(default_factory=LinkConfig)
     camera: CameraMountConfig = field(default_factory=CameraMountConfig)
+    gripper: GripperConfig = field(default_factory=GripperConfig)
 
     def replace(self, **sections: Any) -> "Config":
         """Copy with some fields changed: ``cfg.replace(scan={"nx": 33}, gate={"num_bins": 12})``."""

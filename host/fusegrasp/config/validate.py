@@ -22,6 +22,7 @@ def _range(key: str, value: float, lo: float, hi: float, unit: str, limit_key: s
 
 
 def validate(cfg: Config) -> None:
+    validate_arm_limits(cfg)
     lim = load_limits()
     rf, adc, ch, fr, ln = lim["rf"], lim["adc"], lim["chirp"], lim["frame"], lim["link"]
     p, c, s, g, w, pr = cfg.profile, cfg.chirp, cfg.scan, cfg.gate, cfg.workspace, cfg.processing
@@ -149,3 +150,28 @@ def validate(cfg: Config) -> None:
     if math.hypot(*cam.position_m) > MAX_CAMERA_OFFSET_M:
         raise ConfigError("camera.position_m", f"{list(cam.position_m)} m is {math.hypot(*cam.position_m):.3f} m from "
                           f"the radar; a wrist-mounted camera is within {MAX_CAMERA_OFFSET_M:g} m (metres, not mm?)")
+
+
+# ====================================================================================================
+# Arm orientation and gripper limits (the arm link's DBC: host/fusegrasp/links/arm/fusegrasp_arm.dbc)
+# ====================================================================================================
+
+#: the largest gripper width / speed and force the DBC's GRIP_CMD fields carry
+DBC_GRIP_MAX = {"opening_m": 0.65535, "speed_m_s": 0.65535, "force_n": 655.35}
+
+
+def validate_arm_limits(cfg: Config) -> None:
+    """The tool's orientation limits (``workspace.max_tilt_deg``, ``workspace.yaw_deg``) and the gripper's
+    ranges (``gripper.opening_m``, ``force_n``, ``speed_m_s``): finite, ordered, within what the DBC carries."""
+    w = cfg.workspace
+    if not (math.isfinite(w.max_tilt_deg) and 0 <= w.max_tilt_deg <= 90):
+        raise ConfigError("workspace.max_tilt_deg", f"{w.max_tilt_deg:g} deg must be in [0, 90]")
+    lo, hi = w.yaw_deg
+    if not (math.isfinite(lo) and math.isfinite(hi) and -180 <= lo <= hi <= 180):
+        raise ConfigError("workspace.yaw_deg", f"[{lo:g}, {hi:g}] deg must be finite, ordered, within [-180, 180]")
+    for key, top in DBC_GRIP_MAX.items():
+        lo, hi = getattr(cfg.gripper, key)
+        low_ok = lo >= 0 if key == "opening_m" else lo > 0
+        if not (math.isfinite(lo) and math.isfinite(hi) and low_ok and lo < hi <= top):
+            raise ConfigError(f"gripper.{key}", f"[{lo:g}, {hi:g}] must be finite with "
+                              f"{'0 <=' if key == 'opening_m' else '0 <'} min < max <= {top:g} (GRIP_CMD's range)")

@@ -3,7 +3,9 @@
 Classic CAN, 1 Mbit/s, 11-bit identifiers. One pose sample = three 8-byte frames (ARM_POSE_1..3)
 sharing an 8-bit SEQ: x, y, z as int24 micrometres (1 µm resolution, ±8.39 m), the orientation as a
 unit quaternion's x, y, z as int18 × 2⁻¹⁷ (7.6e-6; w ≥ 0 implied), the arm controller's sample time
-as uint32 microseconds. docs/can-arm.md gives the layout, the resolution and the bus load.
+as uint32 microseconds. A move command is three frames (ARM_CMD_TARGET, ARM_CMD_ORIENT with the same
+quaternion encoding, ARM_CMD_EXEC); the gripper has one command frame (GRIP_CMD) and one state frame
+(GRIP_STATUS). docs/can-arm.md gives the layout, the resolution and the bus load.
 """
 from __future__ import annotations
 
@@ -14,15 +16,21 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DBC_PATH", "PoseSample", "load_dbc", "encode_pose", "PoseAssembler", "bus_load", "frame_bits"]
+__all__ = ["DBC_PATH", "PoseSample", "load_dbc", "encode_pose", "quat_signals", "PoseAssembler", "bus_load",
+           "frame_bits"]
 
 DBC_PATH = Path(__file__).with_name("fusegrasp_arm.dbc")
 POSE_IDS = (0x110, 0x111, 0x112)
-CMD_TARGET, CMD_EXEC, STATUS = 0x080, 0x081, 0x120
+CMD_TARGET, CMD_EXEC, CMD_ORIENT, STATUS = 0x080, 0x081, 0x082, 0x120
+GRIP_CMD, GRIP_STATUS = 0x090, 0x130
 MODE_MOVE, MODE_HOLD, MODE_STOP = 0, 1, 2      # ARM_CMD_TARGET.MODE
+GRIP_MOVE, GRIP_GRASP, GRIP_RELEASE, GRIP_STOP = 0, 1, 2, 3     # GRIP_CMD.MODE
 ARM_TIME_WRAP_S = 2 ** 32 * 1e-6
 STATES = {0: "idle", 1: "moving", 2: "rejected", 3: "fault"}
-ERRORS = {0: "none", 1: "outside_workspace", 2: "speed_limit", 3: "accel_limit", 4: "bad_sequence"}
+ERRORS = {0: "none", 1: "outside_workspace", 2: "speed_limit", 3: "accel_limit", 4: "bad_sequence",
+          5: "orientation_limit"}
+GRIP_STATES = {0: "idle", 1: "moving", 2: "holding", 3: "rejected", 4: "fault"}
+GRIP_ERRORS = {0: "none", 1: "width_limit", 2: "force_limit", 3: "speed_limit", 4: "bad_mode"}
 
 
 @lru_cache(maxsize=1)
@@ -48,17 +56,25 @@ def _canonical_quat(q) -> tuple[float, float, float, float]:
     return w * s, x * s, y * s, z * s
 
 
+def quat_signals(quat_wxyz) -> dict:
+    """QX, QY, QZ of a unit quaternion as the DBC carries them: w ≥ 0 (q and −q are the same rotation),
+    components clipped to the int18 field's largest value 1 − 2⁻¹⁷ (+1 itself only occurs at w = 0,
+    and the clip moves it by one step)."""
+    w, qx, qy, qz = _canonical_quat(quat_wxyz)
+    sig = load_dbc().get_message_by_frame_id(POSE_IDS[2]).get_signal_by_name("QX")
+    return {k: min(max(v, sig.minimum), sig.maximum) for k, v in zip(("QX", "QY", "QZ"), (qx, qy, qz))}
+
+
 def encode_pose(seq: int, arm_time_s: float, xyz, quat_wxyz=(1.0, 0.0, 0.0, 0.0), *, moving: bool = False):
     """The three (arbitration id, data) frames of one sample."""
     db = load_dbc()
-    w, qx, qy, qz = _canonical_quat(quat_wxyz)
     s = seq & 0xFF
     t = (arm_time_s % ARM_TIME_WRAP_S)
     return [
         (POSE_IDS[0], db.get_message_by_frame_id(POSE_IDS[0]).encode(
             {"SEQ": s, "X": xyz[0], "Y": xyz[1], "FLAGS": 1 | (2 if moving else 0)})),
         (POSE_IDS[1], db.get_message_by_frame_id(POSE_IDS[1]).encode({"SEQ": s, "Z": xyz[2], "ARM_TIME": t})),
-        (POSE_IDS[2], db.get_message_by_frame_id(POSE_IDS[2]).encode({"SEQ": s, "QX": qx, "QY": qy, "QZ": qz})),
+        (POSE_IDS[2], db.get_message_by_frame_id(POSE_IDS[2]).encode({"SEQ": s} | quat_signals(quat_wxyz))),
     ]
 
 
@@ -130,12 +146,31 @@ def frame_bits(data_bytes: int = 8, *, worst_case_stuffing: bool = True) -> int:
     return bits
 
 
-def bus_load(bitrate: int = 1_000_000, pose_rate_hz: float = 1000.0, status_rate_hz: float = 100.0) -> dict:
-    """Bus load of the pose stream (3 frames per sample) plus the status message, best and worst case."""
-    frames = 3 * pose_rate_hz + status_rate_hz
+def _frames_per_s(pose_rate_hz, status_rate_hz, arm_command_rate_hz, gripper_command_rate_hz) -> dict:
+    return {"ARM_POSE_1..3": 3 * pose_rate_hz, "ARM_STATUS": status_rate_hz, "GRIP_STATUS": status_rate_hz,
+            "ARM_CMD_TARGET+ORIENT+EXEC": 3 * arm_command_rate_hz, "GRIP_CMD": gripper_command_rate_hz}
+
+
+def bus_load(bitrate: int = 1_000_000, pose_rate_hz: float = 1000.0, status_rate_hz: float = 100.0,
+             arm_command_rate_hz: float = 100.0, gripper_command_rate_hz: float = 100.0) -> dict:
+    """Bus load of the pose stream (3 frames per sample), the arm's and the gripper's status, and move and
+    gripper commands at the given rates (every message is an 8-byte classic frame), best and worst case.
+    The command rates default to 100 Hz each: far above a grasp's handful of commands, a bound for
+    servoing the arm and gripper at the status rate."""
+    per = _frames_per_s(pose_rate_hz, status_rate_hz, arm_command_rate_hz, gripper_command_rate_hz)
+    frames = sum(per.values())
     best = frames * frame_bits(8, worst_case_stuffing=False) / bitrate
     worst = frames * frame_bits(8) / bitrate
-    return {"bitrate": bitrate, "frames_per_s": frames, "load_min": best, "load_max": worst}
+    return {"bitrate": bitrate, "frames_per_s": frames, "by_message": per, "load_min": best, "load_max": worst}
+
+
+def print_bus_load() -> None:
+    """Print :func:`bus_load` at the default rates against classic CAN at 1 Mbit/s and 500 kbit/s."""
+    for rate in (1_000_000, 500_000):
+        b = bus_load(rate)
+        parts = ", ".join(f"{k} {v:g}/s" for k, v in b["by_message"].items())
+        print(f"{rate / 1e6:g} Mbit/s classic CAN: {b['frames_per_s']:g} frames/s ({parts}): "
+              f"{100 * b['load_min']:.1f} % (no stuffing) to {100 * b['load_max']:.1f} % (worst-case stuffing)")
 
 
 def quantisation() -> dict:

@@ -1,10 +1,13 @@
 """A simulated arm controller on a python-can bus: the same protocol as the real one.
 
 Kinematics: straight-line moves with a trapezoidal speed profile under the commanded (and the
-workspace's) speed and acceleration limits; Gaussian position noise on the reported pose; the 1 kHz
+workspace's) speed and acceleration limits, the tool turning to the commanded orientation along the
+same profile (the shortest rotation, its rate limited to ``max_turn_rate_rad_s``: a long turn on a
+short path slows the move down); Gaussian position noise on the reported pose; the 1 kHz
 pose stream stamped with the arm's own clock (offset and drift against the host's monotonic clock);
-status at 100 Hz and on every command. A target outside the workspace is refused (STATE rejected,
-ERROR outside_workspace), as a controller's own safety check would.
+status at 100 Hz and on every command. A target outside the workspace or its orientation limits is
+refused (STATE rejected, ERROR outside_workspace / orientation_limit …), as a controller's own safety
+check would. A stop (ARM_CMD_TARGET with MODE stop) ends the move at once where the arm is.
 
 Scripted mode (:meth:`SimArm.follow`) plays a given trajectory (a function of time) instead of
 executing moves: the emulator uses it so the arm moves exactly along the path a simulated radar scan
@@ -17,20 +20,27 @@ import threading
 import time
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
-from .codec import CMD_EXEC, CMD_TARGET, MODE_STOP, STATUS, encode_pose, load_dbc
+from .codec import CMD_EXEC, CMD_ORIENT, CMD_TARGET, MODE_STOP, STATUS, encode_pose, load_dbc
+from .link import tilt_yaw_deg
 
 __all__ = ["SimArm", "TrapezoidMove"]
 
 
 class TrapezoidMove:
-    """Straight line from ``p0`` to ``p1``, speed ≤ v, acceleration ≤ a, starting at ``t0``."""
+    """Straight line from ``p0`` to ``p1`` and the shortest turn from ``q0`` to ``q1`` (w, x, y, z), speed
+    ≤ v, acceleration ≤ a, turn rate ≤ ``max_turn_rate``, starting at ``t0``.
 
-    def __init__(self, p0, p1, v: float, a: float, t0: float):
+    Both follow one trapezoid over a path of length D = max(L, θ·v/max_turn_rate) (L the distance, θ the
+    turn angle): the tool moves L/D and turns θ/D of the way per metre of it."""
+
+    def __init__(self, p0, p1, v: float, a: float, t0: float, q0=(1.0, 0.0, 0.0, 0.0), q1=(1.0, 0.0, 0.0, 0.0),
+                 max_turn_rate: float = 1.5):
         self.p0, self.p1 = np.asarray(p0, float), np.asarray(p1, float)
-        d = self.p1 - self.p0
-        self.L = float(np.linalg.norm(d))
-        self.u = d / self.L if self.L > 0 else np.zeros(3)
+        self.r0 = Rotation.from_quat(_xyzw(q0))
+        self.turn = (self.r0.inv() * Rotation.from_quat(_xyzw(q1))).as_rotvec()
+        self.L = max(float(np.linalg.norm(self.p1 - self.p0)), float(np.linalg.norm(self.turn)) * v / max_turn_rate)
         self.t0 = t0
         ta = v / a
         if a * ta * ta > self.L:          # triangle profile
@@ -50,11 +60,23 @@ class TrapezoidMove:
         r = self.T - t
         return self.L - 0.5 * a * r * r
 
+    def _fraction(self, t: float) -> float:
+        return self.s(t) / self.L if self.L > 0 else 1.0
+
     def position(self, t: float) -> np.ndarray:
-        return self.p0 + self.u * self.s(t)
+        return self.p0 + (self.p1 - self.p0) * self._fraction(t)
+
+    def orientation(self, t: float) -> tuple:
+        x, y, z, w = (self.r0 * Rotation.from_rotvec(self.turn * self._fraction(t))).as_quat()
+        return (w, x, y, z)
 
     def done(self, t: float) -> bool:
         return t - self.t0 >= self.T
+
+
+def _xyzw(q_wxyz) -> list:
+    """SciPy's scalar-last order."""
+    return [q_wxyz[1], q_wxyz[2], q_wxyz[3], q_wxyz[0]]
 
 
 class SimArm:
@@ -62,17 +84,18 @@ class SimArm:
 
     def __init__(self, bus, workspace, *, start_xyz=(0.0, 0.0, 0.4), rate_hz: float = 1000.0,
                  position_noise_m: float = 0.0, clock_offset_s: float = 1234.5, clock_drift_ppm: float = -15.0,
-                 seed: int = 0, quat_wxyz=(1.0, 0.0, 0.0, 0.0)):
+                 seed: int = 0, quat_wxyz=(1.0, 0.0, 0.0, 0.0), max_turn_rate_rad_s: float = 1.5):
         self.bus, self.ws = bus, workspace
         self.rate_hz = rate_hz
         self.noise = position_noise_m
         self.clock_offset_s, self.drift = clock_offset_s, clock_drift_ppm * 1e-6
         self.rng = np.random.default_rng(seed)
-        self.quat = quat_wxyz
+        self.quat = tuple(float(v) for v in quat_wxyz)
+        self.max_turn_rate = max_turn_rate_rad_s
         self.pos = np.asarray(start_xyz, float)
         self.move: TrapezoidMove | None = None
         self.state, self.error, self.ack, self.moves_done = 0, 0, 0, 0
-        self._staged: dict[int, tuple] = {}
+        self._staged: dict[int, dict] = {}      # CMD_SEQ -> the target and orientation frames' signals
         self._script = None
         self._window: tuple[float, float] | None = None
         self.epoch = time.monotonic()
@@ -101,19 +124,20 @@ class SimArm:
             self._window = window_s
 
     # ------------------------------------------------------------------
-    def _position(self, m: float) -> tuple[np.ndarray, bool]:
+    def _position(self, m: float) -> tuple[np.ndarray, tuple, bool]:
+        """Position, orientation (w, x, y, z) and whether it is moving, at monotonic time ``m``."""
         with self._lock:
             if self._script is not None:
                 fn, t0 = self._script
-                return np.asarray(fn(np.array([m - t0]))[0], float), True
+                return np.asarray(fn(np.array([m - t0]))[0], float), self.quat, True
             if self.move is not None:
-                p = self.move.position(m)
+                p, q = self.move.position(m), self.move.orientation(m)
                 if self.move.done(m):
-                    self.pos, self.move = self.move.p1.copy(), None
+                    self.pos, self.quat, self.move = self.move.p1.copy(), q, None
                     self.state, self.moves_done = 0, self.moves_done + 1
                     self._status()
-                return p, self.move is not None
-            return self.pos, False
+                return p, q, self.move is not None
+            return self.pos, self.quat, False
 
     def _stream(self) -> None:
         import can
@@ -138,7 +162,7 @@ class SimArm:
                 self.lost += lost
             # otherwise a late thread catches up: each sample keeps the pose of its own servo tick (a gap
             # would leave the receiver interpolating over the arm's turns)
-            p, moving = self._position(m)
+            p, q, moving = self._position(m)
             if m < self.paused_until:
                 continue
             if self._window is not None and self._script is not None:
@@ -147,7 +171,7 @@ class SimArm:
                     continue
             if self.noise:
                 p = p + self.rng.normal(0.0, self.noise, 3)
-            for arb, data in encode_pose(k, self.arm_time(m), p, self.quat, moving=moving):
+            for arb, data in encode_pose(k, self.arm_time(m), p, q, moving=moving):
                 try:
                     self.bus.send(can.Message(arbitration_id=arb, data=data, is_extended_id=False))
                 except can.CanError:
@@ -174,34 +198,43 @@ class SimArm:
         db = load_dbc()
         while not self._stop.is_set():
             msg = self.bus.recv(0.05)
-            if msg is None or msg.arbitration_id not in (CMD_TARGET, CMD_EXEC):
+            if msg is None or msg.arbitration_id not in (CMD_TARGET, CMD_ORIENT, CMD_EXEC):
                 continue
             sig = db.decode_message(msg.arbitration_id, bytes(msg.data), decode_choices=False)
             s = int(sig["CMD_SEQ"])
             if msg.arbitration_id == CMD_TARGET and int(sig["MODE"]) == MODE_STOP:
                 with self._lock:                   # a stop acts at once: no target, no ARM_CMD_EXEC
                     now = time.monotonic()
-                    cur = self.move.position(now) if self.move is not None else self.pos
-                    self.pos, self.move, self.state, self.error, self.ack = cur, None, 0, 0, s
+                    if self.move is not None:
+                        self.pos, self.quat = self.move.position(now), self.move.orientation(now)
+                    self.move, self.state, self.error, self.ack = None, 0, 0, s
                     self._staged.clear()
                     self._status()
                 continue
-            if msg.arbitration_id == CMD_TARGET:
-                self._staged[s] = (float(sig["X"]), float(sig["Y"]))
+            if msg.arbitration_id != CMD_EXEC:
+                self._staged.setdefault(s, {})[msg.arbitration_id] = sig
                 continue
             with self._lock:
                 self.ack = s
-                if s not in self._staged:
+                staged = self._staged.pop(s, {})
+                if CMD_TARGET not in staged or CMD_ORIENT not in staged:
                     self.state, self.error = 2, 4
                     self._status()
                     continue
-                x, y = self._staged.pop(s)
-                target = np.array([x, y, float(sig["Z"])])
+                t, o = staged[CMD_TARGET], staged[CMD_ORIENT]
+                target = np.array([float(t["X"]), float(t["Y"]), float(sig["Z"])])
+                qx, qy, qz = float(o["QX"]), float(o["QY"]), float(o["QZ"])
+                quat = (math.sqrt(max(0.0, 1.0 - qx * qx - qy * qy - qz * qz)), qx, qy, qz)
+                tilt, yaw = tilt_yaw_deg(quat)
                 v, a = float(sig["SPEED"]), float(sig["ACCEL"])
                 now = time.monotonic()
                 cur = self.move.position(now) if self.move is not None else self.pos
+                cur_q = self.move.orientation(now) if self.move is not None else self.quat
                 if not all(lo <= c <= hi for c, (lo, hi) in zip(target, (self.ws.x_m, self.ws.y_m, self.ws.z_m))):
                     self.state, self.error = 2, 1
+                elif not (tilt <= self.ws.max_tilt_deg + 0.01 and
+                          self.ws.yaw_deg[0] - 0.01 <= yaw <= self.ws.yaw_deg[1] + 0.01):
+                    self.state, self.error = 2, 5
                 elif not 0 < v <= self.ws.max_speed_m_s + 1e-5:
                     self.state, self.error = 2, 2
                 elif not 0 < a <= self.ws.max_accel_m_s2 + 1e-4:
@@ -210,9 +243,10 @@ class SimArm:
                     self.state, self.error = 0, 0
                     self.moves_done += 1
                 else:
-                    self.move = TrapezoidMove(cur, target, v, a, now)
+                    self.move = TrapezoidMove(cur, target, v, a, now, cur_q, quat, self.max_turn_rate)
                     self.state, self.error = (1, 0) if self.move.T > 0 else (0, 0)
                     if self.move.T == 0:
+                        self.pos, self.quat = target, quat
                         self.move, self.moves_done = None, self.moves_done + 1
                 self._status()
 
