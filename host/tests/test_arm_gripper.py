@@ -175,3 +175,17 @@ def test_a_stop_stops_arm_and_gripper_in_every_state_and_the_gripper_holds_what_
         assert grip.detected and f == pytest.approx(40.0, abs=1.0) and grip.force == pytest.approx(40.0, abs=1.0)
     if when == "closing":
         assert 0.05 < w < 0.085 and not grip.detected
+
+
+def test_a_move_holds_its_orientation_exactly_and_ends_exactly_on_the_commanded_one():
+    from fusegrasp.links.arm.sim import TrapezoidMove
+
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        q0, q1 = (tuple(float(v) for v in q / np.linalg.norm(q)) for q in rng.normal(size=(2, 4)))
+        still = TrapezoidMove((0, 0, 0.4), (0.1, 0, 0.4), 0.2, 1.0, 0.0, q0, q0)       # a move without a turn
+        assert all(still.orientation(t) == q0 for t in (0.0, 0.2, 0.4, still.T, still.T + 1.0))
+        turn = TrapezoidMove((0, 0, 0.4), (0.1, 0, 0.4), 0.2, 1.0, 0.0, q0, q1)
+        assert turn.orientation(turn.T) == q1 and turn.orientation(turn.T + 1.0) == q1   # no rounding, no sign flip
+        mid = turn.orientation(turn.T / 2)
+        assert abs(float(np.dot(mid, q0))) < 1.0 and abs(float(np.dot(mid, q1))) < 1.0   # under way in between

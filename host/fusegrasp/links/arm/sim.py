@@ -38,6 +38,7 @@ class TrapezoidMove:
     def __init__(self, p0, p1, v: float, a: float, t0: float, q0=(1.0, 0.0, 0.0, 0.0), q1=(1.0, 0.0, 0.0, 0.0),
                  max_turn_rate: float = 1.5):
         self.p0, self.p1 = np.asarray(p0, float), np.asarray(p1, float)
+        self.q0, self.q1 = tuple(float(v) for v in q0), tuple(float(v) for v in q1)
         self.r0 = Rotation.from_quat(_xyzw(q0))
         self.turn = (self.r0.inv() * Rotation.from_quat(_xyzw(q1))).as_rotvec()
         self.L = max(float(np.linalg.norm(self.p1 - self.p0)), float(np.linalg.norm(self.turn)) * v / max_turn_rate)
@@ -67,8 +68,16 @@ class TrapezoidMove:
         return self.p0 + (self.p1 - self.p0) * self._fraction(t)
 
     def orientation(self, t: float) -> tuple:
-        x, y, z, w = (self.r0 * Rotation.from_rotvec(self.turn * self._fraction(t))).as_quat()
-        return (w, x, y, z)
+        """The tool's orientation (w, x, y, z) at ``t``: exactly ``q0`` for a move without a turn and exactly
+        ``q1`` once the move is done (as the position ends exactly at ``p1``), so a held orientation does not
+        drift by rounding over many moves; in between, along the shortest turn."""
+        f = self._fraction(t)
+        if not self.turn.any():
+            return self.q0
+        if f >= 1.0:
+            return self.q1
+        x, y, z, w = (self.r0 * Rotation.from_rotvec(self.turn * f)).as_quat()
+        return (float(w), float(x), float(y), float(z))
 
     def done(self, t: float) -> bool:
         return t - self.t0 >= self.T
