@@ -128,3 +128,46 @@ def test_a_nan_workspace_limit_refuses_every_target():
             arm.close()
         assert _commands(spy) == []
     spy.shutdown()
+
+
+def test_a_wait_with_a_non_finite_timeout_or_a_non_finite_pose_ends():
+    """A NaN deadline never passes: a NaN timeout is refused before anything is sent, and a reported pose
+    that is not a number still gives the wait a finite deadline (here: no arm answers, so it times out)."""
+    import threading
+
+    from fusegrasp.links.errors import LinkTimeout
+
+    cfg = default_config().replace(workspace={"x_m": (-0.01, 0.01), "y_m": (-0.01, 0.01), "z_m": (0.39, 0.41),
+                                              "max_accel_m_s2": 5.0})
+    spy = can.Bus(interface="virtual", channel="arm-nantime")
+    arm = ArmLink(can.Bus(interface="virtual", channel="arm-nantime"), workspace=cfg.workspace)
+    nan = PoseSample(0, 0.0, time.monotonic(), (math.nan,) * 3, (1.0, 0.0, 0.0, 0.0))
+    arm.latest = lambda *a, **k: nan
+    out = {}
+
+    def run(call):
+        out.clear()
+        try:
+            call()
+        except Exception as exc:          # noqa: BLE001 — what it raised is asserted below
+            out["exc"] = exc
+
+    try:
+        for call, sends in ((lambda: arm.move_to((0.0, 0.0, 0.4), timeout_s=math.nan), 0),
+                            (lambda: arm.move_to((0.0, 0.0, 0.4), timeout_s=-1.0), 0),
+                            (lambda: arm.wait_gripper(1, timeout_s=math.inf), 0),
+                            (lambda: arm.wait_done(1, timeout_s="soon"), 0),
+                            (lambda: arm.move_to((0.0, 0.0, 0.4), speed_m_s=0.25), 3)):
+            t = threading.Thread(target=run, args=(call,), daemon=True)
+            t0 = time.monotonic()
+            t.start()
+            t.join(6.0)
+            assert not t.is_alive(), "the wait never ended"
+            if sends:
+                assert isinstance(out["exc"], LinkTimeout) and time.monotonic() - t0 < 5.0
+            else:
+                assert isinstance(out["exc"], WorkspaceError) and "timeout" in str(out["exc"])
+            assert len(_commands(spy)) == sends
+    finally:
+        arm.close()
+        spy.shutdown()

@@ -189,3 +189,19 @@ def test_a_move_holds_its_orientation_exactly_and_ends_exactly_on_the_commanded_
         assert turn.orientation(turn.T) == q1 and turn.orientation(turn.T + 1.0) == q1   # no rounding, no sign flip
         mid = turn.orientation(turn.T / 2)
         assert abs(float(np.dot(mid, q0))) < 1.0 and abs(float(np.dot(mid, q1))) < 1.0   # under way in between
+
+
+def test_the_bus_load_in_the_docs_is_what_the_command_prints(capsys):
+    import re
+    from pathlib import Path
+
+    from fusegrasp.links.arm import print_bus_load
+
+    print_bus_load()
+    printed = dict(re.findall(r"^([\d.]+) Mbit/s classic CAN: .*?: ([\d.]+ % \(no stuffing\) to [\d.]+ %)",
+                              capsys.readouterr().out, re.M))
+    doc = " ".join((Path(__file__).parents[2] / "docs" / "can-arm.md").read_text().split())
+    lo, hi = printed["1"].replace(" % (no stuffing) to ", " ").rstrip(" %").split()
+    assert f"**{lo} % (no stuffing) to {hi} % (worst case) of 1 Mbit/s**" in doc
+    lo5, hi5 = printed["0.5"].replace(" % (no stuffing) to ", " ").rstrip(" %").split()
+    assert f"At 500 kbit/s it would be {lo5}–{hi5} %" in doc

@@ -39,6 +39,17 @@ def _number(value, what: str, desc: str) -> float:
     return v
 
 
+def _timeout(value, what: str) -> float:
+    """A wait's timeout: a finite number of seconds > 0 (a NaN deadline would never pass)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise WorkspaceError(f"{what}: timeout {value!r} is not a number of seconds") from None
+    if not (math.isfinite(v) and v > 0):
+        raise WorkspaceError(f"{what}: timeout {v} s must be a finite number of seconds > 0")
+    return v
+
+
 def tilt_yaw_deg(quat_wxyz) -> tuple[float, float]:
     """Tilt of the tool's axis from the vertical and yaw about the vertical, degrees, of a unit quaternion
     with w ≥ 0: its swing-twist split about z (the twist is the yaw, in [−180, 180]; the swing tilts the axis)."""
@@ -313,7 +324,7 @@ class ArmLink:
     def wait_done(self, cmd_seq: int, timeout_s: float, cancel: threading.Event | None = None) -> dict:
         """Wait until the arm acknowledged ``cmd_seq`` and is idle again; raise if it refused it. Returns
         early (the last status) once ``cancel`` is set."""
-        deadline = time.monotonic() + timeout_s
+        deadline = time.monotonic() + _timeout(timeout_s, f"arm {self.name}: wait for command {cmd_seq}")
         with self._cv:
             while True:
                 st = self.status
@@ -340,14 +351,19 @@ class ArmLink:
         speed = self.workspace.max_speed_m_s if speed_m_s is None else speed_m_s
         accel = self.workspace.max_accel_m_s2 if accel_m_s2 is None else accel_m_s2
         check_target(xyz, self.workspace, quat_wxyz=quat_wxyz, speed_m_s=speed, accel_m_s2=accel)
+        if timeout_s is not None:
+            timeout_s = _timeout(timeout_s, f"arm {self.name}: move to {tuple(float(v) for v in xyz)} m")
         cur = self.latest().xyz_m
         dist = float(np.linalg.norm(np.subtract(xyz, cur)))
+        if not math.isfinite(dist):       # a reported pose that is not a number: the longest move there is
+            ws = self.workspace
+            dist = math.dist((ws.x_m[0], ws.y_m[0], ws.z_m[0]), (ws.x_m[1], ws.y_m[1], ws.z_m[1]))
         t_est = dist / speed + speed / accel
         with self._cmd_lock:
             if cancel is not None and cancel.is_set():
                 return dict(self.status)
             s = self.send_move(xyz, quat_wxyz, speed_m_s=speed, accel_m_s2=accel)
-        return self.wait_done(s, timeout_s or 2.0 + 2.0 * t_est, cancel=cancel)
+        return self.wait_done(s, timeout_s if timeout_s is not None else 2.0 + 2.0 * t_est, cancel=cancel)
 
     def run_raster(self, cfg, *, waypoints=None, accel_m_s2: float | None = None,
                    cancel: threading.Event | None = None) -> int:
@@ -427,7 +443,7 @@ class ArmLink:
     def wait_gripper(self, cmd_seq: int, timeout_s: float = 3.0) -> dict:
         """Wait until the gripper acknowledged ``cmd_seq`` and is idle or holding; the status then. Raises
         :class:`LinkIOError` if it refused the command or faulted, :class:`LinkTimeout` if it is not done."""
-        deadline = time.monotonic() + timeout_s
+        deadline = time.monotonic() + _timeout(timeout_s, f"gripper on {self.name}: wait for command {cmd_seq}")
         with self._cv:
             while True:
                 st = self.grip_status
