@@ -158,14 +158,16 @@ def test_a_stop_stops_arm_and_gripper_in_every_state_and_the_gripper_holds_what_
     s = arm.grasp(0.02, force_n=40.0, speed_m_s=0.05)
     if when == "holding":
         arm.wait_gripper(s)
-        time.sleep(0.1)
+        time.sleep(0.25)                               # the force loop settles (τ 20 ms): the squeeze is done
     elif when == "idle":
         arm.wait_gripper(arm.release(speed_m_s=0.05))
         arm.stop()
     else:
         time.sleep(0.15)
     arm.stop()
-    time.sleep(0.05)
+    deadline = time.monotonic() + 1.0                  # each controller acts on its stop on its own thread
+    while (sim.ack, grip.ack) != (arm._cmd_seq, arm._grip_seq) and time.monotonic() < deadline:
+        time.sleep(0.005)
     assert sim.move is None
     w, f, p, q = grip.width, grip.force, sim.pos.copy(), sim.quat
     time.sleep(0.2)
@@ -205,3 +207,32 @@ def test_the_bus_load_in_the_docs_is_what_the_command_prints(capsys):
     assert f"**{lo} % (no stuffing) to {hi} % (worst case) of 1 Mbit/s**" in doc
     lo5, hi5 = printed["0.5"].replace(" % (no stuffing) to ", " ").rstrip(" %").split()
     assert f"At 500 kbit/s it would be {lo5}–{hi5} %" in doc
+
+
+def test_the_simulated_controllers_survive_a_bad_frame_and_refuse_an_unknown_gripper_mode(rig):
+    from fusegrasp.links.arm.codec import CMD_TARGET, GRIP_CMD
+    from fusegrasp.links.errors import LinkIOError
+
+    arm, sim, grip = rig
+    raw = can.Bus(interface="virtual", channel=arm.name.split(":", 1)[1])
+    try:
+        for arb in (CMD_TARGET, GRIP_CMD):
+            raw.send(can.Message(arbitration_id=arb, data=b"\x01\x02", is_extended_id=False))   # 2 of 8 bytes
+        bad = load_dbc().get_message_by_name("GRIP_CMD").encode({"CMD_SEQ": 9, "MODE": 7, "WIDTH": 0.02,
+                                                                 "SPEED": 0.05, "FORCE": 20.0}, strict=False)
+        raw.send(can.Message(arbitration_id=GRIP_CMD, data=bad, is_extended_id=False))
+        with pytest.raises(LinkIOError, match="rejected command 9: bad_mode"):
+            arm.wait_gripper(9, timeout_s=1.0)
+        deadline = time.monotonic() + 1.0
+        while sim.bad_frames == 0 and time.monotonic() < deadline:        # the arm's listener runs on its own
+            time.sleep(0.01)
+        assert grip.width == 0.085 and sim.bad_frames == 1 and grip.bad_frames == 1
+        arm.send_move((0.1, 0.0, 0.4), speed_m_s=0.05, accel_m_s2=1.0)          # the controllers still listen
+        arm.wait_gripper(arm.grasp(0.02, force_n=20.0))
+        arm.stop()
+        deadline = time.monotonic() + 1.0
+        while sim.move is not None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert sim.move is None and 0.0 < sim.pos[0] < 0.1 and grip.detected
+    finally:
+        raw.shutdown()

@@ -7,7 +7,8 @@ short path slows the move down); Gaussian position noise on the reported pose; t
 pose stream stamped with the arm's own clock (offset and drift against the host's monotonic clock);
 status at 100 Hz and on every command. A target outside the workspace or its orientation limits is
 refused (STATE rejected, ERROR outside_workspace / orientation_limit …), as a controller's own safety
-check would. A stop (ARM_CMD_TARGET with MODE stop) ends the move at once where the arm is.
+check would. A stop (ARM_CMD_TARGET with MODE stop) ends the move at once where the arm is. A command
+frame of the wrong length is ignored (counted in ``bad_frames``): it does not end the controller.
 
 Scripted mode (:meth:`SimArm.follow`) plays a given trajectory (a function of time) instead of
 executing moves: the emulator uses it so the arm moves exactly along the path a simulated radar scan
@@ -109,6 +110,7 @@ class SimArm:
         self._window: tuple[float, float] | None = None
         self.epoch = time.monotonic()
         self.sent = 0
+        self.bad_frames = 0                # command frames it could not decode (ignored)
         self.lost = 0                      # samples skipped after a stall of over a second (see _stream)
         self.lateness_s: list[float] = []  # send time − servo tick of each sample (this host's load)
         self.paused_until = 0.0           # a fault: the stream stops (cable pulled) until then
@@ -209,7 +211,11 @@ class SimArm:
             msg = self.bus.recv(0.05)
             if msg is None or msg.arbitration_id not in (CMD_TARGET, CMD_ORIENT, CMD_EXEC):
                 continue
-            sig = db.decode_message(msg.arbitration_id, bytes(msg.data), decode_choices=False)
+            try:
+                sig = db.decode_message(msg.arbitration_id, bytes(msg.data), decode_choices=False)
+            except Exception:                      # a frame of the wrong length: ignored, as a controller would
+                self.bad_frames += 1
+                continue
             s = int(sig["CMD_SEQ"])
             if msg.arbitration_id == CMD_TARGET and int(sig["MODE"]) == MODE_STOP:
                 with self._lock:                   # a stop acts at once: no target, no ARM_CMD_EXEC

@@ -11,7 +11,8 @@ Dynamics, integrated every millisecond:
   close on; once the width has collapsed ``lost_margin_m`` below the contact width, OBJECT_LOST is set;
 * release opens to the commanded width (force 0, no object); stop ends any motion and holds what it
   holds (the force loop keeps the force it was given);
-* a command outside the configured limits (``cfg.gripper``) is refused: STATE rejected with the reason.
+* a command outside the configured limits (``cfg.gripper``), or of an unknown MODE, is refused: STATE
+  rejected with the reason; a frame of the wrong length is ignored (counted in ``bad_frames``).
 
 Status at 100 Hz and on every command.
 """
@@ -20,7 +21,7 @@ from __future__ import annotations
 import threading
 import time
 
-from .codec import GRIP_CMD, GRIP_RELEASE, GRIP_STATUS, GRIP_STOP, load_dbc
+from .codec import GRIP_CMD, GRIP_GRASP, GRIP_MOVE, GRIP_RELEASE, GRIP_STATUS, GRIP_STOP, load_dbc
 
 __all__ = ["SimGripper"]
 
@@ -43,6 +44,7 @@ class SimGripper:
         self.target, self.speed, self.force_cmd = self.width, 0.0, 0.0
         self.contact_width: float | None = None     # where the jaws met the object
         self.detected = self.lost = False
+        self.bad_frames = 0                        # command frames it could not decode (ignored)
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._threads = [threading.Thread(target=self._run, daemon=True, name="simgripper-run"),
@@ -113,6 +115,8 @@ class SimGripper:
         g = self.limits
         if mode == GRIP_STOP:
             return 0
+        if mode not in (GRIP_MOVE, GRIP_GRASP, GRIP_RELEASE):
+            return 4                               # bad_mode
         if not g.opening_m[0] - 1e-5 <= width <= g.opening_m[1] + 1e-5:
             return 1
         if mode != GRIP_RELEASE and not g.force_n[0] - 0.01 <= force <= g.force_n[1] + 0.01:
@@ -127,7 +131,11 @@ class SimGripper:
             msg = self.bus.recv(0.05)
             if msg is None or msg.arbitration_id != GRIP_CMD:
                 continue
-            sig = db.decode_message(GRIP_CMD, bytes(msg.data), decode_choices=False)
+            try:
+                sig = db.decode_message(GRIP_CMD, bytes(msg.data), decode_choices=False)
+            except Exception:                      # a frame of the wrong length: ignored, as a controller would
+                self.bad_frames += 1
+                continue
             mode, width, speed, force = int(sig["MODE"]), float(sig["WIDTH"]), float(sig["SPEED"]), float(sig["FORCE"])
             with self._lock:
                 self.ack = int(sig["CMD_SEQ"])
