@@ -69,6 +69,11 @@ FIELD_LIMITS: dict[str, tuple[Any, Any, str]] = {
     # > 0: a zero limit must not read as "unlimited"; 2 m/s and 20 m/s² are beyond any scan or grasp motion
     "workspace.max_speed_m_s": (1e-3, 2.0, "m/s"),
     "workspace.max_accel_m_s2": (1e-3, 20.0, "m/s^2"),
+    "workspace.max_tilt_deg": (0.0, 90.0, "deg"),     # from looking straight down to horizontal
+    "workspace.yaw_deg": (-180.0, 180.0, "deg"),
+    "gripper.opening_m": (0.0, 0.3, "m"),            # the DBC's GRIP_CMD width range bounds it further
+    "gripper.force_n": (0.0, 500.0, "N"),
+    "gripper.speed_m_s": (1e-3, 1.0, "m/s"),
     "gate.first_bin": (1, "adc.samples_max_4rx", "bins"),
     "gate.num_bins": (1, "gate.max_bins", "bins"),
     "processing.sg_window_length": (0, 31, ""),
