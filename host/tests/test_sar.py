@@ -128,10 +128,62 @@ def test_resolution_matches_theory_default_aperture():
     assert max(pslr_db(img_h)) < -25.0
 
 
+def _subpixel_peak(img, xi, yi):
+    """(x, y) of the magnitude peak, refined by a parabola through the log-magnitudes either side per axis
+    (exact for a peak symmetric about its sample, as a point on a pixel centre gives)."""
+    m = np.log(np.abs(img))
+    j, i = np.unravel_index(np.argmax(m), m.shape)
+
+    def vertex(a, b, c):
+        return 0.5 * (a - c) / (a - 2 * b + c)
+
+    return (xi[i] + vertex(*m[j, i - 1:i + 2]) * (xi[1] - xi[0]),
+            yi[j] + vertex(*m[j - 1:j + 2, i]) * (yi[1] - yi[0]))
+
+
+@pytest.mark.parametrize("steps", [(0, 2), (5, 8), (-20, -14), (40, 20), (-60, 28), (10, -28)])
+def test_default_grid_does_not_bias_off_centre_peaks(steps):
+    """One point target 2-34 mm off centre (on a pixel centre, default 161 × 88 aperture at z0 = 0.4 m),
+    imaged at the defaults, peaks within 0.02 mm of the truth: the FFT grid's periodic copies of the target
+    are far enough away that their point-spread tails do not pull the peak (on the aperture's own FFT
+    grid they sat 0.11 m away in y and shifted the peak by up to 0.18 mm)."""
+    x, y = DV.aperture_x_m, DV.aperture_y_m
+    z0 = 0.40
+    p = (x[80 + steps[0]], y[44 + steps[1]], z0)
+    img = rma(point_target_data(x, y, FREQS, [p]), x, y, FREQS, z0)
+    assert img.shape == (y.size, x.size)
+    px_, py_ = _subpixel_peak(img, x, y)
+    assert abs(px_ - p[0]) < 0.02e-3 and abs(py_ - p[1]) < 0.02e-3
+
+
+def test_alternating_geometries_keep_their_phase_factors(monkeypatch):
+    """Two geometries used in turn stay cached (a quadrant each, so both fit a limit that one full grid of
+    factors would nearly fill): the second round computes no phase factors, and results do not change."""
+    d = point_target_data(X, Y, FREQS, TARGETS)
+    pad = (96, 96)                                            # periods >= z0 at both depths: no extra padding
+    full_grid = pad[0] * pad[1] * FREQS.size * 8              # one depth's factors on the whole grid (complex64)
+    calls = []
+    real = sar._phase_factors
+    monkeypatch.setattr(sar, "_phase_factors", lambda *a: calls.append(a[3]) or real(*a))
+    sar.clear_phase_cache()
+    sar.set_phase_cache_limit(int(1.5 * full_grid))
+    try:
+        first = [rma(d, X, Y, FREQS, z, pad_to=pad) for z in (Z0, 0.09)]
+        computed = len(calls)
+        again = [rma(d, X, Y, FREQS, z, pad_to=pad) for z in (Z0, 0.09)]
+    finally:
+        sar.set_phase_cache_limit(64 << 20)
+        sar.clear_phase_cache()
+    assert computed > 0 and set(calls) == {Z0, 0.09}
+    assert len(calls) == computed                               # no recomputation in the second round
+    for a, b in zip(first, again):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_transfer_function_is_eq8():
     """An impulse at the first aperture position has a flat spectrum, so the image's 2-D spectrum is the
     RMA's transfer function itself: pi z0 / (j k dx dy) exp(-j kz z0) where 4k² >= kx² + ky², 0 elsewhere."""
-    nx, ny = 40, 32                                           # FFT-friendly: no internal padding
+    nx, ny = 96, 84                                           # FFT-friendly, periods >= z0: no internal padding
     x, y = np.arange(nx) * DX, np.arange(ny) * DX
     f = np.array([60.2e9, 61.0e9])
     d = np.zeros((ny, nx, 2), complex)
@@ -178,7 +230,13 @@ def test_z_planes_focus_best_at_the_true_depth(data, img_rma):
     assert np.argmax(peak) == 2
     assert peak[0] < peak[1] < peak[2] > peak[3] > peak[4]         # falls off on both sides
     assert peak[2] > 1.1 * max(peak[1], peak[3])                   # measured 1.25 (range cell c/2B = 4.2 cm)
-    np.testing.assert_allclose(stack[2], img_rma, atol=1e-6 * np.abs(img_rma).max())
+    # a plane of the stack is the single-plane image at its depth, on the same FFT grid (the stack's grid
+    # spans its deepest plane; a field of view wider than that makes both grids the same)
+    wide = (112, 112)
+    one = rma(data, X, Y, FREQS, Z0, pad_to=wide)
+    np.testing.assert_allclose(rma(data, X, Y, FREQS, Z0, z_planes=zs, pad_to=wide)[2], one,
+                               atol=1e-6 * np.abs(one).max())
+    assert _corr(stack[2], img_rma) > 0.999
     # a single target at another depth: the stack's sharpest plane moves with it
     d2 = point_target_data(X, Y, FREQS, [(0.0, 0.0, 0.115)])
     assert np.argmax(np.abs(rma(d2, X, Y, FREQS, Z0, z_planes=zs)).max(axis=(1, 2))) == 3

@@ -63,6 +63,11 @@ UNIFORM_RTOL = 1e-6
 _CHUNK_BYTES = 4 << 20
 #: Working-set target of one block of aperture positions × pixels in :func:`backprojection` (elements)
 _BP_BLOCK_ELEMENTS = 1 << 21
+#: The FFT period of each axis spans at least this many image depths, so that the periodic copies of a
+#: target lie at least z0 away from it (rma Notes: their point-spread tails pull its peak)
+_WRAP_DEPTHS = 1.0
+#: ... but at most this many times the output size (bounds the cost of depths far beyond the aperture's size)
+_WRAP_MAX_FACTOR = 8
 #: Back-projection recomputes exp(-j 2 k R) exactly every this many frequencies (bounds recurrence drift)
 _BP_RESYNC = 64
 
@@ -338,14 +343,14 @@ def _evict(incoming: int) -> None:
 
 def _phase_factors(k: np.ndarray, kx2: np.ndarray, ky2: np.ndarray, z: float, dx: float, dy: float,
                    real_dtype) -> np.ndarray:
-    """(Ny, Nx, len(k)) factors ``pi z / (1j k dx dy) * exp(-1j kz z)``, zero where ``4k² < kx² + ky²``.
+    """Quadrant ``(Ny // 2 + 1, Nx // 2 + 1, len(k))`` of the factors ``pi z / (1j k dx dy) * exp(-1j kz z)``,
+    zero where ``4k² < kx² + ky²``.
 
     ``kx2``, ``ky2`` are squared FFT-ordered wavenumbers (``fftfreq``), symmetric under i -> N - i, so the
-    factors are computed on one quadrant and mirrored (4x fewer sines and cosines).
+    quadrant of non-negative indices holds every distinct factor (4x fewer sines and cosines, and a quarter
+    of the memory to cache); :func:`_accumulate` applies it to the whole grid.
     """
     ny, nx = ky2.size, kx2.size
-    fold_y = np.minimum(np.arange(ny), ny - np.arange(ny))
-    fold_x = np.minimum(np.arange(nx), nx - np.arange(nx))
     kxy2 = ky2[: ny // 2 + 1, None] + kx2[None, : nx // 2 + 1]
     kz2 = (4.0 * k * k)[None, None, :] - kxy2[:, :, None]          # float64: the phase is ~1000 rad
     evanescent = kz2 < 0
@@ -361,13 +366,28 @@ def _phase_factors(k: np.ndarray, kx2: np.ndarray, ky2: np.ndarray, z: float, dx
     # (1/j) exp(-j phi) = -sin(phi) - j cos(phi)
     np.multiply(np.sin(phi), amp, out=quad.real)
     np.multiply(np.cos(phi), amp, out=quad.imag)
-    return np.take(np.take(quad, fold_y, axis=0), fold_x, axis=1)
+    return quad
+
+
+def _mirror_halves(n: int) -> tuple[tuple[slice, slice], tuple[slice, slice]]:
+    """(grid indices, quadrant indices) of an FFT axis of length n, as slices (views, no copies): indices
+    0 .. n//2 are their own, the negative frequencies q .. n-1 (q = n//2 + 1) use n-q .. 1 (i -> n - i)."""
+    q = n // 2 + 1
+    return (slice(0, q), slice(0, q)), (slice(q, n), slice(n - q, 0, -1))
+
+
+def _accumulate(acc: np.ndarray, spec: np.ndarray, quad: np.ndarray) -> None:
+    """``acc += sum over k of spec * factors``, the factors given by their quadrant (:func:`_phase_factors`)."""
+    ny, nx = acc.shape
+    for rows, qrows in _mirror_halves(ny):
+        for cols, qcols in _mirror_halves(nx):
+            acc[rows, cols] += np.einsum("ijk,ijk->ij", spec[rows, cols], quad[qrows, qcols])
 
 
 class _Phase:
     """Phase-factor chunks for one (grid, depth, chunking): cached when they fit, else computed per chunk.
 
-    Chunks are contiguous (Ny, Nx, kc) arrays, the layout the reduction over k wants.
+    Chunks are contiguous quadrants (Ny // 2 + 1, Nx // 2 + 1, kc), the layout the reduction over k wants.
     """
 
     def __init__(self, freqs, starts, kc, kx2, ky2, z, dx, dy, real_dtype, nplanes=1):
@@ -377,7 +397,7 @@ class _Phase:
         self.kx2, self.ky2, self.z, self.dx, self.dy, self.real_dtype = kx2, ky2, z, dx, dy, real_dtype
         self.chunks = None
         itemsize = 2 * np.dtype(real_dtype).itemsize
-        nbytes = ky2.size * kx2.size * freqs.size * itemsize
+        nbytes = (ky2.size // 2 + 1) * (kx2.size // 2 + 1) * freqs.size * itemsize
         if nplanes * nbytes <= _phase_cache_limit:          # a z-stack is cached only if all its planes fit
             key = (freqs.tobytes(), kc, kx2.size, ky2.size, float(dx), float(dy), float(z),
                    np.dtype(real_dtype).str)
@@ -492,7 +512,7 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
 
     real_dt = np.float32 if precision == "single" else np.float64
     cplx_dt = np.complex64 if precision == "single" else np.complex128
-    fy, fx = sfft.next_fast_len(py), sfft.next_fast_len(px)
+    fy, fx = _fft_len(py, dy, zs.max()), _fft_len(px, dx, zs.max())
     kx2 = (2 * np.pi * sfft.fftfreq(fx, dx)) ** 2
     ky2 = (2 * np.pi * sfft.fftfreq(fy, dy)) ** 2
     w3 = None if weights is None else weights.astype(real_dt)[:, :, None]
@@ -517,9 +537,8 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
             # x first: only the ny aperture rows need it; then y over every column of the padded grid
             spec = sfft.fft(blk, n=fx, axis=1, workers=1, overwrite_x=own and fx == nx)
             spec = sfft.fft(spec, n=fy, axis=0, workers=1, overwrite_x=True)
-            spec = np.ascontiguousarray(spec)[:, :, None, :]
             for iz, ph in enumerate(phases):
-                acc[iz] += np.matmul(spec, ph.chunk(i)[:, :, :, None])[:, :, 0, 0]
+                _accumulate(acc[iz], spec, ph.chunk(i))
         return acc
 
     if nthreads == 1:
@@ -540,6 +559,13 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
     ix = (np.arange(u * (px - 1) + 1) - u * ((px - nx) // 2)) % (u * fx)
     img = img[:, iy[:, None], ix[None, :]]
     return img if z_planes is not None else img[0]
+
+
+def _fft_len(n_out: int, pitch: float, z: float) -> int:
+    """Length of one axis of the RMA's FFT grid: the output size, widened to a period of ``_WRAP_DEPTHS``
+    image depths (at most ``_WRAP_MAX_FACTOR`` times the output), rounded up to a fast FFT length."""
+    guard = min(math.ceil(_WRAP_DEPTHS * z / pitch), _WRAP_MAX_FACTOR * n_out)
+    return sfft.next_fast_len(max(n_out, guard))
 
 
 def _zero_fill(spec: np.ndarray, u: int, axis: int) -> np.ndarray:
