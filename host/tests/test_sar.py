@@ -172,7 +172,7 @@ def test_alternating_geometries_keep_their_phase_factors(monkeypatch):
         computed = len(calls)
         again = [rma(d, X, Y, FREQS, z, pad_to=pad) for z in (Z0, 0.09)]
     finally:
-        sar.set_phase_cache_limit(64 << 20)
+        sar.set_phase_cache_limit(sar.PHASE_CACHE_DEFAULT_BYTES)
         sar.clear_phase_cache()
     assert computed > 0 and set(calls) == {Z0, 0.09}
     assert len(calls) == computed                               # no recomputation in the second round
@@ -218,7 +218,7 @@ def test_phase_cache_does_not_change_results(data, img_rma):
     try:
         out = rma(data, X, Y, FREQS, Z0)
     finally:
-        sar.set_phase_cache_limit(64 << 20)
+        sar.set_phase_cache_limit(sar.PHASE_CACHE_DEFAULT_BYTES)
     assert np.max(np.abs(out - img_rma)) <= 1e-6 * np.abs(img_rma).max()
 
 

@@ -71,8 +71,8 @@ _WRAP_MAX_FACTOR = 8
 #: Back-projection recomputes exp(-j 2 k R) exactly every this many frequencies (bounds recurrence drift)
 _BP_RESYNC = 64
 
-__all__ = ["C", "PRECISIONS", "WINDOWS", "backprojection", "clear_phase_cache", "image_coordinates", "image_grid",
-           "point_target_data", "rma", "set_phase_cache_limit"]
+__all__ = ["C", "PHASE_CACHE_DEFAULT_BYTES", "PRECISIONS", "WINDOWS", "backprojection", "clear_phase_cache",
+           "image_coordinates", "image_grid", "point_target_data", "rma", "set_phase_cache_limit"]
 
 
 # ---------------------------------------------------------------------------------------- validation
@@ -311,14 +311,19 @@ def _grid_axis(first: float, pitch: float, n: int, n_out: int, u: int) -> np.nda
 _cache_lock = threading.Lock()
 _phase_cache: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
 _phase_cache_bytes = 0
-_phase_cache_limit = 64 << 20
+#: Default limit of the phase cache: room for the default aperture's full band on its default grid and
+#: the host's gated 512 × 512 z-stack together (sizes: ``scripts/bench_sar.py``)
+PHASE_CACHE_DEFAULT_BYTES = 128 << 20
+_phase_cache_limit = PHASE_CACHE_DEFAULT_BYTES
 
 
 def set_phase_cache_limit(nbytes: int) -> None:
     """Set the memory the RMA may keep for precomputed ``exp(-j kz z0)`` factors (0 disables the cache).
 
-    The cache only saves time: results are the same with or without it. Default 64 MiB (the default
-    aperture's full band needs 29 MiB, the 512 × 512 gated FOV 34 MiB).
+    The cache only saves time: results are the same with or without it. Default
+    :data:`PHASE_CACHE_DEFAULT_BYTES` (128 MiB); a geometry
+    takes a quadrant of its FFT grid × the number of frequencies × 8 bytes (complex64), which
+    ``scripts/bench_sar.py`` prints per case.
     """
     global _phase_cache_limit
     _phase_cache_limit = _as_int("nbytes", nbytes, 0)
@@ -451,7 +456,8 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
         Depth of the image plane below the aperture (m, > 0).
     pad_to : int or (int, int), optional
         Output size ``(ny_out, nx_out)`` >= ``(ny, nx)``: a larger field of view on the same pitch with
-        the aperture centred (see :func:`image_grid`). Default: the aperture's own grid.
+        the aperture centred (see :func:`image_grid`). Default: the aperture's own grid. The FFT grid
+        behind it may be larger (see Notes).
     window : {None, 'rect', 'hann', 'hamming', 'blackman'} or ndarray (ny, nx), optional
         Aperture weighting (separable symmetric window over y and x, or explicit non-negative weights),
         applied to the data before the FFT. Lowers sidelobes, widens the mainlobe.
@@ -483,11 +489,17 @@ def rma(data, x, y, freqs, z0, *, pad_to=None, window=None, upsample=1, z_planes
 
     Notes
     -----
-    The image is periodic with the (padded) FFT size: targets outside the field of view wrap around.
-    Internally each axis is padded to the next fast FFT length and cropped back, which only widens the
-    wrap-around distance. Identical results (to rounding) for any ``chunk`` and ``workers``. The phase
-    factors of a geometry (freqs, pitch, grid, depth, chunking) are cached when they fit the cache limit
-    (:func:`set_phase_cache_limit`, default 64 MiB): repeated calls skip their computation.
+    The image is periodic with the FFT grid, so every target also has copies one period away, and the
+    tails of their point spreads reach back and pull its peak (by up to 0.18 mm in y, a sixth of a
+    pixel, for the default aperture's own 88 × 162 grid at z0 = 0.4 m). Internally each axis is
+    therefore padded to a period of at least the deepest image plane's depth (capped at 8 × the output
+    size), rounded up to a fast FFT length, and cropped back to the output grid: for the default aperture
+    at 0.4 m a 336 × 336 grid, which puts a target's peak within 0.02 mm of the truth
+    (``scripts/bench_sar.py`` prints both). Targets outside that period wrap around. Identical results (to
+    rounding) for any ``chunk`` and ``workers``. The phase factors of a geometry (freqs, pitch, grid,
+    depth, chunking) are cached, one quadrant each, while they fit the cache limit
+    (:func:`set_phase_cache_limit`, default 128 MiB; least recently used ones go first): repeated calls
+    skip their computation.
 
     References
     ----------
