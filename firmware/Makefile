@@ -8,8 +8,7 @@ SHELL := /bin/bash
 ROOT      := $(abspath ..)
 BUILD     := build
 PY        ?= $(if $(wildcard $(ROOT)/.venv/bin/python),$(ROOT)/.venv/bin/python,python3)
-SHARED    ?= $(ROOT)/../shared
-STOCK_CFG := $(SHARED)/data/ti-oob-demo-2d.cfg
+STOCK_CFG := $(ROOT)/firmware/tests/data/ti-oob-demo-2d.cfg
 GEN       := $(BUILD)/generated
 LIMITS_H  := $(GEN)/iwr6843_limits.h
 LIMITS_TOML := $(ROOT)/host/fusegrasp/config/iwr6843_limits.toml
@@ -153,15 +152,15 @@ vectors: $(VEC)/.stamp
 
 $(VEC)/.stamp: tests/gen_vectors.py tests/fgref.py
 	@mkdir -p $(VEC)
-	cd $(ROOT) && $(PY) firmware/tests/gen_vectors.py firmware/$(VEC) $(if $(wildcard $(STOCK_CFG)),--stock-cfg $(STOCK_CFG))
+	cd $(ROOT) && $(PY) firmware/tests/gen_vectors.py firmware/$(VEC) --stock-cfg $(STOCK_CFG)
 	@touch $@
 
 test-host: $(HOST)/test_host vectors
-	$(HOST)/test_host $(VEC) $(WIRE_VEC) $(if $(wildcard $(STOCK_CFG)),$(dir $(STOCK_CFG)))
+	$(HOST)/test_host $(VEC) $(WIRE_VEC) $(dir $(STOCK_CFG))
 
 test-qemu: $(QEMU_DIR)/test_qemu.elf vectors
 	timeout 300 $(QEMU_RUN) -kernel $(QEMU_DIR)/test_qemu.elf \
-	  -append "$(VEC) $(WIRE_VEC) $(if $(wildcard $(STOCK_CFG)),$(dir $(STOCK_CFG)))" </dev/null
+	  -append "$(VEC) $(WIRE_VEC) $(dir $(STOCK_CFG))" </dev/null
 
 test-tools: host
 	cd $(ROOT) && $(PY) -m pytest -q -p no:cacheprovider firmware/tests/test_host_tools.py

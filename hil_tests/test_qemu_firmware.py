@@ -1,4 +1,4 @@
-"""The Cortex-R firmware image end to end under QEMU (issue 3, item 2).
+"""The Cortex-R firmware image end to end under QEMU.
 
 Boot firmware/build/qemu/fg_qemu.elf on ``qemu-system-arm -M versatilepb -cpu cortex-r5f``, send a
 ``.cfg`` over UART0 (pyserial ``socket://``), stream recorded ADC frames in through semihosting, read
@@ -28,7 +28,7 @@ import fgref  # noqa: E402
 
 from fusegrasp.config import default_config, to_cfg_lines  # noqa: E402
 
-STOCK_CFG = ROOT.parent / "shared" / "data" / "ti-oob-demo-2d.cfg"
+STOCK_CFG = ROOT / "firmware" / "tests" / "data" / "ti-oob-demo-2d.cfg"
 SNR_MIN_DB = 70.0       # int16 + block exponent quantisation; measured ~85 dB
 N_FRAMES = 6
 
@@ -94,10 +94,9 @@ def test_cli_over_uart(elf, tmp_path):
     lines = to_cfg_lines(default_config())
     _, _, path = _scene(tmp_path, lines, 1)
     with fgqemu.QemuFirmware(path, elf=elf) as fw:
-        if STOCK_CFG.is_file():
-            replies = fw.configure(STOCK_CFG.read_text().splitlines())
-            assert sum("Ignored: " in r for r in replies) >= 15
-            assert fw.command("sensorStop").rstrip().endswith("Done")
+        replies = fw.configure(STOCK_CFG.read_text().splitlines())
+        assert sum("Ignored: " in r for r in replies) >= 15
+        assert fw.command("sensorStop").rstrip().endswith("Done")
         r = fw.command("profileCfg 0 60 7 3 62 0 0 70 1 256 4400 0 0 30")
         assert "ramp ends at 64.340 GHz" in r and r.rstrip().endswith("Error -1")
         assert "is not recognized as a CLI command" in fw.command("frobnicate 1 2")

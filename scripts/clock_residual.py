@@ -16,15 +16,15 @@ CASES = [("none", {}), ("jitter 2 ms", {"jitter_s": 2e-3}), ("latency 5 ms", {"l
 
 
 def run(frames: int = 300, out: str | None = None) -> list[dict]:
-    root = Path(__file__).resolve().parents[3]
+    root = Path(__file__).resolve().parents[1]
     sys.path.insert(0, str(root / "firmware" / "tests"))
     import fgref
 
     from fusegrasp.config import default_config, to_cfg_lines
     from fusegrasp.links.radar import open_radar
 
-    from .emulator import Emulator, ScanPlan
-    from .tap import Faults
+    from fusegrasp.emulate.emulator import Emulator, ScanPlan
+    from fusegrasp.emulate.tap import Faults
 
     cfg = default_config()
     lines = to_cfg_lines(cfg)

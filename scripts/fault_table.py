@@ -29,7 +29,7 @@ FAULTS = [
 
 
 def run() -> list[dict]:
-    root = Path(__file__).resolve().parents[3]
+    root = Path(__file__).resolve().parents[1]
     sys.path.insert(0, str(root / "firmware" / "tests"))
     import fgref
 
@@ -38,9 +38,9 @@ def run() -> list[dict]:
     from fusegrasp.session import open_session
     from fusegrasp.sync import radar_frames_from_session
 
-    from ..record import record
-    from .emulator import Emulator, ScanPlan
-    from .tap import Faults
+    from fusegrasp.record import record
+    from fusegrasp.emulate.emulator import Emulator, ScanPlan
+    from fusegrasp.emulate.tap import Faults
 
     cfg = default_config()
     lines = to_cfg_lines(cfg)

@@ -15,7 +15,7 @@ if [ -n "$missing" ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq $missing >/dev/null
 fi
 
-EXTRAS="${FUSEGRASP_EXTRAS:-dev,arm,infer,camera,train}"
+EXTRAS="${FUSEGRASP_EXTRAS:-dev,sim,train}"
 stamp=".venv/.installed-$(cat pyproject.toml | sha1sum | cut -c1-12)-${EXTRAS//,/_}"
 if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv"

@@ -1,6 +1,6 @@
 /* N-point complex float FFT, radix-2 decimation in time, in place.
  *
- * Sign convention (DESIGN.md §3, NumPy's): X[m] = sum_n x[n] e^(-j 2 pi m n / N), no scaling.
+ * Sign convention (docs/design.md §3, NumPy's): X[m] = sum_n x[n] e^(-j 2 pi m n / N), no scaling.
  * N is a power of two, 2..FFT_CF32_MAX_N. The caller owns the twiddle and bit-reversal tables:
  * fft_init_cf32() writes them into ``mem`` of at least FFT_CF32_MEM_BYTES(n) bytes (4-byte
  * aligned); the instance only points into it, so ``mem`` must outlive the instance. */

@@ -373,7 +373,7 @@ fg_status fg_cfg_check(const fg_radar_cfg *c, const fg_cfg_caps *caps, fg_cfg_de
     if (c->range_window != 0 && c->range_window != 1)
         return fail(err, "rangeWindowCfg type must be 0 (rectangular) or 1 (periodic Hann)");
 
-    /* link budget (DESIGN.md §3) */
+    /* link budget (docs/design.md §3) */
     if (fg_cfg_check_data_baud(c->data_baud, err) != FG_OK)
         return FG_ERR_ARG;
     fps = 1e3 / c->frame_period_ms;

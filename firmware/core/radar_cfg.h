@@ -100,7 +100,7 @@ typedef struct {
     size_t accumulator_bytes;       /**< RANGEPROC_FRAME_BYTES the board reserved */
 } fg_cfg_caps;
 
-/** The defaults: nothing given, project commands at DESIGN.md §3's values. */
+/** The defaults: nothing given, project commands at docs/design.md §3's values. */
 void fg_cfg_defaults(fg_radar_cfg *cfg);
 
 /** The checks one command can make alone (ranges of its own arguments); used by the CLI as each

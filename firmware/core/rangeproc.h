@@ -1,4 +1,4 @@
-/* The per-frame range processing chain of one radar frame (DESIGN.md §3–§4):
+/* The per-frame range processing chain of one radar frame (docs/design.md §3–§4):
  *
  *   for each virtual channel c = 4 t + r (chirp slot t of the loop, RX r):
  *     x[n]  = sum over loops of the ADC samples (int32, exact)

@@ -135,7 +135,7 @@ def reference_frames(adc: np.ndarray, p: ChainParams) -> np.ndarray:
 
 def synth_adc(p: ChainParams, n_frames: int, rng: np.random.Generator, *, targets=((9.3, 3000.0), (14.6, 800.0)),
               noise_rms: float = 20.0, dc: complex = 150 - 90j, saturate_channel: int | None = None) -> np.ndarray:
-    """Point targets at fractional range bins m0 (beat exp(+j 2 pi m0 n / N), DESIGN.md §3), a per-channel
+    """Point targets at fractional range bins m0 (beat exp(+j 2 pi m0 n / N), docs/design.md §3), a per-channel
     phase (the array's steering), a DC offset and white noise, quantised to int16 (frames, chirps, rx, n, 2).
     ``saturate_channel``: that virtual channel's first chirp is driven onto the int16 rails."""
     n = np.arange(p.num_samples)

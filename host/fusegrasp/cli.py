@@ -177,6 +177,13 @@ def _cmd_depth(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """``argparse`` with one-line errors (the usage is one ``--help`` away); subparsers inherit it."""
+
+    def error(self, message: str):
+        self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="fusegrasp", description="FuseGrasp edge: radar-camera fusion for "
                                  "grasping transparent objects")

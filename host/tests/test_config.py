@@ -1,4 +1,4 @@
-"""Configuration: defaults of DESIGN.md §3, derived quantities, limits, TI .cfg round trip, errors."""
+"""Configuration: defaults of docs/design.md §3, derived quantities, limits, TI .cfg round trip, errors."""
 import math
 from pathlib import Path
 
@@ -10,7 +10,7 @@ from fusegrasp.config import (C, ConfigError, config_from_dict, config_to_dict, 
 from fusegrasp.config.limits import c_header
 from fusegrasp.config.ticfg import RangePhaseComp
 
-SHARED_CFG = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "ti-oob-demo-2d.cfg"
+STOCK_CFG = Path(__file__).resolve().parents[2] / "firmware" / "tests" / "data" / "ti-oob-demo-2d.cfg"
 
 
 def test_defaults_match_design():
@@ -101,7 +101,7 @@ def test_cfg_write_read_round_trip():
 
 
 def test_ti_demo_cfg_is_read_with_ignored_commands():
-    parsed = read_cfg(SHARED_CFG)
+    parsed = read_cfg(STOCK_CFG)
     ignored = {c for _, c in parsed.ignored}
     assert {"cfarCfg", "multiObjBeamForming", "clutterRemoval", "aoaFovCfg", "CQRxSatMonitor"} <= ignored
     assert parsed.config.profile.freq_slope_mhz_per_us == 166.0

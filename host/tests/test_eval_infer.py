@@ -1,4 +1,4 @@
-"""fusegrasp.eval.depth_metrics (DESIGN.md §6, TransCG semantics), the shared preprocessing and the
+"""fusegrasp.eval.depth_metrics (docs/design.md §6, TransCG semantics), the shared preprocessing and the
 host's manifest-checked ONNX loader (no torch)."""
 from __future__ import annotations
 

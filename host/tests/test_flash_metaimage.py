@@ -1,4 +1,4 @@
-"""Meta image builder and validator: FACTS.md's layout facts, CRCs, ELF -> RPRC, and refusals."""
+"""Meta image builder and validator: docs/references.md's layout facts, CRCs, ELF -> RPRC, and refusals."""
 import shutil
 import struct
 import subprocess

@@ -1,4 +1,4 @@
-"""ROM bootloader packets: the golden byte strings of ../shared/FACTS.md, byte for byte."""
+"""ROM bootloader packets: the golden byte strings of docs/references.md, byte for byte."""
 import pytest
 
 from fusegrasp.flash import protocol as P
@@ -8,7 +8,7 @@ def h(s: str) -> bytes:
     return bytes.fromhex(s.replace(" ", ""))
 
 
-# (function call, FACTS.md golden bytes)
+# (function call, docs/references.md golden bytes)
 GOLDEN = [
     (P.ping(), "AA 00 03 20 20"),
     (P.get_status(), "AA 00 03 23 23"),

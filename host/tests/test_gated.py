@@ -1,4 +1,4 @@
-"""Gated range bins back to wavenumber samples (DESIGN.md §3), and the gated path's SAR image.
+"""Gated range bins back to wavenumber samples (docs/design.md §3), and the gated path's SAR image.
 
 Known answers: a point target's full windowed ADC chirp, FFT-ed and gated as on the firmware, rebuilds
 to ``w[n_i] x[n_i]`` at ``n_i = i N / M`` (measured 1.2e-3 relative at R = 0.40 m, ≤ 2.1e-3 over

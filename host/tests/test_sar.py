@@ -1,6 +1,6 @@
 """Known-answer tests of the SAR image formers (fusegrasp.radar.sar).
 
-Point targets are synthesised straight from DESIGN.md §6's data model (``point_target_data``) with the
+Point targets are synthesised straight from docs/design.md §6's data model (``point_target_data``) with the
 default configuration's frequencies (every 8th of the 256: 32 samples over the full 3.6 GHz band) and
 the aperture pitch (λ/4 in x and y). Small apertures keep back-projection (the slow reference) fast.
 """

@@ -96,7 +96,9 @@ def run(nx: int | None = None, passes: int | None = None, out="out/hil/fullscan"
     from fusegrasp.record import record
     from fusegrasp_sim.sim import write_session
 
-    from .emulator import Emulator, simulate_for_emulation
+    from fusegrasp.emulate.emulator import Emulator
+
+    from .emulation import simulate_for_emulation
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

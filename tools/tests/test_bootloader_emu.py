@@ -1,4 +1,4 @@
-"""The ROM bootloader emulator on its own: raw packets in, FACTS.md's answers out; RFC 2217 BREAK."""
+"""The ROM bootloader emulator on its own: raw packets in, docs/references.md's answers out; RFC 2217 BREAK."""
 import struct
 import subprocess
 import sys

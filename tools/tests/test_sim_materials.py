@@ -1,4 +1,4 @@
-"""Materials and ITU-R P.2040 slab reflection against FACTS.md's numbers."""
+"""Materials and ITU-R P.2040 slab reflection against docs/references.md's numbers."""
 import numpy as np
 import pytest
 

@@ -1,7 +1,8 @@
 """Typed configuration, its derived quantities, the IWR6843 limits and TI ``.cfg`` files."""
 from .derived import Derived, derive, frame_bytes
 from .limits import load_limits
-from .schema import C, Config, ConfigError, config_from_dict, config_to_dict, default_config, dump_config, dumps_config, load_config
+from .load import config_from_dict, default_config, load_config
+from .schema import C, Config, ConfigError, config_to_dict, dump_config, dumps_config
 from .ticfg import RangePhaseComp, parse_cfg, read_cfg, to_cfg_lines, write_cfg
 from .validate import validate
 

@@ -1,6 +1,6 @@
 """Every quantity that follows from a :class:`~fusegrasp.config.schema.Config`, computed in one place.
 
-Conventions (DESIGN.md §3):
+Conventions (docs/design.md §3):
 
 * sample frequencies ``f_n = f_start + K (t_adc_start + n / F_s)``, n = 0 … N-1;
 * wavenumbers ``k_n = 2π f_n / c``; a target at range R gives ``s(k) = g e^{+j 2 k R}``;

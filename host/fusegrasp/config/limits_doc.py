@@ -34,7 +34,8 @@ def _row(key: str, lo: float, hi: float, unit: str, source: str) -> str:
 
 def config_table() -> str:
     """Every numeric field of the TOML configuration: its bounds, resolved, and where they come from."""
-    from .schema import config_to_dict, default_config
+    from .load import default_config
+    from .schema import config_to_dict
     from .validate import FIELD_LIMITS, _bound
 
     lim = load_limits()

@@ -1,15 +1,15 @@
 """Typed configuration: radar profile, antennas, scan, workspace, range gate, processing, link.
 
-Defaults are DESIGN.md §3's. A configuration is a frozen tree of dataclasses; ``load_config`` reads
-TOML (unknown keys are errors), ``dump_config`` writes it back, and ``validate`` checks every value
-against the IWR6843 limits table, raising :class:`ConfigError` that names the key and the limit.
+Defaults are those of docs/design.md §3. A configuration is a frozen tree of dataclasses;
+:mod:`.load` reads TOML into it (unknown keys are errors) and validates it (:mod:`.validate`: every
+value against the IWR6843 limits table, a :class:`ConfigError` naming the key and the limit);
+``dump_config`` writes it back.
 Quantities that follow from the configuration (frequencies, phase centres, gate, link budget) are
 computed in :mod:`fusegrasp.config.derived` only.
 """
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field, fields, is_dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -18,7 +18,7 @@ from typing import Any, get_type_hints
 import tomli_w
 
 from ..constants import C
-#: λ at 62 GHz: the ISK's antennas are laid out in multiples of it (DESIGN.md §2)
+#: λ at 62 GHz: the ISK's antennas are laid out in multiples of it (docs/design.md §2)
 LAMBDA_62GHZ_M = C / 62e9
 
 
@@ -264,34 +264,8 @@ def _from_dict(cls: type, data: dict, prefix: str = "") -> Any:
     return cls(**kwargs)
 
 
-def config_from_dict(data: dict) -> Config:
-    """Build and validate a :class:`Config` from nested dicts (missing keys take defaults)."""
-    from .validate import validate
-
-    cfg = _from_dict(Config, data)
-    validate(cfg)
-    return cfg
-
-
 def config_to_dict(cfg: Config) -> dict:
     return _to_plain(cfg)
-
-
-def load_config(path: str | Path | None = None) -> Config:
-    """Read a TOML configuration (None: the defaults). Errors name the file and the key."""
-    if path is None:
-        return default_config()
-    text = read_text(path, "configuration file")
-    try:
-        data = tomllib.loads(text)
-    except ValueError as exc:        # TOMLDecodeError, or an integer beyond Python's digit limit
-        raise ConfigError(str(path), f"not valid TOML: {exc}") from None
-    except RecursionError:
-        raise ConfigError(str(path), "not valid TOML: arrays or tables nested too deeply") from None
-    try:
-        return config_from_dict(data)
-    except ConfigError as exc:
-        raise exc.located(path) from None
 
 
 def dumps_config(cfg: Config) -> str:
@@ -300,11 +274,3 @@ def dumps_config(cfg: Config) -> str:
 
 def dump_config(cfg: Config, path: str | Path) -> None:
     Path(path).write_text(dumps_config(cfg))
-
-
-def default_config() -> Config:
-    cfg = Config()
-    from .validate import validate
-
-    validate(cfg)
-    return cfg

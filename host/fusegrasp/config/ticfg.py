@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from .limits import load_limits
-from .schema import Config, ConfigError, default_config, read_text
+from .load import default_config
+from .schema import Config, ConfigError, read_text
 from .validate import check_number, validate
 
 #: Demo commands a compatible firmware accepts and ignores (detection chain, monitors, LVDS)

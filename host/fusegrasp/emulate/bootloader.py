@@ -1,6 +1,6 @@
 """Emulator of the xWR6843 ROM bootloader's UART side, with fault injection.
 
-It implements the device side of ../shared/FACTS.md ("Flashing the xWR6843 over its ROM bootloader"):
+It implements the device side of docs/references.md ("Flashing the xWR6843 over its ROM bootloader"):
 a BREAK is answered with ACK (optionally after CP2105-style leading zeros); host packets
 ``AA | LEN | CHK | PAYLOAD`` are checked for sync, length and checksum and NACKed when bad; ERASE,
 OPEN, WRITE (0x24), CLOSE, GET_STATUS, PING, GET_VERSION, DISCONNECT are served; the written file is
@@ -8,7 +8,7 @@ kept, and CLOSE of a meta image checks it starts with ``MSTR`` and ends with the
 (NACK on mismatch, as TI staff describe the ROM in E2E 853175). Only a CLOSE that passes commits the
 file (``RomEmulator.committed``).
 
-Modelling choices that FACTS.md does not settle, so they are the emulator's, not the silicon's [U]:
+Modelling choices that docs/references.md does not settle, so they are the emulator's, not the silicon's [U]:
 bytes before a sync byte are skipped; a LEN outside 3..0x100 is NACKed at once; a BREAK at any time
 restarts the session (open file discarded, ACK sent); OPEN before ERASE is NACKed (the flasher must
 follow UniFlash's order); after a NACK the status reads 0x00; GET_VERSION answers ACK and a 4-byte

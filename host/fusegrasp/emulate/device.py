@@ -12,18 +12,28 @@ import subprocess
 import threading
 from pathlib import Path
 
+from ..links.errors import DeviceNotFound
+
+#: the source tree this module sits in, when it runs from one (an installed package has no firmware/)
 ROOT = Path(__file__).resolve().parents[3]
-FGDEVICE = ROOT / "firmware" / "build" / "host" / "fgdevice"
+#: the device program: $FUSEGRASP_FGDEVICE, else the source tree's host build
+FGDEVICE = Path(os.environ.get("FUSEGRASP_FGDEVICE") or ROOT / "firmware" / "build" / "host" / "fgdevice")
 
 __all__ = ["FGDEVICE", "FgDevice", "build_fgdevice"]
 
 
 def build_fgdevice() -> Path:
-    """``make -C firmware host`` if the program is missing; its path."""
-    if not FGDEVICE.exists():
-        r = subprocess.run(["make", "-C", str(ROOT / "firmware"), "-s", "host"], capture_output=True, text=True)
-        if r.returncode != 0 or not FGDEVICE.exists():
-            raise RuntimeError(f"could not build {FGDEVICE}: {r.stdout[-2000:]}{r.stderr[-2000:]}")
+    """The device program's path; built with ``make -C firmware host`` if it is missing and the firmware's
+    sources are at hand."""
+    if FGDEVICE.exists():
+        return FGDEVICE
+    if not (ROOT / "firmware" / "Makefile").exists():
+        raise DeviceNotFound(f"the firmware's device program {FGDEVICE} does not exist and there is no firmware "
+                           f"source tree to build it from: build it (make -C firmware host in the repository) "
+                           f"and point FUSEGRASP_FGDEVICE at it")
+    r = subprocess.run(["make", "-C", str(ROOT / "firmware"), "-s", "host"], capture_output=True, text=True)
+    if r.returncode != 0 or not FGDEVICE.exists():
+        raise RuntimeError(f"could not build {FGDEVICE}: {r.stdout[-2000:]}{r.stderr[-2000:]}")
     return FGDEVICE
 
 
@@ -94,7 +104,3 @@ class FgDevice:
 
     def __exit__(self, *exc) -> None:
         self.stop()
-
-
-def env_flag(name: str) -> bool:
-    return os.environ.get(name, "").lower() in ("1", "true", "yes")

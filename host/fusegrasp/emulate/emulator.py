@@ -8,8 +8,8 @@ which the simulator package makes (``fusegrasp_sim.emulation``, found through th
   the simulator's ADC path or a recording's ``/radar/adc`` — behind taps that pace the data port at the
   UART's baud rate and inject faults (:mod:`.tap`); or (``replay``) the recorded wire bytes of a
   session, byte for byte, behind the same CLI;
-* arm: :class:`fusegrasp.links.arm.SimArm` on a python-can bus (``virtual`` in-process, ``tcp_hub``
-  across the processes of this host, :mod:`.canhub`, bound to loopback; a bus other hosts can reach,
+* arm and gripper: :class:`fusegrasp.links.arm.SimArm` and ``SimGripper`` on a python-can bus (``virtual``
+  in-process, ``tcp_hub`` across the processes of this host, :mod:`.canhub`, bound to loopback; a bus other hosts can reach,
   ``udp_multicast`` or a hub on another address, only with ``arm_allow_network``). In a simulated scan it
   plays the simulator's trajectory, locked to the radar's frame clock, so each ADC frame is seen at the
   pose it was computed for;
@@ -110,7 +110,7 @@ class Emulator:
     def __init__(self, plan: ScanPlan, *, faults: Faults | None = None, replay: bool = False,
                  arm_interface: str | None = "virtual", arm_channel: str | None = None, arm_allow_network: bool = False,
                  arm_noise_m: float = 0.0, tick_rate_hz: int = 200_000_000, loop: bool = False,
-                 workdir: str | Path | None = None, realtime: bool = True, lock_frames: int = 20):
+                 workdir: str | Path | None = None, realtime: bool = True):
         self.plan = plan
         self.faults = faults or Faults()
         self.replay = replay
@@ -121,14 +121,13 @@ class Emulator:
         self.can_hub: CanHub | None = None
         self.tick_rate_hz = tick_rate_hz
         self.loop = loop
-        self.lock_frames = lock_frames
         self._tmp = tempfile.TemporaryDirectory(prefix="fgemu-") if workdir is None else None
         self.workdir = Path(workdir or self._tmp.name)
         self.device: FgDevice | None = None
         self.cli_tap: CliTap | None = None
         self.data_tap: DataTap | None = None
         self.arm = None
-        self._lock_samples: list[float] = []
+        self.gripper = None
         self.t_zero_mono: float | None = None   # monotonic time of the plan's true time 0
         self._radar_clock0_s: float | None = None
         self._old_devices: list[FgDevice] = []
@@ -175,17 +174,19 @@ class Emulator:
                 log.warning("simulated arm on %s: reachable beyond this host's processes, anything there can "
                             "command it", self.arm_url)
 
-            from fusegrasp.links.arm import SimArm
+            from fusegrasp.links.arm import SimArm, SimGripper
+
+            def bus():      # one bus object a controller: each sees the others' frames, as on a real bus
+                if self.arm_interface == HUB_INTERFACE:
+                    return TcpHubBus(self.arm_channel)
+                return can.Bus(interface=self.arm_interface, channel=self.arm_channel,
+                               **({"receive_own_messages": False} if self.arm_interface == "virtual" else {}))
 
             d = self.plan.position_fn
             start = tuple(d(np.array([0.0]))[0]) if d is not None else (0.0, 0.0, float(self.plan.cfg.scan.z0_m))
-            if self.arm_interface == HUB_INTERFACE:
-                bus = TcpHubBus(self.arm_channel)
-            else:
-                bus = can.Bus(interface=self.arm_interface, channel=self.arm_channel,
-                              **({"receive_own_messages": False} if self.arm_interface == "virtual" else {}))
-            self.arm = SimArm(bus,
-                              self.plan.cfg.workspace, start_xyz=start, position_noise_m=self.arm_noise_m).start()
+            self.arm = SimArm(bus(), self.plan.cfg.workspace, start_xyz=start,
+                              position_noise_m=self.arm_noise_m).start()
+            self.gripper = SimGripper(bus(), self.plan.cfg.gripper).start()
         return self
 
     # ------------------------------------------------------------------ clock lock
@@ -211,19 +212,8 @@ class Emulator:
             log.info("arm locked to radar frame 0 at %.6f (device clock, %.2f ms before it arrived)", frame0_mono,
                      1e3 * (t_arrival - frame0_mono))
             return
-        if clock0 is not None:
-            return
-        # a device that does not report its clock zero: estimate it. arrival − device time is the delivery
-        # delay; its minimum over the first frames ≈ the device clock's zero on this host's monotonic clock
-        if k == 0:
-            self._lock_samples, self._k0_ticks = [], ticks
-        self._lock_samples.append(t_arrival - (ticks - self._k0_ticks) / rate)
-        if len(self._lock_samples) == self.lock_frames:
-            frame0_mono = min(self._lock_samples)
-            self.t_zero_mono = frame0_mono - self.plan.radar_start_s
-            self.arm.follow(self.plan.position_fn, self.t_zero_mono, self.plan.arm_window_s)
-            log.info("arm locked to radar frame 0 at %.6f (estimated, spread %.2f ms)", frame0_mono,
-                     1e3 * (max(self._lock_samples) - frame0_mono))
+        if k == 0 and clock0 is None:       # fgdevice prints its clock zero when it starts; without it no lock
+            log.error("the device program reported no clock zero: the simulated arm does not follow the scan")
 
     @property
     def frames_skipped(self) -> int:
@@ -296,7 +286,7 @@ class Emulator:
 
     # ------------------------------------------------------------------
     def close(self) -> None:
-        for x in (self.arm, self.cli_tap, self.data_tap, self.can_hub):
+        for x in (self.arm, self.gripper, self.cli_tap, self.data_tap, self.can_hub):
             if x is not None:
                 try:
                     x.close()

@@ -1,4 +1,4 @@
-"""Depth completion metrics with TransCG semantics (DESIGN.md §6, paper §V-B).
+"""Depth completion metrics with TransCG semantics (docs/design.md §6, paper §V-B).
 
 Every metric is computed on the pixels of one image that are inside ``mask`` (the transparent
 region) *and* have valid ground truth (finite, > 0), then averaged over the images that have at least
@@ -68,7 +68,7 @@ def depth_metrics_per_image(pred, gt, mask) -> dict:
 
 
 def depth_metrics(pred, gt, mask) -> dict:
-    """TransCG depth metrics, per image then averaged over images (DESIGN.md §6).
+    """TransCG depth metrics, per image then averaged over images (docs/design.md §6).
 
     Parameters
     ----------

@@ -1,6 +1,6 @@
 """Flash a meta image through the xWR6843 ROM bootloader, in UniFlash's order.
 
-Sequence (../shared/FACTS.md): BREAK held until the ROM's ACK; the image checked (``MSTR``,
+Sequence (docs/references.md): BREAK held until the ROM's ACK; the image checked (``MSTR``,
 < 1 MiB, here the full validation of ``metaimage.read_metaimage``); ERASE (about 30 s, allow 2 min);
 OPEN -> ACK -> GET_STATUS; per 240-byte block WRITE -> ACK -> GET_STATUS; CLOSE -> ACK ->
 GET_STATUS, polled while it reads ACCESS_IN_PROGRESS (up to about 20 s). Only then is it a success.

@@ -1,6 +1,6 @@
 """xWR6843 multicore meta image: builder, reader/validator, CRC64, and ELF -> RPRC conversion.
 
-Layout from ../shared/FACTS.md (TI SBL ``metaheader_parser.{c,h}``, ``image_parser.h``, the SDK's
+Layout from docs/references.md (TI SBL ``metaheader_parser.{c,h}``, ``image_parser.h``, the SDK's
 ``generateMetaImage.sh``); all fields little-endian::
 
     header (24 B)   "MSTR" | numFiles (<= 5) | devId (0x37 xWR68xx) | header CRC64 hi | lo | imageSize
@@ -20,7 +20,7 @@ RPRC (each core's image)::
     "RPRC" | entry (8 B) | section count | version (1) | reserved          24 B
     per section: load address (8 B) | size | reserved (4 B) | reserved (8 B), then the data padded to 8
 
-FACTS.md does not say whether a section's size counts its padding; the builder pads each section's
+docs/references.md does not say whether a section's size counts its padding; the builder pads each section's
 data to 8 bytes and writes the padded size, so both readings give the same layout [U]. The reader
 walks sections by the size rounded up to 8.
 """
@@ -45,7 +45,7 @@ CORE_NAMES = {CORE_MSS >> 16: "MSS", CORE_BSS >> 16: "BSS", CORE_DSS >> 16: "DSS
 MAX_FILES = 5
 #: UniFlash refuses meta images of 1 MiB or more
 MAX_IMAGE_SIZE = 1 << 20
-#: shMemAlloc of TI's IWR6843 demo image (FACTS.md); its meaning for other layouts is [U]
+#: shMemAlloc of TI's IWR6843 demo image (docs/references.md); its meaning for other layouts is [U]
 DEFAULT_SHMEM_ALLOC = 6
 FILE_TYPE_ENTRY = 1
 RPRC_VERSION = 1

@@ -1,6 +1,6 @@
 """Packets of the xWR6843 ROM bootloader's UART protocol (the one UniFlash speaks).
 
-Byte layouts from ../shared/FACTS.md ("Flashing the xWR6843 over its ROM bootloader"), which cites
+Byte layouts from docs/references.md ("Flashing the xWR6843 over its ROM bootloader"), which cites
 TI UniFlash's ``mmWaveProgFlash.py`` (read as facts) and the byte capture in TI E2E thread 915299.
 
 Host -> device::

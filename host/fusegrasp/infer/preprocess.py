@@ -1,7 +1,7 @@
 """Pure preprocessing of one RGB-D-radar sample into the depth network's inputs.
 
 Training (``fusegrasp_models.data``) and the host (``fusegrasp.infer.runtime``) both call
-:func:`prepare_inputs`, so the two share one implementation (EXAMPLES.md §4). Every input is float32,
+:func:`prepare_inputs`, so the two share one implementation. Every input is float32,
 channel-first:
 
 ========== ================ ============================================================

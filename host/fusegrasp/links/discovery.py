@@ -1,6 +1,6 @@
 """Find the radar board's serial ports by USB VID:PID, and open ports by URL with clear errors.
 
-Two USB bridges carry the IWR6843's two UARTs (DESIGN.md §2):
+Two USB bridges carry the IWR6843's two UARTs (docs/design.md §2):
 
 - standalone IWR6843ISK: Silicon Labs CP2105, ``10c4:ea70``, two ports. Its "Enhanced" port
   (USB interface 0) is the CLI / ROM-bootloader UART at 115200 baud, its "Standard" port

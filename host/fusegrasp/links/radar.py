@@ -23,7 +23,7 @@ bytes and corrupt candidates counted); each frame is returned with its exact wir
 receive time of the read that completed it (``time.monotonic``). Gaps in the frame counter are
 counted as missing frames.
 
-Clock: :meth:`RadarLink.clock_model` fits DESIGN.md §3's model (host = offset + (1 + drift)·device +
+Clock: :meth:`RadarLink.clock_model` fits docs/design.md §3's model (host = offset + (1 + drift)·device +
 airtime, airtime = bytes × 10 / baud) with :func:`fusegrasp.sync.fit_clock`; its residual against the
 plain receive timestamps is ``residual_rms_s`` / ``residual_max_s``.
 """
@@ -350,7 +350,7 @@ class RadarLink:
 
     # ------------------------------------------------------------------ clock
     def clock_model(self, *, window: int = 200):
-        """Device-tick → host-time model of the frames so far (DESIGN.md §3), airtime removed."""
+        """Device-tick → host-time model of the frames so far (docs/design.md §3), airtime removed."""
         from ..sync import fit_clock
 
         nb = np.asarray(self._nb, float)

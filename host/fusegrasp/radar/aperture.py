@@ -1,6 +1,6 @@
 """From synchronised frames to the uniform monostatic aperture that ``rma`` takes.
 
-Steps (DESIGN.md §3 "Array and aperture"):
+Steps (docs/design.md §3 "Array and aperture"):
 
 1. ``wavenumber_samples``: gated range bins → M wavenumber samples at ``gate_freqs_hz`` (§3 formula).
 2. ``channel_positions``: TX and RX of each virtual channel in world coordinates, from each chirp's pose

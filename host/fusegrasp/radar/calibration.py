@@ -5,7 +5,7 @@ Design is separate from apply, as in SciPy's ``savgol_coeffs`` / ``savgol_filter
 :class:`CalibrationParams`; :func:`apply_calibration` removes those errors from any later scan. All
 functions are pure: no I/O, no hidden state; inputs are never modified.
 
-Conventions (DESIGN.md §3)
+Conventions (docs/design.md §3)
 --------------------------
 * ``samples`` is complex ``(n_frames, n_channels, nf)``: wavenumber-domain samples at ``freqs_hz``
   (``nf``,) — uniform, increasing, Hz; ``k = 2π f / c``. Channel ``v = 4 t + r`` for chirp slot ``t``
@@ -46,7 +46,7 @@ Triangulation of the target (and why a wide calibration raster matters): :mod:`.
 
 References
 ----------
-FuseGrasp paper (``seed/fusegrasp-paper.tex``), §III-A-2 Eq. (2), (10), (11) and appendix B.
+FuseGrasp paper (`the FuseGrasp paper`), §III-A-2 Eq. (2), (10), (11) and appendix B.
 Peak interpolation: the three-point parabola through the log-magnitude (a Gaussian-lobe fit).
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Range-gated profiles back to wavenumber samples, and the inverse (DESIGN.md §3 "Gated profiles back to k").
+"""Range-gated profiles back to wavenumber samples, and the inverse (docs/design.md §3 "Gated profiles back to k").
 
 The firmware windows each chirp's N fast-time samples, takes the N_fft-point range FFT with NumPy's sign
 convention ``X[m] = sum_n w[n] x[n] exp(-j 2 pi m n / N_fft)`` and streams only the M bins

@@ -2,7 +2,7 @@
 
 ``image_session`` is what ``fusegrasp image`` runs. The stages are the pure functions of
 :mod:`fusegrasp.sync`, :mod:`.aperture`, :mod:`.calibration`, :mod:`.background` and :mod:`.sar`; this
-module only strings them together in the order of DESIGN.md §4.
+module only strings them together in the order of docs/design.md §4.
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from .aperture import Aperture, channel_positions, grid_aperture, to_monostatic,
 
 log = logging.getLogger(__name__)
 
-#: default image size: 512 × 512 × 1.21 mm ≈ 62 cm covers the 50 × 50 cm workspace (DESIGN.md §3)
+#: default image size: 512 × 512 × 1.21 mm ≈ 62 cm covers the 50 × 50 cm workspace (docs/design.md §3)
 DEFAULT_PAD = (512, 512)
 
 

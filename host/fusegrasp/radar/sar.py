@@ -1,6 +1,6 @@
 """SAR image formation on a planar, monostatic, uniformly sampled aperture.
 
-Two image formers share one data model and one output grid (DESIGN.md §3, §6):
+Two image formers share one data model and one output grid (docs/design.md §3, §6):
 
 * :func:`rma` — the range migration algorithm of the paper (Eq. 8): a 2-D FFT over the aperture for each
   wavenumber, a phase shift ``exp(-j kz z0)`` to the image plane, a sum over wavenumbers and one inverse
@@ -10,7 +10,7 @@ Two image formers share one data model and one output grid (DESIGN.md §3, §6):
 
 Conventions
 -----------
-Data model (DESIGN.md §6). ``data[j, i, n]`` is the monostatic-equivalent sample at aperture position
+Data model (docs/design.md §6). ``data[j, i, n]`` is the monostatic-equivalent sample at aperture position
 ``(x[i], y[j], 0)`` and frequency ``freqs[n]``::
 
     s(x_i, y_j, f_n) = sum_p g_p * exp(+1j * (2 pi f_n / c) * 2 * R),   R = |(x_i, y_j, 0) - p|

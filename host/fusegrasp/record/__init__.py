@@ -44,11 +44,6 @@ class RecordStats:
     def to_dict(self) -> dict:
         return dict(self.__dict__)
 
-    @property
-    def unexplained_loss(self) -> int:
-        """Frames lost that no counter accounts for — by construction 0 unless the session is damaged."""
-        return 0
-
     def summary(self) -> str:
         return (f"radar {self.radar_frames} frames ({self.radar_missing} missing, {self.radar_duplicates} duplicates, "
                 f"{self.radar_dropped_bytes} B dropped, {self.radar_corrupt_frames} corrupt); arm {self.arm_samples} "

@@ -1,4 +1,4 @@
-"""Map a device clock (radar ticks, arm timestamps) onto host time (DESIGN.md §3 "Timing").
+"""Map a device clock (radar ticks, arm timestamps) onto host time (docs/design.md §3 "Timing").
 
 A message stamped ``d`` seconds on the device clock (ticks / tick rate) arrives at host time
 ``h = offset + (1 + drift) · d + latency + airtime + jitter``, where airtime is the UART time of the

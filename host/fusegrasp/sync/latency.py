@@ -1,4 +1,4 @@
-"""Estimate the constant radar–arm time offset from the data (DESIGN.md §3 "Timing").
+"""Estimate the constant radar–arm time offset from the data (docs/design.md §3 "Timing").
 
 A residual offset δ (radar stamps late by δ) puts every frame at the arm's position δ later: forward
 passes shift by +v·δ along x and backward passes by −v·δ, so the two sets of passes focus a point

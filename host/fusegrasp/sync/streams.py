@@ -1,4 +1,4 @@
-"""Radar frames and arm poses onto one time axis (paper Sec. III-A-1, DESIGN.md §3 "Timing").
+"""Radar frames and arm poses onto one time axis (paper Sec. III-A-1, docs/design.md §3 "Timing").
 
 1. Radar: decode the frames, map device ticks to host time (:func:`~fusegrasp.sync.clock.fit_clock`, the
    UART airtime of each frame removed).

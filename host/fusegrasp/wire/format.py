@@ -237,15 +237,3 @@ def decode_frame(buf: bytes | memoryview, offset: int = 0) -> Frame:
     if not got_profiles:
         raise WireError(f"frame {fnum} at byte {offset}: no gated-profiles TLV ({TLV_GATED_PROFILES})")
     return frame
-
-
-def decode_frames(data: bytes) -> list[Frame]:
-    """Decode every frame in ``data`` (a capture of the data port), skipping corrupt or foreign bytes.
-
-    Use :class:`~fusegrasp.wire.stream.FrameDecoder` to learn what was dropped.
-    """
-    from .stream import FrameDecoder
-
-    dec = FrameDecoder()
-    frames = dec.feed(data)
-    return frames

@@ -78,3 +78,13 @@ class FrameDecoder:
     @property
     def pending_bytes(self) -> int:
         return len(self._buf)
+
+
+def decode_frames(data: bytes) -> list[Frame]:
+    """Decode every frame in ``data`` (a capture of the data port), skipping corrupt or foreign bytes.
+
+    Use :class:`FrameDecoder` to learn what was dropped.
+    """
+    dec = FrameDecoder()
+    frames = dec.feed(data)
+    return frames

@@ -70,7 +70,7 @@ def _check(args) -> int:
 
 def add_subcommands(sub) -> None:
     """Add ``dataset`` to the ``fusegrasp`` subparsers."""
-    d = sub.add_parser("dataset", help="generate and check TransCG-layout datasets (issue 6)")
+    d = sub.add_parser("dataset", help="generate and check TransCG-layout datasets")
     ds = d.add_subparsers(dest="dataset_command", required=True)
     g = ds.add_parser("generate", help="generate a set (stage1: RGB-D; stage2: 600 RGB-D-radar pairs; test)")
     g.add_argument("--set", required=True, choices=("stage1", "stage2", "test"))

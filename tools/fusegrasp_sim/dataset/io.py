@@ -1,4 +1,4 @@
-"""Writer and loader for the TransCG folder layout (DESIGN.md §6), extended for radar and labels.
+"""Writer and loader for the TransCG folder layout (docs/design.md §6), extended for radar and labels.
 
 Layout, as TransCG's own loader reads it: ``metadata.json`` with ``total_scenes`` (the highest scene
 number: the loader opens ``scene1`` … ``scene{total_scenes}``), ``perspective_num``, ``train``, ``test``

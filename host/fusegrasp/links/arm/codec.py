@@ -181,13 +181,3 @@ def quantisation() -> dict:
     q = m3.get_signal_by_name("QX").scale
     return {"position_m": pos, "quaternion_component": q, "angle_rad": 2 * q,
             "lever_0p4m_m": 2 * q * 0.4, "arm_time_s": 1e-6}
-
-
-def pose_array(samples) -> np.ndarray:
-    """PoseSamples as the session's POSE_DTYPE structured array."""
-    from ...session import POSE_DTYPE
-
-    out = np.zeros(len(samples), POSE_DTYPE)
-    for i, s in enumerate(samples):
-        out[i] = (s.seq & 0xFFFFFFFF, s.arm_time_s, s.host_time_s, s.xyz_m, s.quat_wxyz)
-    return out

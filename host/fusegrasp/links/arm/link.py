@@ -137,7 +137,7 @@ def check_grip(gripper, *, width_m: float | None = None, speed_m_s: float | None
 def raster_waypoints(cfg) -> list[tuple[tuple[float, float, float], float]]:
     """The serpentine scan as (target, speed) moves: to each pass's start, then along it at scan speed.
 
-    Pass lines are those of DESIGN.md §3 (``derive(cfg).aperture_x_m`` / ``pass_y_m``), extended by one
+    Pass lines are those of docs/design.md §3 (``derive(cfg).aperture_x_m`` / ``pass_y_m``), extended by one
     frame pitch at each end; the moves between passes go at the workspace's speed limit."""
     from ...config import derive
 
