@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from fusegrasp.cli import build_parser, main
+from fusegrasp.models import MODELS_DIR
 from fusegrasp.cliargs import INPUT_TYPES, OUTPUT_TYPES, PATH_TYPES, input_dir, input_file, output_dir
 
 #: a path no one can write under, root included (sysfs refuses new files)
@@ -154,7 +155,7 @@ def _good_input(dest: str, tmp_path, under_test: str) -> str:
     elif dest in ("mss", "bss", "image"):
         p.write_bytes({"mss": synthetic_mss_elf, "bss": synthetic_bss, "image": synthetic_image}[dest]())
     elif dest == "manifest":
-        shipped = Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.json"
+        shipped = MODELS_DIR / "fusegrasp.json"
         m = json.loads(shipped.read_text())
         m["onnx"] = Path(under_test).name
         p.write_text(json.dumps(m))

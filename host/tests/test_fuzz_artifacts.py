@@ -22,8 +22,9 @@ from hypothesis.extra import numpy as hnp  # noqa: E402
 from fusegrasp.flash import metaimage as M  # noqa: E402
 from fusegrasp.infer.runtime import EXPECTED_INPUTS, EXPECTED_OUTPUT, DepthModel, ModelError, read_manifest  # noqa: E402
 from fusegrasp.flash.fixtures import synthetic_bss, synthetic_image, synthetic_mss_elf  # noqa: E402
+from fusegrasp.models import MODELS_DIR  # noqa: E402
 
-SHIPPED_MANIFEST = Path(__file__).resolve().parents[2] / "models" / "onnx" / "fusegrasp.json"
+SHIPPED_MANIFEST = MODELS_DIR / "fusegrasp.json"
 GOOD_MANIFEST = json.loads(SHIPPED_MANIFEST.read_text())
 
 # ------------------------------------------------------------------------------------------ manifest

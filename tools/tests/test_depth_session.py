@@ -12,6 +12,7 @@ camera-only model on the same capture.
 from __future__ import annotations
 
 import json
+import os
 import re
 import resource
 import shutil
@@ -162,3 +163,61 @@ def test_depth_command_refuses_what_it_cannot_use(rig_sessions, tmp_path):
     for kw, pattern in cases:
         p = _depth(tmp, tmp_path / "o", **kw)
         assert p.returncode == 2 and re.search(pattern, p.stderr), (kw, p.stderr)
+
+
+# ---------------------------------------------------------------------------------- the host on its own
+ROOT = Path(__file__).resolve().parents[2]
+HOST_COMMANDS = ("config", "image", "calibrate", "depth", "metaimage", "flash", "record", "emulate")
+
+
+def _plain_install(tmp: Path) -> Path:
+    """``pip install`` of a copy of the project's packaged files, without extras, into a fresh venv
+    outside the source tree; its ``bin`` folder."""
+    src = tmp / "src"
+    files = subprocess.run(["git", "ls-files", "pyproject.toml", "README.md", "host/fusegrasp", "tools/fusegrasp_sim",
+                            "models/fusegrasp_models"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    for f in files:
+        (src / f).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / f, src / f)
+    venv = tmp / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    p = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "-q", str(src)], capture_output=True,
+                       text=True, timeout=900)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return venv / "bin"
+
+
+def test_the_host_works_from_a_plain_install(rig_sessions, tmp_path):
+    """`pip install .` without extras: the CLI, every host command, the shipped model found as package data
+    (the same completed depth as from the source tree), no torch, and a clear line where the install lacks
+    a part (the firmware's device program)."""
+    r = rig_sessions
+    tmp = r["tmp"]
+    bin_ = _plain_install(tmp_path)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+
+    def fg(*args, **kw):
+        return subprocess.run([str(bin_ / "fusegrasp"), *map(str, args)], capture_output=True, text=True,
+                              timeout=600, cwd=tmp_path, env=env, **kw)
+
+    where = subprocess.run([str(bin_ / "python"), "-c", "import importlib.util as u, fusegrasp;"
+                            "print(fusegrasp.__file__, u.find_spec('torch') is None)"],
+                           capture_output=True, text=True, cwd=tmp_path, env=env)
+    path, no_torch = where.stdout.split()
+    assert str(tmp_path / "venv") in path and no_torch == "True", where.stdout + where.stderr
+    top = fg("--help")
+    assert top.returncode == 0 and all(c in top.stdout for c in HOST_COMMANDS), top.stdout + top.stderr
+    for c in HOST_COMMANDS:
+        h = fg(c, "--help")
+        assert h.returncode == 0 and "usage: fusegrasp " + c in h.stdout, (c, h.stderr)
+    assert fg("config", "--summary").returncode == 0
+    p = fg("depth", tmp / "scan.mcap", "--capture", tmp / "capture.mcap", "--calibration", tmp / "cal.json",
+           "--background", tmp / "empty.mcap", "--out", tmp_path / "plain")
+    assert p.returncode == 0, p.stderr
+    q = _depth(tmp, tmp_path / "tree")
+    assert q.returncode == 0, q.stderr
+    np.testing.assert_allclose(np.load(tmp_path / "plain" / "depth_m.npy"), np.load(tmp_path / "tree" / "depth_m.npy"),
+                               atol=1e-6)
+    e = fg("emulate", "--session", tmp / "scan.mcap", "--replay", "--arm-interface", "virtual")
+    lines = e.stderr.strip().splitlines()
+    assert e.returncode != 0 and len(lines) == 1 and "FUSEGRASP_FGDEVICE" in lines[0], e.stderr
