@@ -316,8 +316,8 @@ def test_short_pose_and_adc_payloads_are_session_errors(tmp_path, capsys):
 
 
 BAD_RASTERS = ((["--nx", "1"], "scan.nx"), (["--nx", "0"], "scan.nx"), (["--nx", "-5"], "scan.nx"),
-               (["--passes", "0"], "scan.nx"), (["--passes", "-1"], "scan.nx"),
-               (["--passes", "100000"], "scan.centre_xy_m"), (["--nx", "100000"], "scan.centre_xy_m"))
+               (["--passes", "0"], "scan.passes"), (["--passes", "-1"], "scan.passes"),
+               (["--passes", "100000"], "scan.passes"), (["--nx", "100000"], "scan.nx"))
 
 
 def test_simulate_refuses_rasters_every_other_command_would(tmp_path, capsys):
