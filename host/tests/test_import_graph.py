@@ -6,7 +6,9 @@ functions too: a lazy import hides a cycle from the interpreter, not from the de
 - the host package (``fusegrasp``) imports neither the simulator (``fusegrasp_sim``) nor the training
   package (``fusegrasp_models``); the simulator may import the host, the training package both;
 - package code imports no test or script module and never edits ``sys.path``;
-- there is no cycle among the modules of the three packages.
+- there is no cycle among the modules of the three packages;
+- every import of a project module names one that exists (an import inside a function fails only when
+  it runs: a moved module leaves such imports behind).
 """
 from __future__ import annotations
 
@@ -88,6 +90,8 @@ def graph() -> tuple[dict[str, set[str]], list[str]]:
                 bad.append(f"{where}:{line}: {pkg} imports {target}")
             if top in ("tests", "scripts", "studies", "conftest", "hil_tests") or target.startswith("bench_"):
                 bad.append(f"{where}:{line}: package code imports {target}")
+            if top in PACKAGES and target not in known:    # imports_of names modules only
+                bad.append(f"{where}:{line}: imports {target}, which is no module of the project")
             while target and target not in known:     # `import a.b.c` of a non-module attribute: its module
                 target = target.rpartition(".")[0]
             if target and target != mod:
@@ -160,7 +164,8 @@ def test_the_checker_sees_a_cycle_and_a_reverse_import(tmp_path, monkeypatch):
         (d / "__init__.py").write_text("")
     (host / "a.py").write_text("def f():\n    from . import b\n")
     (host / "b.py").write_text("from .a import f\nimport fusegrasp_sim.x\n")
-    (sim / "x.py").write_text("import bench_sar\nfrom pathlib import Path\nP = Path('.') / 'scripts'\n")
+    (sim / "x.py").write_text("import bench_sar\nfrom pathlib import Path\nP = Path('.') / 'scripts'\n"
+                              "def g():\n    from .gone import h\n")
     monkeypatch.setattr(sys.modules[__name__], "PACKAGES", {"fusegrasp": host, "fusegrasp_sim": sim,
                                                             "fusegrasp_models": tmp_path / "none"})
     monkeypatch.setattr(sys.modules[__name__], "ROOT", tmp_path)
@@ -169,3 +174,4 @@ def test_the_checker_sees_a_cycle_and_a_reverse_import(tmp_path, monkeypatch):
     assert any("fusegrasp imports fusegrasp_sim.x" in b for b in bad)
     assert any("package code imports bench_sar" in b for b in bad)
     assert any("reaches into scripts/" in b for b in bad)
+    assert any("imports fusegrasp_sim.gone, which is no module" in b for b in bad)

@@ -28,7 +28,7 @@ def simulated_grasp(path, cfg=None, *, object_width_m: float = 0.05, yaw_deg: fl
     from fusegrasp.config import default_config
     from fusegrasp.links.arm import SimArm, SimGripper, open_arm
 
-    from .record import record
+    from fusegrasp.record import record
 
     cfg = cfg or default_config()
     x, y, z, w = Rotation.from_euler("z", yaw_deg, degrees=True).as_quat()

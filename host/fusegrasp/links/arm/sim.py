@@ -17,7 +17,6 @@ was computed for.
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import numpy as np
@@ -25,6 +24,7 @@ from scipy.spatial.transform import Rotation
 
 from .codec import CMD_EXEC, CMD_ORIENT, CMD_TARGET, MODE_STOP, STATUS, encode_pose, load_dbc
 from .link import tilt_yaw_deg
+from .sim_controller import SimController
 
 __all__ = ["SimArm", "TrapezoidMove"]
 
@@ -89,7 +89,8 @@ def _xyzw(q_wxyz) -> list:
     return [q_wxyz[1], q_wxyz[2], q_wxyz[3], q_wxyz[0]]
 
 
-class SimArm:
+class SimArm(SimController):
+    commands = (CMD_TARGET, CMD_ORIENT, CMD_EXEC)
     """The arm controller: listens for commands and streams poses on its own python-can bus object."""
 
     def __init__(self, bus, workspace, *, start_xyz=(0.0, 0.0, 0.4), rate_hz: float = 1000.0,
@@ -110,19 +111,10 @@ class SimArm:
         self._window: tuple[float, float] | None = None
         self.epoch = time.monotonic()
         self.sent = 0
-        self.bad_frames = 0                # command frames it could not decode (ignored)
         self.lost = 0                      # samples skipped after a stall of over a second (see _stream)
         self.lateness_s: list[float] = []  # send time − servo tick of each sample (this host's load)
         self.paused_until = 0.0           # a fault: the stream stops (cable pulled) until then
-        self._stop = threading.Event()
-        self._lock = threading.Lock()
-        self._threads = [threading.Thread(target=self._stream, daemon=True, name="simarm-stream"),
-                         threading.Thread(target=self._listen, daemon=True, name="simarm-listen")]
-
-    def start(self) -> "SimArm":
-        for t in self._threads:
-            t.start()
-        return self
+        SimController.__init__(self, bus, "simarm", self._stream)
 
     def arm_time(self, mono: float) -> float:
         return self.clock_offset_s + (mono - self.epoch) * (1.0 + self.drift)
@@ -205,69 +197,52 @@ class SimArm:
         except can.CanError:
             pass
 
-    def _listen(self) -> None:
-        db = load_dbc()
-        while not self._stop.is_set():
-            msg = self.bus.recv(0.05)
-            if msg is None or msg.arbitration_id not in (CMD_TARGET, CMD_ORIENT, CMD_EXEC):
-                continue
-            try:
-                sig = db.decode_message(msg.arbitration_id, bytes(msg.data), decode_choices=False)
-            except Exception:                      # a frame of the wrong length: ignored, as a controller would
-                self.bad_frames += 1
-                continue
-            s = int(sig["CMD_SEQ"])
-            if msg.arbitration_id == CMD_TARGET and int(sig["MODE"]) == MODE_STOP:
-                with self._lock:                   # a stop acts at once: no target, no ARM_CMD_EXEC
-                    now = time.monotonic()
-                    if self.move is not None:
-                        self.pos, self.quat = self.move.position(now), self.move.orientation(now)
-                    self.move, self.state, self.error, self.ack = None, 0, 0, s
-                    self._staged.clear()
-                    self._status()
-                continue
-            if msg.arbitration_id != CMD_EXEC:
-                self._staged.setdefault(s, {})[msg.arbitration_id] = sig
-                continue
-            with self._lock:
-                self.ack = s
-                staged = self._staged.pop(s, {})
-                if CMD_TARGET not in staged or CMD_ORIENT not in staged:
-                    self.state, self.error = 2, 4
-                    self._status()
-                    continue
-                t, o = staged[CMD_TARGET], staged[CMD_ORIENT]
-                target = np.array([float(t["X"]), float(t["Y"]), float(sig["Z"])])
-                qx, qy, qz = float(o["QX"]), float(o["QY"]), float(o["QZ"])
-                quat = (math.sqrt(max(0.0, 1.0 - qx * qx - qy * qy - qz * qz)), qx, qy, qz)
-                tilt, yaw = tilt_yaw_deg(quat)
-                v, a = float(sig["SPEED"]), float(sig["ACCEL"])
+    def on_command(self, frame_id: int, sig: dict) -> None:
+        s = int(sig["CMD_SEQ"])
+        if frame_id == CMD_TARGET and int(sig["MODE"]) == MODE_STOP:
+            with self._lock:                   # a stop acts at once: no target, no ARM_CMD_EXEC
                 now = time.monotonic()
-                cur = self.move.position(now) if self.move is not None else self.pos
-                cur_q = self.move.orientation(now) if self.move is not None else self.quat
-                if not all(lo <= c <= hi for c, (lo, hi) in zip(target, (self.ws.x_m, self.ws.y_m, self.ws.z_m))):
-                    self.state, self.error = 2, 1
-                elif not (tilt <= self.ws.max_tilt_deg + 0.01 and
-                          self.ws.yaw_deg[0] - 0.01 <= yaw <= self.ws.yaw_deg[1] + 0.01):
-                    self.state, self.error = 2, 5
-                elif not 0 < v <= self.ws.max_speed_m_s + 1e-5:
-                    self.state, self.error = 2, 2
-                elif not 0 < a <= self.ws.max_accel_m_s2 + 1e-4:
-                    self.state, self.error = 2, 3
-                elif self._script is not None:     # scripted: acknowledge, the script moves the arm
-                    self.state, self.error = 0, 0
-                    self.moves_done += 1
-                else:
-                    self.move = TrapezoidMove(cur, target, v, a, now, cur_q, quat, self.max_turn_rate)
-                    self.state, self.error = (1, 0) if self.move.T > 0 else (0, 0)
-                    if self.move.T == 0:
-                        self.pos, self.quat = target, quat
-                        self.move, self.moves_done = None, self.moves_done + 1
+                if self.move is not None:
+                    self.pos, self.quat = self.move.position(now), self.move.orientation(now)
+                self.move, self.state, self.error, self.ack = None, 0, 0, s
+                self._staged.clear()
                 self._status()
-
-    def close(self) -> None:
-        self._stop.set()
-        for t in self._threads:
-            if t.is_alive():
-                t.join(1.0)
-        self.bus.shutdown()
+            return
+        if frame_id != CMD_EXEC:
+            self._staged.setdefault(s, {})[frame_id] = sig
+            return
+        with self._lock:
+            self.ack = s
+            staged = self._staged.pop(s, {})
+            if CMD_TARGET not in staged or CMD_ORIENT not in staged:
+                self.state, self.error = 2, 4
+                self._status()
+                return
+            t, o = staged[CMD_TARGET], staged[CMD_ORIENT]
+            target = np.array([float(t["X"]), float(t["Y"]), float(sig["Z"])])
+            qx, qy, qz = float(o["QX"]), float(o["QY"]), float(o["QZ"])
+            quat = (math.sqrt(max(0.0, 1.0 - qx * qx - qy * qy - qz * qz)), qx, qy, qz)
+            tilt, yaw = tilt_yaw_deg(quat)
+            v, a = float(sig["SPEED"]), float(sig["ACCEL"])
+            now = time.monotonic()
+            cur = self.move.position(now) if self.move is not None else self.pos
+            cur_q = self.move.orientation(now) if self.move is not None else self.quat
+            if not all(lo <= c <= hi for c, (lo, hi) in zip(target, (self.ws.x_m, self.ws.y_m, self.ws.z_m))):
+                self.state, self.error = 2, 1
+            elif not (tilt <= self.ws.max_tilt_deg + 0.01 and
+                      self.ws.yaw_deg[0] - 0.01 <= yaw <= self.ws.yaw_deg[1] + 0.01):
+                self.state, self.error = 2, 5
+            elif not 0 < v <= self.ws.max_speed_m_s + 1e-5:
+                self.state, self.error = 2, 2
+            elif not 0 < a <= self.ws.max_accel_m_s2 + 1e-4:
+                self.state, self.error = 2, 3
+            elif self._script is not None:     # scripted: acknowledge, the script moves the arm
+                self.state, self.error = 0, 0
+                self.moves_done += 1
+            else:
+                self.move = TrapezoidMove(cur, target, v, a, now, cur_q, quat, self.max_turn_rate)
+                self.state, self.error = (1, 0) if self.move.T > 0 else (0, 0)
+                if self.move.T == 0:
+                    self.pos, self.quat = target, quat
+                    self.move, self.moves_done = None, self.moves_done + 1
+            self._status()

@@ -18,17 +18,18 @@ Status at 100 Hz and on every command.
 """
 from __future__ import annotations
 
-import threading
 import time
 
 from .codec import GRIP_CMD, GRIP_GRASP, GRIP_MOVE, GRIP_RELEASE, GRIP_STATUS, GRIP_STOP, load_dbc
+from .sim_controller import SimController
 
 __all__ = ["SimGripper"]
 
 IDLE, MOVING, HOLDING, REJECTED, FAULT = range(5)
 
 
-class SimGripper:
+class SimGripper(SimController):
+    commands = (GRIP_CMD,)
     """The gripper controller: listens for GRIP_CMD and sends GRIP_STATUS on its own python-can bus object."""
 
     def __init__(self, bus, gripper, *, start_width_m: float | None = None, object_width_m: float | None = None,
@@ -44,16 +45,7 @@ class SimGripper:
         self.target, self.speed, self.force_cmd = self.width, 0.0, 0.0
         self.contact_width: float | None = None     # where the jaws met the object
         self.detected = self.lost = False
-        self.bad_frames = 0                        # command frames it could not decode (ignored)
-        self._stop = threading.Event()
-        self._lock = threading.Lock()
-        self._threads = [threading.Thread(target=self._run, daemon=True, name="simgripper-run"),
-                         threading.Thread(target=self._listen, daemon=True, name="simgripper-listen")]
-
-    def start(self) -> "SimGripper":
-        for t in self._threads:
-            t.start()
-        return self
+        SimController.__init__(self, bus, "simgripper", self._run)
 
     def lose_object(self) -> None:
         """The held object slips out of the jaws."""
@@ -125,41 +117,24 @@ class SimGripper:
             return 3
         return 0
 
-    def _listen(self) -> None:
-        db = load_dbc()
-        while not self._stop.is_set():
-            msg = self.bus.recv(0.05)
-            if msg is None or msg.arbitration_id != GRIP_CMD:
-                continue
-            try:
-                sig = db.decode_message(GRIP_CMD, bytes(msg.data), decode_choices=False)
-            except Exception:                      # a frame of the wrong length: ignored, as a controller would
-                self.bad_frames += 1
-                continue
-            mode, width, speed, force = int(sig["MODE"]), float(sig["WIDTH"]), float(sig["SPEED"]), float(sig["FORCE"])
-            with self._lock:
-                self.ack = int(sig["CMD_SEQ"])
-                self.error = self._refusal(mode, width, speed, force)
-                if self.error:
-                    self.state = REJECTED
-                elif mode == GRIP_STOP:               # hold what it holds: the force loop goes on
-                    self.target = self.width
-                    self.state = HOLDING if self.contact_width is not None else IDLE
+    def on_command(self, frame_id: int, sig: dict) -> None:
+        mode, width, speed, force = int(sig["MODE"]), float(sig["WIDTH"]), float(sig["SPEED"]), float(sig["FORCE"])
+        with self._lock:
+            self.ack = int(sig["CMD_SEQ"])
+            self.error = self._refusal(mode, width, speed, force)
+            if self.error:
+                self.state = REJECTED
+            elif mode == GRIP_STOP:               # hold what it holds: the force loop goes on
+                self.target = self.width
+                self.state = HOLDING if self.contact_width is not None else IDLE
+            else:
+                self.target, self.speed, self.force_cmd = width, speed, force
+                self.lost = False
+                opening = width > self.width
+                if self.contact_width is not None and (opening or mode == GRIP_RELEASE):
+                    self.contact_width, self.detected, self.force = None, False, 0.0
+                if self.contact_width is None:
+                    self.state = MOVING if width != self.width else IDLE
                 else:
-                    self.target, self.speed, self.force_cmd = width, speed, force
-                    self.lost = False
-                    opening = width > self.width
-                    if self.contact_width is not None and (opening or mode == GRIP_RELEASE):
-                        self.contact_width, self.detected, self.force = None, False, 0.0
-                    if self.contact_width is None:
-                        self.state = MOVING if width != self.width else IDLE
-                    else:
-                        self.state = HOLDING                # a new force on the object it holds
-            self._status()
-
-    def close(self) -> None:
-        self._stop.set()
-        for t in self._threads:
-            if t.is_alive():
-                t.join(1.0)
-        self.bus.shutdown()
+                    self.state = HOLDING                # a new force on the object it holds
+        self._status()
