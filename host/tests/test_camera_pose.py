@@ -46,7 +46,7 @@ def test_a_bad_tool_pose_is_refused(pose, match):
 def test_a_mount_in_millimetres_or_not_finite_is_a_config_error():
     cfg = default_config()
     validate(cfg)
-    with pytest.raises(ConfigError, match=r"camera.position_m.*within 0.3 m \(metres, not mm\?\)"):
+    with pytest.raises(ConfigError, match=r"camera.position_m.*0.3\] m .*\(metres, not mm\?\)"):
         validate(cfg.replace(camera={"position_m": (35.0, 0.0, 10.0)}))
     with pytest.raises(ConfigError, match="camera.rpy_deg.*must be finite"):
         validate(cfg.replace(camera={"rpy_deg": (float("inf"), 0.0, 0.0)}))

@@ -110,7 +110,10 @@ def check_number(key: str, value: Any, lo: float = -math.inf, hi: float = math.i
         if integer and not float(value).is_integer():
             raise ConfigError(key, f"expected {what}, got {_show(value)}")
     if not lo <= value <= hi:
-        raise ConfigError(key, f"{_show(value)}{u} is outside [{lo:g}, {hi:g}]{u}" + (f" ({source})" if source else ""))
+        # a length 100x past its limit is most often millimetres written where metres are meant
+        hint = " (metres, not mm?)" if unit == "m" and abs(value) > 100 * max(abs(lo), abs(hi)) else ""
+        raise ConfigError(key, f"{_show(value)}{u} is outside [{lo:g}, {hi:g}]{u}" + (f" ({source})" if source else "")
+                          + hint)
     return value
 
 
