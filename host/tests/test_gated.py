@@ -3,7 +3,7 @@
 Known answers: a point target's full windowed ADC chirp, FFT-ed and gated as on the firmware, rebuilds
 to ``w[n_i] x[n_i]`` at ``n_i = i N / M`` (measured 1.2e-3 relative at R = 0.40 m, ≤ 2.1e-3 over
 0.325–0.625 m, ≤ 6.6e-3 anywhere in the default gate); the gated image (M = 16) equals the full-band one
-up to the 16× coarser k sampling (measured 1.2 % L2, 0.3 % of the peak at worst), of which the rebuild
+up to the 16× coarser k sampling (measured 0.34 % L2, 0.08 % of the peak at worst), of which the rebuild
 itself contributes 1.1e-4.
 """
 from __future__ import annotations
@@ -134,10 +134,16 @@ def test_gated_image_matches_full_band_image():
     img_gate = rma(gated, x, y, DV.gate_freqs_hz, z0)
     # the k-sum over every 16th wavenumber is 1/16 of the full one
     scale = np.vdot(img_gate, img_full) / np.vdot(img_gate, img_gate)
-    assert abs(scale - N / M) < 0.01 * N / M                              # measured 15.9987
     diff = img_gate * (N / M) - img_full
-    assert np.linalg.norm(diff) / np.linalg.norm(img_full) < 0.02          # measured 0.0118
-    assert np.abs(diff).max() / np.abs(img_full).max() < 0.005             # measured 0.0029
+    rel_l2 = np.linalg.norm(diff) / np.linalg.norm(img_full)
+    rel_peak = np.abs(diff).max() / np.abs(img_full).max()
     # the rebuild itself is almost exact: compare with the windowed samples taken directly at n_i
     img_direct = rma(full[:, :, NI.astype(int)], x, y, DV.gate_freqs_hz, z0)
-    assert np.linalg.norm(img_gate - img_direct) / np.linalg.norm(img_direct) < 1e-3   # measured 1.1e-4
+    rebuild = np.linalg.norm(img_gate - img_direct) / np.linalg.norm(img_direct)
+    print(f"\ngated (M = {M}) vs full-band image: fitted scale {abs(scale):.4f}, difference after N/M "
+          f"{rel_l2 * 100:.2f} % (L2), {rel_peak * 100:.2f} % of the peak at worst; rebuild vs samples at n_i "
+          f"{rebuild:.1e} (L2)")
+    assert abs(scale - N / M) < 0.01 * N / M                              # measured 16.0007
+    assert rel_l2 < 0.02                                                   # measured 0.0034
+    assert rel_peak < 0.005                                                # measured 0.0008
+    assert rebuild < 1e-3                                                  # measured 1.1e-4

@@ -85,11 +85,16 @@ def test_off_grid_targets_focus_within_one_pixel(which):
 
 def test_rma_matches_backprojection(img_rma, img_bp):
     # normalised magnitude correlation over the whole image (every pixel is within ~2 cm of a target)
-    assert _corr(img_rma, img_bp) >= 0.95
+    whole = _corr(img_rma, img_bp)
     # ... and around each target separately
+    around = []
     for a, b in OFFSETS:
         win = (slice(max(16 + b - 6, 0), 16 + b + 7), slice(max(20 + a - 6, 0), 20 + a + 7))
-        assert _corr(img_rma[win], img_bp[win]) >= 0.95
+        around.append(_corr(img_rma[win], img_bp[win]))
+    print(f"\nRMA vs back-projection magnitude correlation: whole image {whole:.4f}, "
+          f"around each target {' / '.join(f'{c:.4f}' for c in around)}")
+    assert whole >= 0.95
+    assert min(around) >= 0.95
 
 
 def test_scale_unit_point_target():
@@ -117,8 +122,10 @@ def test_resolution_matches_theory_default_aperture():
     ry = 0.886 * lam * z0 / (2 * y.size * DV.channel_pitch_m)
     assert rx == pytest.approx(4.4e-3, abs=0.1e-3) and ry == pytest.approx(8.06e-3, abs=0.1e-3)
     wx, wy = mainlobe_width(img, xi, yi)
+    print(f"\n3 dB width, centre target, 161 x 88 at z0 = 0.40 m: x {wx * 1e3:.2f} mm ({wx / rx:.3f}x theory "
+          f"{rx * 1e3:.2f} mm), y {wy * 1e3:.2f} mm ({wy / ry:.3f}x theory {ry * 1e3:.2f} mm)")
     assert wx == pytest.approx(rx, rel=0.15)        # measured: 1.03 rx
-    assert wy == pytest.approx(ry, rel=0.15)        # measured: 1.01 ry
+    assert wy == pytest.approx(ry, rel=0.15)        # measured: 1.02 ry
     px_, py_ = pslr_db(img)
     assert -14.5 < px_ < -12.0 and -14.5 < py_ < -12.0   # sinc: -13.26 dB
     # Hann over the aperture: wider mainlobe (≈ 1.63× for a Hann-weighted sinc), far lower sidelobes
@@ -153,6 +160,8 @@ def test_default_grid_does_not_bias_off_centre_peaks(steps):
     img = rma(point_target_data(x, y, FREQS, [p]), x, y, FREQS, z0)
     assert img.shape == (y.size, x.size)
     px_, py_ = _subpixel_peak(img, x, y)
+    print(f"\npeak position error at the defaults, target {(p[0] - x[80]) * 1e3:+.1f} / {(p[1] - y[44]) * 1e3:+.1f} mm "
+          f"off centre (x / y): |error| x {abs(px_ - p[0]) * 1e3:.4f} mm, y {abs(py_ - p[1]) * 1e3:.4f} mm")
     assert abs(px_ - p[0]) < 0.02e-3 and abs(py_ - p[1]) < 0.02e-3
 
 
