@@ -234,11 +234,13 @@ def build_parser() -> argparse.ArgumentParser:
     dp.add_argument("--out", type=output_dir, default="out/depth", help="output folder")
     dp.set_defaults(func=_cmd_depth)
 
+    from .calib.cli import add_subcommands as add_calib
     from .emulate.cli import add_subcommand as add_emulate
     from .flash.cli import add_subcommands as add_flash
     from .plugins import add_plugin_commands
     from .record.cli import add_subcommand as add_record
 
+    add_calib(sub)          # calibrate-hand-eye, calibrate-radar-mount, calibrate-gripper
     add_flash(sub)          # metaimage, flash
     add_record(sub)
     add_emulate(sub)

@@ -11,6 +11,9 @@ Dynamics, integrated every millisecond:
   close on; once the width has collapsed ``lost_margin_m`` below the contact width, OBJECT_LOST is set;
 * release opens to the commanded width (force 0, no object); stop ends any motion and holds what it
   holds (the force loop keeps the force it was given);
+* a miscalibrated gripper (``width_offset_m``, ``force_scale``: the jaws open to the commanded width plus
+  the offset and squeeze with the commanded force times the scale, and report what they do), for the
+  gripper calibration's tests;
 * a command outside the configured limits (``cfg.gripper``), or of an unknown MODE, is refused: STATE
   rejected with the reason; a frame of the wrong length is ignored (counted in ``bad_frames``).
 
@@ -33,13 +36,14 @@ class SimGripper:
 
     def __init__(self, bus, gripper, *, start_width_m: float | None = None, object_width_m: float | None = None,
                  stiffness_n_per_m: float = 20_000.0, force_tau_s: float = 0.02, lost_margin_m: float = 0.002,
-                 status_rate_hz: float = 100.0):
+                 status_rate_hz: float = 100.0, width_offset_m: float = 0.0, force_scale: float = 1.0):
         self.bus, self.limits = bus, gripper
         self.width = float(gripper.opening_m[1] if start_width_m is None else start_width_m)
         self.force = 0.0
         self.object_width = object_width_m
         self.k, self.tau, self.lost_margin = stiffness_n_per_m, force_tau_s, lost_margin_m
         self.period = 1.0 / status_rate_hz
+        self.width_offset, self.force_scale = float(width_offset_m), float(force_scale)
         self.state, self.error, self.ack = IDLE, 0, 0
         self.target, self.speed, self.force_cmd = self.width, 0.0, 0.0
         self.contact_width: float | None = None     # where the jaws met the object
@@ -146,13 +150,14 @@ class SimGripper:
                     self.target = self.width
                     self.state = HOLDING if self.contact_width is not None else IDLE
                 else:
-                    self.target, self.speed, self.force_cmd = width, speed, force
+                    self.target = max(0.0, width + self.width_offset)
+                    self.speed, self.force_cmd = speed, force * self.force_scale
                     self.lost = False
-                    opening = width > self.width
+                    opening = self.target > self.width
                     if self.contact_width is not None and (opening or mode == GRIP_RELEASE):
                         self.contact_width, self.detected, self.force = None, False, 0.0
                     if self.contact_width is None:
-                        self.state = MOVING if width != self.width else IDLE
+                        self.state = MOVING if self.target != self.width else IDLE
                     else:
                         self.state = HOLDING                # a new force on the object it holds
             self._status()
