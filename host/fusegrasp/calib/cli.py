@@ -161,7 +161,8 @@ def _cmd_gripper(args) -> int:
         measured = [v * 1e-3 for v in args.measured_mm]
     with open_arm(args.arm, config=cfg) as arm:
         cal = measure_gripper(arm, cfg, n_widths=args.n_widths, gauge_width_m=args.gauge_mm * 1e-3 if args.gauge_mm else None,
-                              measured_widths_m=measured)
+                              measured_widths_m=measured, place_gauge=lambda: input(
+                                  f"put the {args.gauge_mm} mm gauge block between the open jaws and press Enter: "))
     print(cal.summary())
     p = Path(args.out)
     p.parent.mkdir(parents=True, exist_ok=True)

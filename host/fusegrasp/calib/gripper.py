@@ -116,10 +116,13 @@ def _settle(arm, seq: int, timeout_s: float, hold_s: float) -> dict:
 
 
 def measure_gripper(arm, cfg, *, n_widths: int = 5, gauge_width_m: float | None = None, forces_n=None,
-                    speed_m_s: float | None = None, hold_s: float = 0.15, measured_widths_m=None) -> GripperCalibration:
+                    speed_m_s: float | None = None, hold_s: float = 0.15, measured_widths_m=None,
+                    place_gauge=None) -> GripperCalibration:
     """Run the width ladder (and, given a gauge block in the jaws' path, the force ladder) on ``arm`` (an
-    :class:`~fusegrasp.links.arm.ArmLink`). ``measured_widths_m``: a calliper's readings at the ladder's
-    openings, used instead of the gripper's report. Every command is checked before it is sent."""
+    :class:`~fusegrasp.links.arm.ArmLink`). The width ladder runs with empty jaws; then ``place_gauge()`` is
+    called (the command asks the user to put the gauge block between the jaws) before the force ladder.
+    ``measured_widths_m``: a calliper's readings at the ladder's openings, used instead of the gripper's
+    report. Every command is checked before it is sent."""
     g = cfg.gripper
     lo, hi = g.opening_m
     widths = np.linspace(lo + 0.1 * (hi - lo), hi - 0.05 * (hi - lo), n_widths)
@@ -144,6 +147,8 @@ def measure_gripper(arm, cfg, *, n_widths: int = 5, gauge_width_m: float | None 
     off, scale, rms = fit_width(widths, measured)
     fs = frms = None
     if gauge_width_m is not None:
+        if place_gauge is not None:
+            place_gauge()
         held = []
         for f in forces:
             close_to = max(lo, gauge_width_m - 0.01)

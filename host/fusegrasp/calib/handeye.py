@@ -275,6 +275,7 @@ def check_rotations(quats_wxyz, min_second_axis_deg: float = MIN_SECOND_AXIS_DEG
     second = float(np.degrees(s[1]))
     if second < min_second_axis_deg:
         axis = np.linalg.svd(V, full_matrices=False)[2][0] if len(V) and s[0] > 0 else np.array([0.0, 0.0, 1.0])
+        axis = np.round(axis * np.sign(axis[np.argmax(np.abs(axis))]), 2) + 0.0     # one sign, no "-0.00"
         raise HandEyeError(f"degenerate pose set: the rotations between the views turn about one axis only "
                            f"({', '.join(f'{v:+.2f}' for v in axis)} in the tool frame; about any other axis "
                            f"{second:.1f}° rms, need ≥ {min_second_axis_deg:g}°), so the mount's offset along "
