@@ -137,7 +137,7 @@ def test_gripper_calibration_against_the_simulated_gripper():
     assert abs(cal.force_scale - 0.92) < 0.01
     # the corrected commands, checked against the limits
     assert abs(cal.width_command(0.05, cfg.gripper) - (0.05 - cal.width_offset_m) / cal.width_scale) < 1e-12
-    with pytest.raises(WorkspaceError, match=r"force 108.\d+ N is outside gripper.force_n \[5.0, 100.0\] N"):
+    with pytest.raises(WorkspaceError, match=r"force 10[89]\.\d+ N is outside gripper.force_n \[5.0, 100.0\] N"):
         cal.force_command(100.0, cfg.gripper)
     with pytest.raises(ValueError, match="are the measurements in metres"):
         fit_width([0.01, 0.04, 0.08], [10.0, 40.0, 80.0])

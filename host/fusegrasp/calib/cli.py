@@ -39,9 +39,31 @@ def _cmd_hand_eye(args) -> int:
 
     from .handeye import (board_pose_on_table, capture_views, check_plan, load_views, mount_matrix, mount_to_config,
                           plan_views, save_views, solve_hand_eye)
+    from ..links.camera.intrinsics import Intrinsics
 
     cfg = _config(args.config)
     board = _board(args)
+    # every file given is read before anything moves or is computed
+    intr = None
+    if args.intrinsics:
+        from ..links.camera import load_intrinsics
+
+        try:
+            d = load_intrinsics(args.intrinsics)
+        except ValueError as exc:
+            raise ValueError(f"{args.intrinsics}: {exc}") from None
+        intr = d.get("color") or d["depth"]
+    truth = None
+    if args.truth:
+        from ..config.schema import CameraMountConfig
+
+        try:
+            t = json.loads(Path(args.truth).read_text())["mount"]
+            truth = mount_matrix(CameraMountConfig(tuple(t["position_m"]), tuple(t["rpy_deg"])))
+        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{args.truth}: not a simulated rig's truth.json ({exc})") from None
+    if args.views is None and args.capture_to is None:
+        raise ValueError("give --views DIR (captured views to solve from) or --capture-to DIR (plan, move, capture)")
     if args.views is None:
         centre = board_pose_on_table(args.board_at)[:3, :3] @ board.centre_m + board_pose_on_table(args.board_at)[:3, 3]
         plans = plan_views(cfg, board_centre_m=centre, distance_m=args.distance, n_views=args.n_views)
@@ -61,37 +83,24 @@ def _cmd_hand_eye(args) -> int:
         pipe = rs.pipeline()
         profile = pipe.start(c)
         try:
-            intr = profile.intrinsics(rs.stream.color)
+            dev_intr = profile.intrinsics(rs.stream.color)
             with open_arm(args.arm, config=cfg) as arm:
                 views = capture_views(arm, lambda: pipe.wait_for_frames().get_color_frame().get_data(), plans, cfg,
                                       speed_m_s=args.speed, progress=lambda i: print(f"captured view {i}"))
         finally:
             pipe.stop()
-        save_views(args.capture_to, views, {"color": intr.to_dict()})
+        save_views(args.capture_to, views, {"color": dev_intr.to_dict()})
         folder = args.capture_to
     else:
         folder = args.views
     views, intr_d = load_views(folder)
-    if args.intrinsics:
-        from ..links.camera import load_intrinsics
-
-        d = load_intrinsics(args.intrinsics)
-        intr = d.get("color", d["depth"])
-    else:
-        from ..links.camera.intrinsics import Intrinsics
-
+    if intr is None:
         if not isinstance(intr_d, dict) or "color" not in intr_d:
             raise ValueError(f"{folder}/views.json has no colour intrinsics: give --intrinsics FILE")
         intr = Intrinsics.from_dict(intr_d["color"])
     size = (views[0].image.shape[1], views[0].image.shape[0]) if views else (intr.width, intr.height)
     res = solve_hand_eye(views, intr.matrix, np.asarray(intr.coeffs, float), board=board,
                          calibrate_intrinsics=args.calibrate_intrinsics, image_size=size)
-    truth = None
-    if args.truth:
-        from ..config.schema import CameraMountConfig
-
-        t = json.loads(Path(args.truth).read_text())["mount"]
-        truth = mount_matrix(CameraMountConfig(tuple(t["position_m"]), tuple(t["rpy_deg"])))
     print(res.summary(truth))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -121,18 +130,22 @@ def _cmd_radar_mount(args) -> int:
 
     session = open_session(args.session)
     cfg = _config(args.config) if args.config else session.config
+    bg = open_session(args.background) if args.background else None
+    T_wb = None
+    if args.hand_eye:
+        try:
+            T_wb = np.asarray(json.loads(Path(args.hand_eye).read_text())["board_pose_world"], float)
+            if T_wb.shape != (4, 4) or not np.all(np.isfinite(T_wb)):
+                raise ValueError("the board pose is not a finite 4 x 4 matrix")
+        except (json.JSONDecodeError, UnicodeDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{args.hand_eye}: not a hand-eye report with the board's pose ({exc})") from None
     if args.reflector_at is not None:
         p_true = np.asarray(args.reflector_at, float)
-    else:
-        if not (args.hand_eye and args.reflector_board_m):
-            raise ValueError("give the reflector's position: --reflector-at X Y Z (world, m), or --hand-eye "
-                             "handeye.json with --reflector-board-m BX BY BZ (on the printed target)")
-        try:
-            T_wb = json.loads(Path(args.hand_eye).read_text())["board_pose_world"]
-        except (json.JSONDecodeError, KeyError, TypeError) as exc:
-            raise ValueError(f"{args.hand_eye}: not a hand-eye report with the board's pose ({exc})") from None
+    elif T_wb is not None and args.reflector_board_m:
         p_true = reflector_from_board(T_wb, args.reflector_board_m)
-    bg = open_session(args.background) if args.background else None
+    else:
+        raise ValueError("give the reflector's position: --reflector-at X Y Z (world, m), or --hand-eye "
+                         "handeye.json with --reflector-board-m BX BY BZ (on the printed target)")
     try:
         cal = calibrate_session(session, estimate_delay=not args.no_latency, background=bg)
     except ValueError as exc:
@@ -174,7 +187,7 @@ def _cmd_gripper(args) -> int:
 def add_subcommands(sub) -> None:
     h = sub.add_parser("calibrate-hand-eye", help="find the camera's mount on the flange from views of the printed "
                        "checkerboard (plans and checks the poses, captures, solves, writes [camera])")
-    src = h.add_mutually_exclusive_group(required=True)
+    src = h.add_mutually_exclusive_group()    # one of them is required: checked after the files are read
     src.add_argument("--views", type=input_dir, help="folder of captured views (views.json + frames) to solve from")
     src.add_argument("--capture-to", type=output_dir, metavar="DIR",
                      help="plan the poses, check them, move the arm and capture into DIR, then solve")
