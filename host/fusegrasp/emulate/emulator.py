@@ -13,7 +13,7 @@ which the simulator package makes (``fusegrasp_sim.emulation``, found through th
   ``udp_multicast`` or a hub on another address, only with ``arm_allow_network``). In a simulated scan it
   plays the simulator's trajectory, locked to the radar's frame clock, so each ADC frame is seen at the
   pose it was computed for;
-* camera: :class:`fusegrasp.links.camera.SimCamera` frames (depth of the scene's table plane) or a replay.
+* camera: the camera link's ``sim://`` backend (:mod:`fusegrasp.links.camera.sim`: the depth of a flat table) or a replay.
 
 Timing: fgdevice runs in real time (one frame per frame period); replay can run as fast as the line.
 """
