@@ -116,6 +116,10 @@ class SimArm(SimController):
         self.paused_until = 0.0           # a fault: the stream stops (cable pulled) until then
         SimController.__init__(self, bus, "simarm", self._stream)
 
+    def _clock(self) -> float:
+        """The time moves are planned on: this host's monotonic clock (a physics-driven arm uses its own)."""
+        return time.monotonic()
+
     def arm_time(self, mono: float) -> float:
         return self.clock_offset_s + (mono - self.epoch) * (1.0 + self.drift)
 
@@ -201,7 +205,7 @@ class SimArm(SimController):
         s = int(sig["CMD_SEQ"])
         if frame_id == CMD_TARGET and int(sig["MODE"]) == MODE_STOP:
             with self._lock:                   # a stop acts at once: no target, no ARM_CMD_EXEC
-                now = time.monotonic()
+                now = self._clock()
                 if self.move is not None:
                     self.pos, self.quat = self.move.position(now), self.move.orientation(now)
                 self.move, self.state, self.error, self.ack = None, 0, 0, s
@@ -224,7 +228,7 @@ class SimArm(SimController):
             quat = (math.sqrt(max(0.0, 1.0 - qx * qx - qy * qy - qz * qz)), qx, qy, qz)
             tilt, yaw = tilt_yaw_deg(quat)
             v, a = float(sig["SPEED"]), float(sig["ACCEL"])
-            now = time.monotonic()
+            now = self._clock()
             cur = self.move.position(now) if self.move is not None else self.pos
             cur_q = self.move.orientation(now) if self.move is not None else self.quat
             if not all(lo <= c <= hi for c, (lo, hi) in zip(target, (self.ws.x_m, self.ws.y_m, self.ws.z_m))):

@@ -1,0 +1,294 @@
+"""Grasp trials: multi-object retrieval in the MuJoCo trial world, commanded through the host's arm link.
+
+One scene (:func:`trial_scene`, from the generator's catalogue and placement, lighting by seed): three
+transparent objects near the centre. The policy is asked for a grasp until every object is retrieved or
+has used its tries (at most 3 each). One attempt, all through :class:`~fusegrasp.links.arm.ArmLink`
+(:func:`attempt`): open to the plan's opening, move above the grasp, descend, grasp with the plan's
+force, lift 15 cm, hold 2 s with a shake (four ±2 cm horizontal moves at 0.1 m/s), then judge; release.
+
+Outcomes (docs/design.md §6's list), decided from the physics, in this order:
+``out_of_workspace`` (a pose or gripper value outside the configuration: nothing moved), ``aborted`` (no
+grasp found), ``crushed`` (peak pad force of an across-the-body grasp above the wall's collapse load,
+:mod:`.wall`), ``lifted`` (still between both pads and rose ≥ 90 % of the lift), ``toppled`` (the object
+ends tipped over > 30°: it gets no more tries), ``collided`` (the fingers landed on something or hit the
+table on the way down), ``slipped`` (the pads had it after closing, but it did not stay), ``missed``.
+A lifted object is taken out of the scene (put in a bin) before the gripper opens.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .policies import GroundTruthPolicy, TrialView
+from .rig import TrialRig
+from .wall import crush_force, ring_stiffness
+from .world import HAND
+
+__all__ = ["trial_config", "trial_scene", "run_scene", "attempt", "summarize", "wilson", "LIFT_M",
+           "MAX_TRIES", "OUTCOMES", "POLICIES", "make_policy"]
+
+LIFT_M = 0.15
+MAX_TRIES = 3
+SAFE_TCP_Z_M = 0.26
+APPROACH_M = 0.10
+SHAKE_M = 0.02
+TOPPLE_DEG = 30.0
+OUTCOMES = ("lifted", "missed", "collided", "slipped", "crushed", "toppled", "out_of_workspace", "aborted")
+#: closed boxes wider than the 80 mm opening on every side: no parallel grasp of this gripper fits them
+UNGRASPABLE = ("box_a_glass", "box_a_plastic", "box_t_glass", "box_t_plastic")
+POLICIES = ("ground_truth", "fixed_force")
+
+
+def trial_config(cfg=None):
+    """The configuration the trials run under: the given (default) one with the Franka-Hand-like gripper's
+    limits (0–80 mm, force up to its 70 N continuous)."""
+    from dataclasses import replace
+
+    from fusegrasp.config import default_config
+
+    cfg = cfg or default_config()
+    g = cfg.gripper
+    return replace(cfg, gripper=replace(g, opening_m=(g.opening_m[0], min(g.opening_m[1], 2 * HAND.travel_m)),
+                                        force_n=(g.force_n[0], min(g.force_n[1], HAND.max_force_n))))
+
+
+def trial_scene(seed: int, n_objects: int | None = None):
+    """Scene ``seed``: three transparent objects (held-out ones in every fourth scene), lighting
+    strong_sun, weak_sun, indoor, dark in turn. ``n_objects``: keep only the first ones (quick checks)."""
+    from dataclasses import replace
+
+    from fusegrasp_sim.scenes import random_scene
+    from fusegrasp_sim.scenes.lighting import LIGHTING_NAMES
+
+    rng = np.random.default_rng([seed, 34])
+    split = "test" if seed % 4 == 3 else "train"
+    for _ in range(200):
+        sc = random_scene(rng, split=split, n_objects=3, distractor_prob=0.0,
+                          lighting=LIGHTING_NAMES[seed % len(LIGHTING_NAMES)])
+        if len(sc.objects) == 3 and not any(o.spec.name in UNGRASPABLE for o in sc.objects):
+            return sc if n_objects is None else replace(sc, objects=sc.objects[:n_objects])
+    raise ValueError(f"trial scene {seed}: no placement of three graspable objects")
+
+
+def _quat_yaw(yaw: float) -> tuple:
+    return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+
+class _Monitor:
+    """Collisions on the way down: a gripper geom pressing on the table, or on an object from above or
+    with its back (not the pad face)."""
+
+    def __init__(self, ph):
+        self.ph = ph
+        self.hits: list[str] = []
+        self.on = False
+        self.gripper = set(ph.pad) | ph.hand_geoms
+
+    def __call__(self, rig):
+        if not self.on:
+            return
+        ph = self.ph
+        for g1, g2, f, n in ph.contacts():
+            if f < 1.0 or not ({g1, g2} & self.gripper):
+                continue
+            g, other = (g1, g2) if g1 in self.gripper else (g2, g1)
+            what = ph.model.geom(other).name
+            if other == ph.table or g in ph.hand_geoms or abs(n[2]) > 0.7:
+                self.hits.append(f"{ph.model.geom(g).name} on {what} ({f:.1f} N)")
+
+
+def attempt(rig: TrialRig, plan, cfg) -> dict:
+    """One grasp attempt through the arm link; its record."""
+    from fusegrasp.links.arm import WorkspaceError, check_grip, check_target
+
+    ph, link = rig.physics, rig.link
+    rec = {"plan": plan.to_dict(), "object": plan.object_index}
+    i = plan.object_index
+    q = _quat_yaw(plan.yaw_rad)
+    tcp = np.asarray(plan.tcp_xyz, float)
+    poses = {"above": tcp + [0, 0, APPROACH_M], "grasp": tcp, "lift": tcp + [0, 0, LIFT_M]}
+    shake = [poses["lift"] + [0, s, 0] for s in (SHAKE_M, -SHAKE_M, SHAKE_M, 0.0)]
+    try:
+        for name, p in list(poses.items()) + [(f"shake {k}", p) for k, p in enumerate(shake)]:
+            check_target(rig.flange_for_tcp(p, q), cfg.workspace, quat_wxyz=q, label=f"{name} flange target")
+        check_grip(cfg.gripper, width_m=plan.opening_m, force_n=plan.force_n, label="grasp")
+        check_grip(cfg.gripper, width_m=plan.width_m, label="grasp width")
+    except WorkspaceError as exc:
+        rec.update(outcome="out_of_workspace", why=str(exc))
+        return rec
+    spec = rig.physics.scene.objects[i].spec if i is not None else None
+    z0 = {j: ph.object_pose(j)[0] for j in range(len(ph.objects)) if j not in ph.removed}
+    mon = _Monitor(ph)
+    rig.on_step = mon
+    T = 60.0
+    link.wait_gripper(link.grip_move(plan.opening_m, speed_m_s=0.1), timeout_s=T)
+    link.move_to(rig.flange_for_tcp([*poses["above"][:2], max(poses["above"][2], SAFE_TCP_Z_M)], q), q, timeout_s=T)
+    link.move_to(rig.flange_for_tcp(poses["above"], q), q, timeout_s=T)
+    mon.on = True
+    link.move_to(rig.flange_for_tcp(poses["grasp"], q), q, speed_m_s=0.05, timeout_s=T)
+    mon.on = False
+    pushed = {j: float(np.linalg.norm(ph.object_pose(j)[0][:2] - z0[j][:2])) for j in z0}
+    ph.peak_pad_n[:] = 0
+    st = link.wait_gripper(link.grasp(plan.width_m, force_n=plan.force_n, speed_m_s=0.05), timeout_s=T)
+    closed_on = sorted(ph.held())
+    rec["closed"] = {"width_m": round(st["WIDTH"], 5), "force_n": round(st["FORCE"], 2),
+                     "detected": bool(st["OBJECT_DETECTED"]), "objects": closed_on}
+    zb = ph.object_pose(i)[0][2] if i is not None else 0.0
+    t_hold = None
+    link.move_to(rig.flange_for_tcp(poses["lift"], q), q, speed_m_s=0.1, timeout_s=T)
+    t_hold = ph.time
+    for p in shake:
+        link.move_to(rig.flange_for_tcp(p, q), q, speed_m_s=0.1, accel_m_s2=1.0, timeout_s=T)
+    rec["hold_s"] = round(ph.time - t_hold, 3)
+    held = sorted(ph.held())
+    rise = float(ph.object_pose(i)[0][2] - zb) if i is not None else 0.0
+    peak = float(ph.peak_pad_n.max())
+    rec.update(peak_pad_n=round(peak, 2), rise_m=round(rise, 4), held_at_end=held)
+    lifted = i in held and rise >= 0.9 * LIFT_M
+    crushed = False
+    if spec is not None and spec.wall_m and plan.kind == "across" and i in closed_on:
+        zg = float(plan.tcp_xyz[2] - z0[i][2])
+        fc = crush_force(spec, zg, spec.wall_m)
+        k = ring_stiffness(spec, zg, spec.wall_m)
+        rec.update(crush_force_n=round(fc, 2), squeeze_mm=round(1e3 * peak / k, 2),
+                   collapse_squeeze_mm=round(1e3 * fc / k, 2))
+        crushed = peak > fc
+    if lifted:
+        with rig.lock:
+            ph.remove(i)
+    link.wait_gripper(link.release(speed_m_s=0.1), timeout_s=T)
+    link.move_to(rig.flange_for_tcp([*ph.tcp()[:2], SAFE_TCP_Z_M], q), q, timeout_s=T)
+    rig.on_step = None
+    tilt = ph.object_tilt_deg(i) if (i is not None and i not in ph.removed) else 0.0
+    if crushed:
+        rec.update(outcome="crushed", why=f"peak pad force {peak:.1f} N above the wall's collapse load "
+                                          f"{rec['crush_force_n']:.1f} N")
+    elif lifted:
+        rec.update(outcome="lifted", why=f"held after the shake, rose {rise * 100:.1f} cm")
+    elif tilt > TOPPLE_DEG:
+        rec.update(outcome="toppled", why=f"the object ends tipped {tilt:.0f}° over")
+    elif mon.hits or (i is not None and pushed.get(i, 0) > 0.005):
+        why = mon.hits[0] if mon.hits else f"pushed {pushed[i] * 1000:.0f} mm on the way down"
+        rec.update(outcome="collided", why=why)
+    elif i in closed_on:
+        rec.update(outcome="slipped", why=f"between the pads after closing, rose only {rise * 100:.1f} cm"
+                                          + ("" if i in held else ", out of the jaws at the end"))
+    else:
+        rec.update(outcome="missed", why=f"the jaws closed to {st['WIDTH'] * 1000:.1f} mm on "
+                                         f"{'nothing' if not closed_on else closed_on}")
+    rec["tilt_deg"] = round(tilt, 1)
+    return rec
+
+
+def make_policy(name: str, cfg, *, fixed_force_n: float = 20.0):
+    if name == "ground_truth":
+        return GroundTruthPolicy(cfg.gripper)
+    if name == "fixed_force":
+        return GroundTruthPolicy(cfg.gripper, fixed_force_n=fixed_force_n)
+    raise ValueError(f"unknown trial policy {name!r} (known: {', '.join(POLICIES)})")
+
+
+def run_scene(seed: int, policy, cfg=None, *, frames: list | None = None, n_objects: int | None = None) -> dict:
+    """Retrieve the three objects of scene ``seed`` with ``policy``; the scene's record."""
+    cfg = trial_config(cfg)
+    scene = trial_scene(seed, n_objects)
+    t0 = time.monotonic()
+    out = {"seed": int(seed), "policy": getattr(policy, "name", type(policy).__name__), "lighting": scene.lighting,
+           "objects": [{"name": o.spec.name, "material": o.spec.label, "split": o.spec.split} for o in scene.objects],
+           "attempts": []}
+    with TrialRig(scene, cfg) as rig:
+        ph = rig.physics
+        tries: dict[int, int] = {}
+        done: set[int] = set()
+        if frames is not None:
+            frames.append(("start", _snapshot(ph)))
+        while True:
+            remaining = [j for j in range(len(scene.objects)) if j not in done and tries.get(j, 0) < MAX_TRIES]
+            if not remaining:
+                break
+            view = TrialView(scene, remaining, len(out["attempts"]), dict(tries),
+                             {j: ph.object_pose(j) for j in remaining})
+            plan = policy(view)
+            if plan is None:
+                for j in remaining:
+                    out["attempts"].append({"object": j, "outcome": "aborted", "why": "the policy found no grasp"})
+                break
+            j = plan.object_index if plan.object_index is not None else remaining[0]
+            tries[j] = tries.get(j, 0) + 1
+            rec = attempt(rig, plan, cfg)
+            rec["try"] = tries[j]
+            out["attempts"].append(rec)
+            if frames is not None:
+                frames.append((f"{scene.objects[j].spec.name} try {tries[j]}: {rec['outcome']}", _snapshot(ph)))
+            if rec["outcome"] in ("lifted", "toppled", "crushed", "out_of_workspace"):
+                done.add(j)          # retrieved, or no use trying again
+    out["lifted"] = sorted({a["object"] for a in out["attempts"] if a["outcome"] == "lifted"})
+    out["wall_s"] = round(time.monotonic() - t0, 1)
+    return out
+
+
+def _snapshot(ph) -> list:
+    """Every geom's (type, size, centre, rotation) at this moment, for the frame strip."""
+    m, d = ph.model, ph.data
+    return [(int(m.geom_type[g]), m.geom_size[g].copy(), d.geom_xpos[g].copy(), d.geom_xmat[g].reshape(3, 3).copy(),
+             m.geom_rgba[g].copy()) for g in range(m.ngeom) if m.geom(g).name not in ("floor",)]
+
+
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score 95 % interval of k successes in n."""
+    if n == 0:
+        return (math.nan, math.nan)
+    p = k / n
+    den = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / den
+    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return (c - h, c + h)
+
+
+def summarize(records: list[dict]) -> dict:
+    """Per policy, per lighting and overall: completion (objects lifted / objects placed) and action
+    efficiency (objects lifted / attempts) with Wilson intervals, and the outcome counts."""
+    out: dict = {}
+    for r in records:
+        for key in (r["lighting"], "overall"):
+            s = out.setdefault(r["policy"], {}).setdefault(key, {"placed": 0, "lifted": 0, "attempts": 0,
+                                                                 "outcomes": {k: 0 for k in OUTCOMES}})
+            s["placed"] += len(r["objects"])
+            s["lifted"] += len(r["lifted"])
+            s["attempts"] += len(r["attempts"])
+            for a in r["attempts"]:
+                s["outcomes"][a["outcome"]] += 1
+    for pol in out.values():
+        for s in pol.values():
+            s["completion"] = s["lifted"] / s["placed"] if s["placed"] else math.nan
+            s["completion_ci"] = wilson(s["lifted"], s["placed"])
+            s["efficiency"] = s["lifted"] / s["attempts"] if s["attempts"] else math.nan
+            s["efficiency_ci"] = wilson(s["lifted"], s["attempts"])
+    return out
+
+
+def format_summary(summary: dict) -> str:
+    lines = ["(simulated) policy | lighting | placed | completion % [95 % CI] | attempts | efficiency % [95 % CI] | "
+             "failures"]
+    for pol, per in summary.items():
+        for light, s in per.items():
+            fails = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items() if v and k != "lifted") or "none"
+            lo, hi = s["completion_ci"]
+            elo, ehi = s["efficiency_ci"]
+            lines.append(f"{pol} | {light} | {s['placed']} | {100 * s['completion']:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]"
+                         f" | {s['attempts']} | {100 * s['efficiency']:.1f} [{100 * elo:.1f}, {100 * ehi:.1f}] | {fails}")
+    return "\n".join(lines)
+
+
+def load_records(folder) -> list[dict]:
+    out = []
+    for p in sorted(Path(folder).glob("*/seed_*.json")):
+        try:
+            out.append(json.loads(p.read_text()))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"trial record {p}: cannot be read ({exc})") from None
+    return out
