@@ -23,6 +23,8 @@ __all__ = ["TrialPhysics"]
 
 KP_N_PER_M = 3000.0
 KD_N_S_PER_M = 15.0
+#: how far past closed a grasp's set point runs: KP × this is above the largest force
+GRASP_OVERRUN_M = 0.05
 SETTLE_LIN_M_S = 3e-3
 SETTLE_ANG_RAD_S = 0.05
 SETTLE_STEPS = 30
@@ -79,8 +81,10 @@ class TrialPhysics:
         self.data.mocap_quat[self.mocap] = quat_wxyz
 
     def command_fingers(self, opening_m: float, speed_m_s: float, force_cap_n: float) -> None:
-        """Jaws towards ``opening_m`` at ``speed_m_s`` (jaw rate), each finger's force at most ``force_cap_n``."""
-        half = float(np.clip(opening_m / 2, 0.0, HAND.travel_m))
+        """Jaws towards ``opening_m`` at ``speed_m_s`` (jaw rate), each finger's force at most ``force_cap_n``.
+        ``opening_m`` None: a grasp — the set points run on past closed (to −GRASP_OVERRUN_M), so a finger
+        blocked anywhere presses with the full ``force_cap_n``."""
+        half = -GRASP_OVERRUN_M if opening_m is None else float(np.clip(opening_m / 2, 0.0, HAND.travel_m))
         self.target = [half, half]
         self.finger_speed = max(float(speed_m_s) / 2, 1e-4)
         self.force_cap = float(min(force_cap_n, HAND.max_force_n))

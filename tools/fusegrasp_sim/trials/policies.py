@@ -143,8 +143,11 @@ class GroundTruthPolicy:
             return float(self.fixed)
         m = object_parts(spec).mass
         f = SAFETY_FACTOR * hold_force(m, spec.label) * (9.81 + SHAKE_ACCEL_M_S2) / 9.81
-        if kind == "pinch":                      # the object hangs off the pads: its weight twists it
-            f *= 3.0
+        if kind == "pinch":
+            # the object hangs off the pads, its centre a rim radius away: the pads' friction, acting over
+            # about half a pad's height, must carry the moment m·(g + a)·R
+            f = max(f, SAFETY_FACTOR * m * (9.81 + SHAKE_ACCEL_M_S2) * spec.radius_m
+                    / (pad_friction(spec.label)[0] * HAND.pad_height_m / 2))
         f = max(f, lo)
         if kind == "across" and spec.wall_m:
             fc = crush_force(spec, z, spec.wall_m)

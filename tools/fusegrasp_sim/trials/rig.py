@@ -94,7 +94,7 @@ class PhysicsGripper(SimGripper):
                 self.mode, self.target, self.speed, self.force_cmd = mode, width, speed, force
                 self.lost = False
                 if mode == GRIP_GRASP:
-                    ph.command_fingers(0.0, speed, force)
+                    ph.command_fingers(None, speed, force)
                 elif mode == GRIP_MOVE:
                     ph.command_fingers(width, speed, force)
                 else:
@@ -142,6 +142,7 @@ class TrialRig:
         self.link = ArmLink(can.Bus(interface="virtual", channel=self.channel), workspace=cfg.workspace,
                             gripper=cfg.gripper, name="trial-arm", rate_hz=self.arm.rate_hz)
         self.on_step = None                       # called after every physics step (rig lock held)
+        self.frames: list | None = None           # the trial's frame strip, when one is drawn
         self._since_motion = 0.0
         self._thread = threading.Thread(target=self._run, daemon=True, name="trial-physics")
         self.steps = 0

@@ -125,25 +125,34 @@ def attempt(rig: TrialRig, plan, cfg) -> dict:
     mon = _Monitor(ph)
     rig.on_step = mon
     T = 60.0
+
+    def frame(label):
+        if rig.frames is not None:
+            rig.frames.append((label, _snapshot(ph)))
+
     link.wait_gripper(link.grip_move(plan.opening_m, speed_m_s=0.1), timeout_s=T)
     link.move_to(rig.flange_for_tcp([*poses["above"][:2], max(poses["above"][2], SAFE_TCP_Z_M)], q), q, timeout_s=T)
     link.move_to(rig.flange_for_tcp(poses["above"], q), q, timeout_s=T)
     mon.on = True
     link.move_to(rig.flange_for_tcp(poses["grasp"], q), q, speed_m_s=0.05, timeout_s=T)
     mon.on = False
+    frame("at the grasp pose")
     pushed = {j: float(np.linalg.norm(ph.object_pose(j)[0][:2] - z0[j][:2])) for j in z0}
     ph.peak_pad_n[:] = 0
     st = link.wait_gripper(link.grasp(plan.width_m, force_n=plan.force_n, speed_m_s=0.05), timeout_s=T)
     closed_on = sorted(ph.held())
+    frame(f"closed, {st['FORCE']:.1f} N")
     rec["closed"] = {"width_m": round(st["WIDTH"], 5), "force_n": round(st["FORCE"], 2),
                      "detected": bool(st["OBJECT_DETECTED"]), "objects": closed_on}
     zb = ph.object_pose(i)[0][2] if i is not None else 0.0
     t_hold = None
     link.move_to(rig.flange_for_tcp(poses["lift"], q), q, speed_m_s=0.1, timeout_s=T)
     t_hold = ph.time
+    frame("lifted 15 cm")
     for p in shake:
         link.move_to(rig.flange_for_tcp(p, q), q, speed_m_s=0.1, accel_m_s2=1.0, timeout_s=T)
     rec["hold_s"] = round(ph.time - t_hold, 3)
+    frame("after the shake")
     held = sorted(ph.held())
     rise = float(ph.object_pose(i)[0][2] - zb) if i is not None else 0.0
     peak = float(ph.peak_pad_n.max())
@@ -202,6 +211,7 @@ def run_scene(seed: int, policy, cfg=None, *, frames: list | None = None, n_obje
            "attempts": []}
     with TrialRig(scene, cfg) as rig:
         ph = rig.physics
+        rig.frames = frames
         tries: dict[int, int] = {}
         done: set[int] = set()
         if frames is not None:
