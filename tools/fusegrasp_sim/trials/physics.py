@@ -51,6 +51,8 @@ class TrialPhysics:
         self.hand_geoms = {m.geom(n).id for n in ("palm", "finger_l_body", "finger_r_body")}
         self.obj_body = [m.body(f"obj{i}").id for i in range(len(self.objects))]
         self.geom_obj = {g: i for i, b in enumerate(self.obj_body) for g in range(m.ngeom) if m.geom_bodyid[g] == b}
+        self._is_hand = np.zeros(m.ngeom, bool)
+        self._is_hand[list(self.hand_geoms | set(self.pad))] = True
         self._geom_to_obj = np.full(m.ngeom, -1)
         for g, i in self.geom_obj.items():
             self._geom_to_obj[g] = i
@@ -120,6 +122,18 @@ class TrialPhysics:
             obj = self._geom_to_obj[other]
             self._pad_obj[k] = {int(o) for o in obj[(obj >= 0) & (fn[hit] > 0.05)]}
         self.peak_pad_n = np.maximum(self.peak_pad_n, self._pad_n)
+
+    def hand_contact_force(self) -> float:
+        """The largest normal force of a contact on the hand (palm, finger bodies, pads) at the last step."""
+        d = self.data
+        n = d.ncon
+        if n == 0:
+            return 0.0
+        g1, g2 = d.contact.geom1[:n], d.contact.geom2[:n]
+        addr = d.contact.efc_address[:n]
+        fn = np.where(addr >= 0, d.efc_force[np.maximum(addr, 0)], 0.0)
+        on = self._is_hand[g1] ^ self._is_hand[g2]          # the hand against something else
+        return float(fn[on].max()) if on.any() else 0.0
 
     def pad_forces(self) -> np.ndarray:
         """Total normal force on each pad (left, right), N, at the last step."""

@@ -40,6 +40,12 @@ __all__ = ["PhysicsArm", "PhysicsGripper", "TrialRig", "SETTLE_TIMEOUT_S"]
 #: after a command's motion ends, the longest the physics waits for the world to come to rest before it
 #: reports the command done anyway (a rolling cylinder)
 SETTLE_TIMEOUT_S = 3.0
+#: the arm's protective stop: a contact on the hand (palm, fingers, pads) pressing harder than this ends
+#: the move where it is and reports a fault, as a collision reflex would (twice the gripper's continuous
+#: force, so a grasp never trips it) [U]
+PROTECTIVE_STOP_N = 2 * HAND.max_force_n
+#: GRIP_STATUS.FORCE's largest value (the DBC's 16-bit field at 0.01 N): a reading saturates there
+FORCE_READING_MAX_N = 655.35
 _channels = itertools.count()
 
 
@@ -110,7 +116,7 @@ class PhysicsGripper(SimGripper):
             self.width = ph.opening()
             f = ph.pad_forces()
             held = ph.held()
-            self.force = float(f.mean()) if held else 0.0
+            self.force = min(float(f.mean()), FORCE_READING_MAX_N) if held else 0.0
             was = self.detected
             self.detected = bool(held)
             if was and not held and self.mode == GRIP_GRASP:
@@ -146,6 +152,8 @@ class TrialRig:
         self._since_motion = 0.0
         self._thread = threading.Thread(target=self._run, daemon=True, name="trial-physics")
         self.steps = 0
+        self.protective_stops = 0
+        self.reflex = True                        # the protective stop is armed (off while backing out)
 
     def start(self) -> "TrialRig":
         self.arm.start()
@@ -193,6 +201,15 @@ class TrialRig:
                 ph.set_flange(mv.position(t), mv.orientation(t))
         ph.step()
         self.steps += 1
+        if self.reflex and arm.move is not None and ph.hand_contact_force() > PROTECTIVE_STOP_N:
+            with arm._lock:
+                mv = arm.move
+                if mv is not None:
+                    arm.pos, arm.quat, arm.move = mv.position(ph.time), mv.orientation(ph.time), None
+                    arm.state, arm.error = 3, 0                 # fault: the host's wait raises
+                    self.protective_stops += 1
+                    arm._status()
+            ph.set_flange(ph.data.xpos[ph.model.body("hand").id].copy(), ph.data.xquat[ph.model.body("hand").id].copy())
         moving = False
         with arm._lock:
             mv = arm.move

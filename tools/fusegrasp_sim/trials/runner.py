@@ -104,6 +104,7 @@ class _Monitor:
 def attempt(rig: TrialRig, plan, cfg) -> dict:
     """One grasp attempt through the arm link; its record."""
     from fusegrasp.links.arm import WorkspaceError, check_grip, check_target
+    from fusegrasp.links.errors import LinkIOError, LinkTimeout
 
     ph, link = rig.physics, rig.link
     rec = {"plan": plan.to_dict(), "object": plan.object_index}
@@ -124,6 +125,33 @@ def attempt(rig: TrialRig, plan, cfg) -> dict:
     z0 = {j: ph.object_pose(j)[0] for j in range(len(ph.objects)) if j not in ph.removed}
     mon = _Monitor(ph)
     rig.on_step = mon
+    stops = rig.protective_stops
+    try:
+        return _execute(rig, plan, cfg, rec, q, poses, shake, spec, z0, mon)
+    except (LinkIOError, LinkTimeout) as exc:
+        # a protective stop (the arm faulted on a collision) or a command that did not finish: recover
+        # (open, back up) and record it
+        rig.on_step = None
+        rig.reflex = False                      # backing out of the contact that stopped it
+        try:
+            link.wait_gripper(link.release(speed_m_s=0.1), timeout_s=60.0)
+            link.move_to(rig.flange_for_tcp([*ph.tcp()[:2], SAFE_TCP_Z_M], q), q, timeout_s=60.0)
+        finally:
+            rig.reflex = True
+        if rig.protective_stops > stops:
+            rec.update(outcome="collided", why=f"protective stop: {mon.hits[0] if mon.hits else exc}")
+        else:
+            rec.update(outcome="aborted", why=str(exc))
+        tilt = ph.object_tilt_deg(i) if (i is not None and i not in ph.removed) else 0.0
+        rec["tilt_deg"] = round(tilt, 1)
+        if tilt > TOPPLE_DEG:
+            rec.update(outcome="toppled", why=f"the object ends tipped {tilt:.0f}° over ({rec['why']})")
+        return rec
+
+
+def _execute(rig, plan, cfg, rec, q, poses, shake, spec, z0, mon) -> dict:
+    ph, link = rig.physics, rig.link
+    i = plan.object_index
     T = 60.0
 
     def frame(label):

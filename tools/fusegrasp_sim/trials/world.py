@@ -286,7 +286,8 @@ def build_world(scene, *, hand_xyz=(0.0, 0.0, 0.40), opening_m: float = 0.08, se
             for k in range(len(m.parts)):
                 out.append(f'    <pair geom1="pad_{side}" geom2="obj{i}_p{k}" condim="4" {PAIR_SOFT} '
                            f'friction="{mu} {mu} {tors:.6g} 0.0001 0.0001"/>')
-    out += ['  </contact>',
+    out += ['    <exclude body1="finger_l" body2="finger_r"/>', '    <exclude body1="hand" body2="finger_l"/>',
+            '    <exclude body1="hand" body2="finger_r"/>', '  </contact>',
             '  <equality><weld body1="flange" body2="hand" solref="0.005 1" solimp="0.95 0.99 0.001"/></equality>',
             '  <actuator>',
             f'    <motor name="al" joint="jl" ctrlrange="{-2 * h.max_force_n} {2 * h.max_force_n}"/>',
