@@ -59,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
         seeds = [s for j, s in enumerate(range(args.start, args.start + args.scenes)) if j % n == k]
         jobs = [(pol, s) for pol in args.policy for s in seeds]
         todo = [(pol, s) for pol, s in jobs if not (out / pol / f"seed_{s:04d}.json").exists()]
-        for pol, s in tqdm(todo, desc="trials", unit="scene", disable=None):
+        for pol, s in tqdm(todo, desc="trials", unit="scene"):
             frames = [] if (args.strip and s == args.start and pol == args.policy[0]) else None
             rec = run_scene(s, make_policy(pol, cfg, fixed_force_n=args.fixed_force), cfg, frames=frames,
                             n_objects=args.objects)
