@@ -296,3 +296,30 @@ def image_session(session: Session, *, calibration=None, background: Session | N
                              cal_ap.z0_m, cal_ap.filled & bg_ap.filled, cal_ap.rms_offset_m)
         out.cancelled = image_from_aperture(cancelled, pad_to=pad_to, heights_m=heights_m)
     return out
+
+
+def session_aperture(session: Session, *, calibration=None, background: Session | None = None,
+                     latency_s: float | None = None, method: str = "interp") -> Aperture:
+    """The aperture :func:`image_session` images last (``.final``): calibrated when a calibration is
+    given and table-cancelled when a background is; for the steps that image it more than once (a
+    z-stack and sub-band images of one scan, ``fusegrasp.material``)."""
+    from .background import subtract_background
+
+    cfg = session.config
+    if latency_s is None:
+        latency_s = float(getattr(calibration, "diagnostics", {}).get("latency_s", 0.0)) if calibration else 0.0
+    ss = synced_samples(radar_frames_from_session(session), pose_track_from_session(session), cfg,
+                        latency_s=latency_s, method=method)
+    chip = firmware_gains(session)
+    ap = aperture_from_samples(ss, cfg, calibration=calibration, gains_on_chip=chip is not None, chip_gains=chip)
+    if background is None:
+        return ap
+    bchip = firmware_gains(background)
+    bg_ap = form_aperture(radar_frames_from_session(background), pose_track_from_session(background),
+                          background.config, latency_s=latency_s, calibration=calibration, method=method,
+                          gains_on_chip=bchip is not None, chip_gains=bchip)
+    if bg_ap.data.shape != ap.data.shape:
+        raise ValueError(f"background scan {background.path} has aperture {bg_ap.data.shape}, the scan "
+                         f"{session.path} {ap.data.shape}: they must use the same raster")
+    return Aperture(subtract_background(ap.data, bg_ap.data), ap.x_m, ap.y_m, ap.freqs_hz, ap.z0_m,
+                    ap.filled & bg_ap.filled, ap.rms_offset_m)

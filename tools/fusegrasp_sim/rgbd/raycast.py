@@ -74,6 +74,10 @@ def compile_objects(scene) -> tuple[list[Surface], list[OpticalObject]]:
     for k, po in enumerate(scene.objects):
         s = po.spec
         op = optical_properties(s.material)
+        if s.absorption_per_m is not None:
+            op["absorption_per_m"] = np.asarray(s.absorption_per_m, float)
+        if s.haze is not None:
+            op["haze"] = float(s.haze)
         cx, cy = po.centre_xy_m
         R = s.footprint_radius_m
         objs.append(OpticalObject(k, op["transparent"], op["ior"], op["absorption_per_m"], op["haze"], op["albedo"],

@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["ObjectSpec", "CATALOGUE", "get_entry", "with_height", "catalogue_split", "optical_properties", "TRANSPARENT_KINDS"]
+__all__ = ["ObjectSpec", "CATALOGUE", "material_pairs", "get_entry", "with_height", "catalogue_split", "optical_properties", "TRANSPARENT_KINDS"]
 
 TRANSPARENT_KINDS = ("cup", "glass", "bowl", "plate", "vase", "box", "bottle", "cylinder", "cuboid")
 
@@ -87,6 +87,9 @@ class ObjectSpec:
         ``'train'`` or ``'test'`` (test objects are never in the training sets).
     pair : str
         Look-alike pair key (same shape, other material), '' for distractors.
+    absorption_per_m, haze : optional
+        This object's own tint (R, G, B absorption per metre) and haze instead of its material's
+        (:func:`optical_properties`): appearance drawn per object, not per class.
     """
     name: str
     shape: str
@@ -98,6 +101,8 @@ class ObjectSpec:
     size_m: tuple | None = None
     split: str = "train"
     pair: str = ""
+    absorption_per_m: tuple | None = None
+    haze: float | None = None
 
     @property
     def transparent(self) -> bool:
@@ -186,8 +191,32 @@ _ENTRIES += [ObjectSpec("can_metal", "can", "metal", radius_m=0.033, bottom_radi
                         height_m=0.095),
              ObjectSpec("block_chip_t", "block", "table_chipboard", split="test", size_m=(0.09, 0.04, 0.06))]
 
+# more held-out look-alike pairs for the material sets (docs/material.md): kept out of ``_ENTRIES`` so
+# that the depth sets' draws (``catalogue_split``) stay what they were
+_MATERIAL_EXTRA: list[ObjectSpec] = []
+_MATERIAL_EXTRA += _pair("glass_t", "glass", "test", _vessel(0.036, 0.030, 0.130, 1.8e-3),
+                         _vessel(0.036, 0.030, 0.130, 2.5e-3), plastic="polycarbonate")
+_MATERIAL_EXTRA += _pair("vase_t", "vase", "test", _vessel(0.034, 0.050, 0.140, 3.0e-3),
+                         _vessel(0.034, 0.050, 0.140, 1.0e-3), glass="borosilicate_glass", plastic="pet")
+_MATERIAL_EXTRA += _pair("plate_t", "plate", "test", _vessel(0.080, 0.055, 0.030, 3.5e-3),
+                         _vessel(0.080, 0.055, 0.030, 1.0e-3), plastic="polypropylene")
+_MATERIAL_EXTRA += _pair("bottle_t", "bottle", "test", _vessel(0.030, 0.030, 0.125, 2.0e-3),
+                         _vessel(0.030, 0.030, 0.125, 0.35e-3), plastic="pet")
+_MATERIAL_EXTRA += _pair("cuboid_t", "cuboid", "test", dict(size_m=(0.05, 0.05, 0.06)), dict(size_m=(0.05, 0.05, 0.06)),
+                         plastic="polystyrene")
+
 #: name → entry
-CATALOGUE: dict[str, ObjectSpec] = {e.name: e for e in _ENTRIES}
+CATALOGUE: dict[str, ObjectSpec] = {e.name: e for e in _ENTRIES + _MATERIAL_EXTRA}
+
+
+def material_pairs(split: str) -> list[tuple[ObjectSpec, ObjectSpec]]:
+    """The look-alike (glass, plastic) pairs of a split for the material sets: the catalogue's pairs and,
+    for ``'test'``, the extra held-out pairs (9 pairs, 18 objects never in a training set)."""
+    if split not in ("train", "test"):
+        raise ValueError(f"split must be 'train' or 'test', not {split!r}")
+    pool = [e for e in _ENTRIES + _MATERIAL_EXTRA if e.split == split and e.pair]
+    keys = list(dict.fromkeys(e.pair for e in pool))
+    return [tuple(sorted((e for e in pool if e.pair == k), key=lambda e: e.label != "glass")) for k in keys]
 
 
 def get_entry(name: str) -> ObjectSpec:
