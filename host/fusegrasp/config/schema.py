@@ -145,6 +145,38 @@ class GripperConfig:
 
 
 @dataclass(frozen=True)
+class GripConfig:
+    """The grip force policy of the material step (docs/material.md §4): the slip limit
+    F ≥ S_f·m·(g + a)/(2μ)·(1 + d/r_t) with the mass from the completed depth's geometry at the class's
+    upper-bound wall and density, a crush cap for plastic from a thin ring under two opposite loads, and
+    the test-lift rule for a low-confidence class. Every force is checked against ``gripper.force_n``.
+    Sources of the defaults: docs/references.md, "Grip force"."""
+    safety_factor: float = 2.0
+    #: lift and shake acceleration (m/s²): at least the arm's ``workspace.max_accel_m_s2``
+    accel_m_s2: float = 2.0
+    #: pad friction coefficients on glass and on plastic
+    friction_glass: float = 0.4
+    friction_plastic: float = 0.35
+    #: radius of a pad's contact patch (m): its torsional friction (2/3)·μ·F·r resists an off-centre weight
+    pad_radius_m: float = 0.01
+    #: the pad's height along the wall (m): the length of ring that takes a pinch, and the lever of the
+    #: pads' pressure against a tipping moment
+    pad_height_m: float = 0.02
+    glass_wall_max_m: float = 5.0e-3
+    glass_density_kg_m3: float = 2500.0
+    plastic_wall_max_m: float = 4.0e-3
+    plastic_density_kg_m3: float = 1380.0
+    #: the crush cap's ring: wall, Young's modulus and the largest squeeze of the diameter allowed
+    crush_wall_m: float = 0.5e-3
+    crush_modulus_pa: float = 1.3e9
+    crush_deflection_m: float = 3.0e-3
+    #: below this confidence the class is not trusted: plastic force, test lift, regrasp with glass force on slip
+    min_confidence: float = 0.8
+    #: the gripper closing this much further during the test lift means the object slips (m)
+    slip_width_m: float = 2.0e-3
+
+
+@dataclass(frozen=True)
 class GateConfig:
     """Range gate: FFT bins ``first_bin`` … ``first_bin + num_bins - 1`` are streamed."""
     first_bin: int = 4
@@ -192,6 +224,7 @@ class Config:
     link: LinkConfig = field(default_factory=LinkConfig)
     camera: CameraMountConfig = field(default_factory=CameraMountConfig)
     gripper: GripperConfig = field(default_factory=GripperConfig)
+    grip: GripConfig = field(default_factory=GripConfig)
 
     def replace(self, **sections: Any) -> "Config":
         """Copy with some fields changed: ``cfg.replace(scan={"nx": 33}, gate={"num_bins": 12})``."""

@@ -74,6 +74,21 @@ FIELD_LIMITS: dict[str, tuple[Any, Any, str]] = {
     "gripper.opening_m": (0.0, 0.3, "m"),            # the DBC's GRIP_CMD width range bounds it further
     "gripper.force_n": (0.0, 500.0, "N"),
     "gripper.speed_m_s": (1e-3, 1.0, "m/s"),
+    "grip.safety_factor": (1.0, 10.0, ""),
+    "grip.accel_m_s2": (0.0, 50.0, "m/s²"),
+    "grip.friction_glass": (0.05, 2.0, ""),
+    "grip.friction_plastic": (0.05, 2.0, ""),
+    "grip.pad_radius_m": (1e-3, 0.05, "m"),
+    "grip.pad_height_m": (1e-3, 0.1, "m"),
+    "grip.glass_wall_max_m": (1e-4, 0.02, "m"),
+    "grip.glass_density_kg_m3": (500.0, 10000.0, "kg/m³"),
+    "grip.plastic_wall_max_m": (1e-4, 0.02, "m"),
+    "grip.plastic_density_kg_m3": (500.0, 10000.0, "kg/m³"),
+    "grip.crush_wall_m": (5e-5, 0.02, "m"),
+    "grip.crush_modulus_pa": (1e7, 1e12, "Pa"),
+    "grip.crush_deflection_m": (1e-4, 0.05, "m"),
+    "grip.min_confidence": (0.0, 1.0, ""),
+    "grip.slip_width_m": (1e-4, 0.05, "m"),
     "gate.first_bin": (1, "adc.samples_max_4rx", "bins"),
     "gate.num_bins": (1, "gate.max_bins", "bins"),
     "processing.sg_window_length": (0, 31, ""),
@@ -161,6 +176,9 @@ def check_fields(cfg: Config) -> Config:
 def validate(cfg: Config) -> None:
     cfg = check_fields(cfg)
     validate_arm_limits(cfg)
+    if cfg.grip.accel_m_s2 < cfg.workspace.max_accel_m_s2:
+        raise ConfigError("grip.accel_m_s2", f"{cfg.grip.accel_m_s2:g} m/s² is below the arm's "
+                          f"workspace.max_accel_m_s2 {cfg.workspace.max_accel_m_s2:g}: the grip must hold what the arm can do")
     lim = load_limits()
     rf, adc, fr, ln = lim["rf"], lim["adc"], lim["frame"], lim["link"]
     p, c, s, g, w, pr = cfg.profile, cfg.chirp, cfg.scan, cfg.gate, cfg.workspace, cfg.processing

@@ -145,7 +145,9 @@ def radar_cache(cfg, cache) -> Path:
     is refused there rather than given banks of the wrong radar."""
     import hashlib
 
-    from fusegrasp.config import dumps_config
+    import tomli_w
+
+    from fusegrasp.config.schema import config_to_dict
 
     from ..radar_image.zstack import BANK_HEIGHTS_M
 
@@ -153,7 +155,9 @@ def radar_cache(cfg, cache) -> Path:
     cache.mkdir(parents=True, exist_ok=True)
     # the configuration and the constants the banks are made with (heights, planes, seeds)
     # (the node step is left out so that caches stamped before it was named stay valid: it never changed)
-    made_with = dumps_config(cfg) + repr((tuple(BANK_HEIGHTS_M), tuple(RADAR_PLANES_M), BANK_HEIGHT_STEP_M,
+    plain = config_to_dict(cfg)
+    plain.pop("grip", None)            # the grip policy does not touch the radar
+    made_with = tomli_w.dumps(plain) + repr((tuple(BANK_HEIGHTS_M), tuple(RADAR_PLANES_M), BANK_HEIGHT_STEP_M,
                                           BANK_SEED, BACKGROUND_SEED))
     fp = hashlib.sha256(made_with.encode()).hexdigest()[:16]
     stamp = cache / "radar-config.sha256"
