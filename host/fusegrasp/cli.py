@@ -14,7 +14,7 @@ import struct
 import sys
 from pathlib import Path
 
-from .cliargs import finite_float, input_file, output_dir, output_file
+from .cliargs import error_message, finite_float, input_file, output_dir, output_file
 
 log = logging.getLogger("fusegrasp")
 
@@ -177,6 +177,51 @@ def _cmd_depth(args) -> int:
     return 0
 
 
+def _cmd_material(args) -> int:
+    from .config import load_config
+    from .infer import load_depth_model
+    from .material import load_material_model
+    from .material.pipeline import identify_session, overlay_png
+    from .models import shipped_model
+    from .session import open_session
+
+    scan = open_session(args.session)
+    cap = open_session(args.capture) if args.capture else None
+    bg = open_session(args.background) if args.background else None
+    cfg = load_config(args.config) if args.config else scan.config
+    model_path = args.model or str(shipped_model("material_radar_rgb"))
+    model = load_material_model(model_path, args.manifest)
+    # the shipped depth model: the material models' features were computed on its completions
+    depth_model = load_depth_model(str(shipped_model("fusegrasp")))
+    cal = _load_calibration(args.calibration)
+    if cal is None:
+        raise ValueError("the material step reads calibrated reflectivity: give --calibration (channels and the radar "
+                         "full scale, from `fusegrasp calibrate --reflector-edge`)")
+    from .radar.full_scale import full_scale_for
+
+    try:
+        full_scale_for(cal, scan.config)
+    except ValueError as exc:
+        raise ValueError(f"{args.calibration}: {exc}") from None
+    res = identify_session(scan, cal, model, depth_model, capture_session=cap, index=args.frame, background=bg, cfg=cfg)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    overlay_png(res, out / "material.png", title=f"{Path(args.capture or args.session).name}: {Path(model_path).name}")
+    for i, o in enumerate(res.objects):
+        f = "none (opaque)" if o.force.force_n is None else f"{o.force.force_n:.1f} N"
+        lift = f", test lift then {o.force.regrasp_force_n:.1f} N on slip" if o.force.test_lift else ""
+        print(f"object {i} at {list(map(int, o.bbox))}: {o.material} (confidence {o.confidence:.2f}), force {f}{lift}"
+              + (f" [{o.force.note}]" if o.force.note else ""))
+    if not res.objects:
+        print("no objects found on the table")
+    print(f"wrote {out / 'material.png'}")
+    if args.json:
+        _made_parent(args.json).write_text(json.dumps({"objects": [o.to_dict() for o in res.objects],
+                                                       "compute_s": res.timings_s}, indent=1))
+        print(f"wrote {args.json}")
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """``argparse`` with one-line errors (the usage is one ``--help`` away); subparsers inherit it."""
 
@@ -233,6 +278,20 @@ def build_parser() -> argparse.ArgumentParser:
     dp.add_argument("--manifest", type=input_file, help="its manifest (default: next to it, <name>.json)")
     dp.add_argument("--out", type=output_dir, default="out/depth", help="output folder")
     dp.set_defaults(func=_cmd_depth)
+
+    mt = sub.add_parser("material", help="each object's material (glass, plastic, opaque), confidence and grip force")
+    mt.add_argument("session", type=input_file, help="scan session (radar frames and arm poses)")
+    mt.add_argument("--capture", type=input_file, help="session holding the camera capture (default: the scan session)")
+    mt.add_argument("--frame", type=int, default=-1, help="colour frame index in the capture (default: the last)")
+    mt.add_argument("--calibration", type=input_file, help="calibration JSON with the radar full scale (required)")
+    mt.add_argument("--background", type=input_file, help="session of the empty table, same raster (required)")
+    mt.add_argument("--config", type=input_file, help="TOML configuration whose [gripper] limits and [grip] policy "
+                    "set the forces (default: the scan session's)")
+    mt.add_argument("--model", type=input_file, help="ONNX material model (default: the shipped radar + RGB model)")
+    mt.add_argument("--manifest", type=input_file, help="its manifest (default: next to it, <name>.json)")
+    mt.add_argument("--out", type=output_dir, default="out/material", help="output folder (material.png)")
+    mt.add_argument("--json", type=output_file, help="write the result as JSON (docs/design.md §6)")
+    mt.set_defaults(func=_cmd_material)
 
     from .emulate.cli import add_subcommand as add_emulate
     from .flash.cli import add_subcommands as add_flash

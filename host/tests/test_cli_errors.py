@@ -131,7 +131,7 @@ def test_corrupt_inputs_end_in_one_line(words, tmp_path, capsys, monkeypatch):
 #: inputs each case also gives a good file, so the command reaches the one under test (the meta image
 #: builder asks for the BSS before it reads the MSS; a model is checked against its manifest)
 COMPANIONS = {("metaimage", "mss"): ("bss",), ("metaimage", "bss"): ("mss",), ("metaimage", "dss"): ("mss", "bss"),
-              ("depth", "model"): ("manifest",)}
+              ("depth", "model"): ("manifest",), ("material", "model"): ("manifest",)}
 
 
 def _good_input(dest: str, tmp_path, under_test: str) -> str:

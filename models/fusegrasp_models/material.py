@@ -24,10 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from fusegrasp.config import default_config
 from fusegrasp.material.model import CLASSES, MANIFEST_FORMAT
 from fusegrasp.material.objects import (MODEL_FEATURES, feature_names, feature_vector, find_objects, match_objects,
                                         object_features)
 from fusegrasp.material.radar import STACK_HEIGHTS_M
+from fusegrasp.radar.full_scale import raster_fingerprint
 
 __all__ = ["scene_rows", "load_rows", "train_model", "export_model", "evaluate", "bootstrap_ci", "main"]
 
@@ -416,7 +418,8 @@ def run(train_dir, test_dir, out, *, seeds=(0, 1, 2), steps: int = 1500, ship=No
             a = results[kind]["all"]
             export_model(net, kind, Path(ship) / f"material_{kind}", training={
                 "train_dir": str(train_dir), "objects": len(fit), "val_objects": len(val), "steps": steps,
-                "seed": seeds[0], "optimiser": "Adam 3e-3, weight decay 1e-3, full batch"},
+                "seed": seeds[0], "optimiser": "Adam 3e-3, weight decay 1e-3, full batch",
+                "raster": raster_fingerprint(default_config())},
                 test={"set": str(test_dir), "accuracy_all_seeds": a["accuracy"], "ci95": a["ci95"],
                       "seed_accuracy": results[kind]["seed_accuracy"]})
     return summary

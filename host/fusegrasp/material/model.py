@@ -56,21 +56,21 @@ def load_material_model(onnx_path, manifest_path=None, *, kind: str | None = Non
     except FileNotFoundError:
         raise ModelError(f"{mpath}: the model's manifest is missing (expected beside {path.name})") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{mpath}: not a JSON manifest ({exc})") from None
+        raise ModelError(f"{mpath} (manifest of {path}): not a JSON manifest ({exc})") from None
     if not isinstance(man, dict) or man.get("format") != MANIFEST_FORMAT:
         got = man.get("format") if isinstance(man, dict) else type(man).__name__
-        raise ModelError(f"{mpath}: format {got!r} is not a material model's ({MANIFEST_FORMAT!r}): "
+        raise ModelError(f"{mpath} (manifest of {path}): format {got!r} is not a material model's ({MANIFEST_FORMAT!r}): "
                          "a model of another kind or version")
     mk = man.get("kind")
     if mk not in MODEL_FEATURES:
-        raise ModelError(f"{mpath}: unknown material model kind {mk!r} (known: {sorted(MODEL_FEATURES)})")
+        raise ModelError(f"{mpath} (manifest of {path}): unknown material model kind {mk!r} (known: {sorted(MODEL_FEATURES)})")
     if kind is not None and mk != kind:
-        raise ModelError(f"{mpath}: a {mk!r} material model where a {kind!r} one is needed")
+        raise ModelError(f"{mpath} (manifest of {path}): a {mk!r} material model where a {kind!r} one is needed")
     if man.get("features") != feature_names(mk):
-        raise ModelError(f"{mpath}: its features {man.get('features')} are not this host's {mk!r} features "
+        raise ModelError(f"{mpath} (manifest of {path}): its features {man.get('features')} are not this host's {mk!r} features "
                          f"{feature_names(mk)}: a model of another version")
     if tuple(man.get("classes", ())) != CLASSES:
-        raise ModelError(f"{mpath}: classes {man.get('classes')} are not {list(CLASSES)}")
+        raise ModelError(f"{mpath} (manifest of {path}): classes {man.get('classes')} are not {list(CLASSES)}")
     if sha256_file(path) != man.get("sha256"):
         raise ModelError(f"{path}: its sha256 does not match the manifest {mpath.name} (a changed or other file)")
     try:
