@@ -7,7 +7,7 @@
 * :mod:`.force`: the grip force policy (``[grip]`` of the configuration);
 * :mod:`.pipeline`: ``fusegrasp material`` end to end.
 """
-from .force import ForceError, GripForce, grip_force, test_lift_plan
+from .force import ForceError, GripForce, grip_force, after_test_lift
 from .model import CLASSES, MaterialModel, load_material_model
 
-__all__ = ["CLASSES", "ForceError", "GripForce", "MaterialModel", "grip_force", "load_material_model", "test_lift_plan"]
+__all__ = ["CLASSES", "ForceError", "GripForce", "MaterialModel", "grip_force", "load_material_model", "after_test_lift"]

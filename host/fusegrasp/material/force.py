@@ -19,7 +19,7 @@ configuration, docs/configuration.md).
   the pad's height b and the wall t: F_max = δ_max·E·I/(0.1488·R³).
 * **Low confidence.** Below ``min_confidence`` the class is not trusted: grasp with the plastic force,
   lift a little, and if the gripper's width closes by more than ``slip_width_m`` regrasp with the glass
-  force (:func:`test_lift_plan`).
+  force (:func:`after_test_lift`).
 
 Every force returned is inside ``gripper.force_n``; a force the gripper cannot give is an error, never
 a value sent.
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["G", "ForceError", "GripForce", "mass_upper_bound_kg", "slip_force_n", "crush_cap_n", "grip_force",
-           "test_lift_plan"]
+           "after_test_lift"]
 
 G = 9.80665
 RING_COEFF = 0.1488
@@ -143,7 +143,7 @@ def grip_force(material: str, confidence: float, diameter_m: float, height_m: fl
                      _limit(f_glass, cfg, "glass slip limit (the regrasp)"), "; ".join(notes))
 
 
-def test_lift_plan(force: GripForce, width_before_m: float, width_after_m: float, cfg) -> float | None:
+def after_test_lift(force: GripForce, width_before_m: float, width_after_m: float, cfg) -> float | None:
     """After a test lift with ``force.force_n``: the regrasp force if the gripper's width shows slip
     (closed by more than ``grip.slip_width_m``), else None (keep the grasp)."""
     for name, w in (("width before the lift", width_before_m), ("width after the lift", width_after_m)):
