@@ -208,12 +208,15 @@ def _cmd_material(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     overlay_png(res, out / "material.png", title=f"{Path(args.capture or args.session).name}: {Path(model_path).name}")
     for i, o in enumerate(res.objects):
-        f = "none (opaque)" if o.force.force_n is None else f"{o.force.force_n:.1f} N"
+        f = (f"refused ({o.force.refused.split(': ', 1)[1]})" if o.force.refused else
+             "none (opaque)" if o.force.force_n is None else f"{o.force.force_n:.1f} N")
         lift = f", test lift then {o.force.regrasp_force_n:.1f} N on slip" if o.force.test_lift else ""
         print(f"object {i} at {list(map(int, o.bbox))}: {o.material} (confidence {o.confidence:.2f}), force {f}{lift}"
               + (f" [{o.force.note}]" if o.force.note else ""))
     if not res.objects:
         print("no objects found on the table")
+    t = res.timings_s
+    print(f"compute: radar evidence {t['image']:.1f} s, depth {t['depth']:.2f} s, objects and classes {t['material']:.2f} s")
     print(f"wrote {out / 'material.png'}")
     if args.json:
         _made_parent(args.json).write_text(json.dumps({"objects": [o.to_dict() for o in res.objects],

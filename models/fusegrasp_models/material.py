@@ -68,8 +68,10 @@ def load_rows(folder) -> tuple[list[dict], list[dict]]:
     files = sorted(folder.glob("scene*.npz"), key=lambda f: int(f.stem[5:]))
     if not files:
         raise ValueError(f"{folder}: no material scenes (scene*.npz; fusegrasp_sim.material_set)")
+    import fusegrasp.material.objects as objects_module
+
     stamp = hashlib.sha256(repr([(f.name, f.stat().st_size) for f in files]).encode()
-                           + Path(__file__).with_name("material.py").read_bytes()).hexdigest()[:16]
+                           + Path(objects_module.__file__).read_bytes()).hexdigest()[:16]
     cache = folder / "rows.json"
     if cache.is_file():
         c = json.loads(cache.read_text())

@@ -165,9 +165,68 @@ def test_depth_command_refuses_what_it_cannot_use(rig_sessions, tmp_path):
         assert p.returncode == 2 and re.search(pattern, p.stderr), (kw, p.stderr)
 
 
+# ------------------------------------------------------------------------------------ fusegrasp material
+def _material(tmp, out, *, calibration="cal.json", background="empty.mcap", extra=()):
+    args = ["material", str(tmp / "scan.mcap"), "--capture", str(tmp / "capture.mcap"), "--out", str(out)]
+    for flag, f in (("--calibration", calibration), ("--background", background)):
+        if f is not None:
+            args += [flag, str(f if isinstance(f, Path) else tmp / f)]
+    return _run(*args, *extra)
+
+
+def test_material_command_reports_each_object(rig_sessions, tmp_path):
+    r = rig_sessions
+    p = _material(r["tmp"], tmp_path / "m", extra=("--json", str(tmp_path / "m.json")))
+    assert p.returncode == 0, p.stderr
+    print(p.stdout)
+    res = json.loads((tmp_path / "m.json").read_text())
+    assert (tmp_path / "m" / "material.png").stat().st_size > 20_000
+    FIG.mkdir(parents=True, exist_ok=True)
+    shutil.copy(tmp_path / "m" / "material.png", FIG / "material_command.png")
+    objs = res["objects"]
+    assert objs, p.stdout
+    lo, hi = r["cfg"].gripper.force_n
+    inst = r["gt"].instance
+    hits = set()
+    for o in objs:
+        u0, v0, u1, v1 = o["bbox"]
+        assert 0 <= u0 < u1 <= 320 and 0 <= v0 < v1 <= 240
+        assert o["material"] in ("glass", "plastic", "opaque") and 0.0 <= o["confidence"] <= 1.0
+        # no force for opaque objects, nor where the gripper cannot give the one needed (said why)
+        assert (o["force_n"] is None) == (o["material"] == "opaque" or o["force_refused"] is not None)
+        assert o["force_refused"] is None or "over the gripper's limit" in o["force_refused"]
+        assert o["force_n"] is None or lo <= o["force_n"] <= hi
+        assert o["evidence"] and set(o["probs"]) == {"glass", "plastic", "opaque"}
+        box = inst[v0:v1, u0:u1]
+        hits |= set(np.unique(box[box >= 0]).tolist())
+        assert f"{o['material']} (confidence {o['confidence']:.2f})" in p.stdout
+    # every object of the scene lies in some reported box
+    assert hits == set(np.unique(inst[inst >= 0]).tolist())
+
+
+def test_material_command_refuses_what_it_cannot_use(rig_sessions, tmp_path):
+    tmp = rig_sessions["tmp"]
+    src = MODELS / "material_radar_rgb.onnx"
+    man = json.loads(src.with_suffix(".json").read_text())
+    man["training"]["raster"] = dict(man["training"]["raster"], nx=81)
+    shutil.copy(src, tmp_path / "other.onnx")
+    (tmp_path / "other.json").write_text(json.dumps(man))
+    cases = [
+        (dict(calibration=None), "the material step reads calibrated reflectivity: give --calibration"),
+        (dict(background=None), "trained on table-cancelled radar images: give the empty table's scan"),
+        # a model trained on scans of another raster
+        (dict(extra=("--model", str(tmp_path / "other.onnx"))), r"other.onnx: trained on scans of another configuration \(nx: 81 then, 161 now\)"),
+        # a depth model where a material model is needed
+        (dict(extra=("--model", str(MODELS / "fusegrasp.onnx"))), "a model of another kind or version"),
+    ]
+    for kw, pattern in cases:
+        p = _material(tmp, tmp_path / "o", **kw)
+        assert p.returncode == 2 and re.search(pattern, p.stderr) and len(p.stderr.strip().splitlines()) == 1, (kw, p.stderr)
+
+
 # ---------------------------------------------------------------------------------- the host on its own
 ROOT = Path(__file__).resolve().parents[2]
-HOST_COMMANDS = ("config", "image", "calibrate", "depth", "metaimage", "flash", "record", "emulate")
+HOST_COMMANDS = ("config", "image", "calibrate", "depth", "material", "metaimage", "flash", "record", "emulate")
 
 
 def _plain_install(tmp: Path) -> Path:

@@ -51,6 +51,8 @@ class GripForce:
     test_lift: bool                 # grasp with the plastic force, lift, regrasp with regrasp_force_n on slip
     regrasp_force_n: float | None
     note: str = ""
+    #: why no force is given (a force over the gripper's limits): then ``force_n`` is None
+    refused: str | None = None
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}

@@ -122,13 +122,23 @@ def object_features(det: Detection, *, rgb, depth_raw, depth, K, R_wc, position_
          "radar_top_m": float(np.median(top[top > 0])) if (top > 0).any() else 0.0,
          "radar_top_share": float(np.mean(top > 0)),
          **{f"band{i}_db": float(v) for i, v in enumerate(bd)}, "band_slope_db": float(bd[-1] - bd[0])}
-    h = height_map(depth, K, R_wc, position_m)[m]
-    z = float(np.median(np.asarray(depth)[m][np.asarray(depth)[m] > 0])) if (np.asarray(depth)[m] > 0).any() else 0.6
-    px_m = z / float(np.asarray(K)[0, 0])
+    # the camera features on a crop around the object (the ring of table around it included)
+    u0, v0, u1, v1 = det.bbox
+    u0, v0 = max(u0 - 10, 0), max(v0 - 10, 0)
+    u1, v1 = min(u1 + 10, shape[1]), min(v1 + 10, shape[0])
+    m = m[v0:v1, u0:u1]
+    Kc = np.array(K, float)
+    Kc[0, 2] -= u0
+    Kc[1, 2] -= v0
+    depth = np.asarray(depth)[v0:v1, u0:u1]
+    h = height_map(depth, Kc, R_wc, position_m)[m]
+    z = float(np.median(depth[m][depth[m] > 0])) if (depth[m] > 0).any() else 0.6
+    px_m = z / float(Kc[0, 0])
     area = float(m.sum()) * px_m ** 2
     f.update({"height_m": float(np.percentile(h, 95)) if h.size else 0.0, "area_cm2": area * 1e4,
-              "diameter_cm": 2 * np.sqrt(area / np.pi) * 100, "raw_depth_share": float(np.mean(np.asarray(depth_raw)[m] > 0))})
-    img = np.asarray(rgb, float) / 255.0
+              "diameter_cm": 2 * np.sqrt(area / np.pi) * 100,
+              "raw_depth_share": float(np.mean(np.asarray(depth_raw)[v0:v1, u0:u1][m] > 0))})
+    img = np.asarray(rgb, float)[v0:v1, u0:u1] / 255.0
     ring = ndimage.binary_dilation(m, np.ones((13, 13), bool)) & ~ndimage.binary_dilation(m, np.ones((3, 3), bool))
     inside = img[m]
     around = img[ring] if ring.any() else img.reshape(-1, 3)

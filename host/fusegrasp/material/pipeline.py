@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .force import GripForce, grip_force
+from .force import ForceError, GripForce, grip_force
 from .model import CLASSES
 from .objects import find_objects, feature_vector, object_features
 from .radar import STACK_HEIGHTS_M, radar_evidence
@@ -33,7 +33,7 @@ class MaterialObject:
 
     def to_dict(self) -> dict:
         return {"bbox": [int(v) for v in self.bbox], "material": self.material, "confidence": float(self.confidence),
-                "force_n": self.force.force_n, "probs": self.probs, "grip": self.force.to_dict(),
+                "force_n": self.force.force_n, "force_refused": self.force.refused, "probs": self.probs, "grip": self.force.to_dict(),
                 "evidence": {k: float(v) for k, v in self.evidence.items()}}
 
 
@@ -104,8 +104,10 @@ def identify_capture(scan, capture, calibration, model, depth_model, *, backgrou
             where = f"object at {list(map(int, d.bbox))}"
             try:
                 force = grip_force(mat, float(p[k]), f["diameter_cm"] / 100, max(f["height_m"], 0.01), cfg)
-            except ValueError as exc:
-                raise type(exc)(f"{where}: {exc}") from None
+            except ForceError as exc:
+                # no force the gripper can give holds it: the object gets none (the grasp step skips it)
+                log.warning("%s: %s", where, exc)
+                force = GripForce(mat, None, None, None, None, False, None, "", refused=f"{where}: {exc}")
             objs.append(MaterialObject(d.bbox, mat, float(p[k]), {c: float(v) for c, v in zip(CLASSES, p)}, force,
                                        {n: f[n] for n in model.features}))
     t["material"] = time.perf_counter() - t0
