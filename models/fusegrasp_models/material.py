@@ -122,6 +122,7 @@ def train_model(X: np.ndarray, y: np.ndarray, *, seed: int, steps: int, X_val=No
     """A classifier trained full-batch for ``steps`` Adam steps; its temperature fitted on (X_val, y_val)."""
     import torch
 
+    torch.set_num_threads(1)
     torch.manual_seed(seed)
     mean, std = X.mean(0), X.std(0) + 1e-6
     net = _net(X.shape[1], mean, std)
@@ -219,7 +220,10 @@ def summarise(outs: list[dict]) -> dict:
 
 def evaluate(outs: list[dict]) -> dict:
     """Overall, per lighting, and against wall thickness and object height (transparent objects)."""
-    res = {"all": summarise(outs)}
+    res = {"all": summarise(outs),
+           # the classifier alone: the true objects that a detection matched
+           "matched": summarise([o for o in outs if o["true"] != "none" and o["pred"] != "missed"]),
+           "transparent_matched": summarise([o for o in outs if o["true"] in ("glass", "plastic") and o["pred"] != "missed"])}
     for light in sorted({o["lighting"] for o in outs}):
         res[f"lighting:{light}"] = summarise([o for o in outs if o["lighting"] == light])
     tr = [o for o in outs if o["truth"] is not None and o["truth"].get("transparent")]
@@ -248,7 +252,7 @@ def noise_free_evidence(material: str, wall_m: float | None) -> np.ndarray:
     return 20 * np.log10(np.abs(g))
 
 
-def physical_ceiling(test_truths: list[dict], n_draws: int = 4000, seed: int = 0) -> dict:
+def physical_ceiling(test_truths: list[dict], n_draws: int = 4000, seed: int = 0, bands=(0, 1, 2)) -> dict:
     """Accuracy of a Bayes (k-nearest-neighbour, k = 25) classifier on the noise-free band evidence of
     the test objects, trained on draws of the training distribution (walls, materials): what an ideal
     radar-only classifier reaches on evidence without noise, clutter or geometry."""
@@ -263,12 +267,12 @@ def physical_ceiling(test_truths: list[dict], n_draws: int = 4000, seed: int = 0
         s, dr = draw_object(spec, rng)
         X.append(noise_free_evidence(dr["material"], s.wall_m))
         y.append(0 if spec.label == "glass" else 1)
-    X, y = np.array(X), np.array(y)
+    X, y = np.array(X)[:, list(bands)], np.array(y)
     correct = []
     for t in test_truths:
         if not t.get("transparent"):
             continue
-        e = noise_free_evidence(t["material"], t.get("wall_m"))
+        e = noise_free_evidence(t["material"], t.get("wall_m"))[list(bands)]
         nn = np.argsort(((X - e) ** 2).sum(1))[:25]
         pred = int(np.round(y[nn].mean()))
         correct.append(pred == (0 if t["class"] == "glass" else 1))
@@ -396,6 +400,7 @@ def run(train_dir, test_dir, out, *, seeds=(0, 1, 2), steps: int = 1500, ship=No
         results[kind]["ece"] = ece[kind]
     truths = [r["truth"] for r in te_rows if r["truth"]] + te_missed
     ceiling = physical_ceiling(truths)
+    ceiling_centre = physical_ceiling(truths, bands=(1,))
     # one-feature view of the radar evidence: the peak dB threshold fitted on the training rows
     trt = [r for r in tr if r["label"] in ("glass", "plastic")]
     thr, thr_train = best_threshold(np.array([r["features"]["depth_fused"]["peak_db"] for r in trt]),
@@ -410,7 +415,7 @@ def run(train_dir, test_dir, out, *, seeds=(0, 1, 2), steps: int = 1500, ship=No
                "test_detections": len(te_rows), "test_missed": len(te_missed),
                "test_spurious": sum(r["truth"] is None for r in te_rows),
                "test_pairs": sorted({t["pair"] for t in truths if t.get("pair")}),
-               "results": results, "physical_ceiling": ceiling,
+               "results": results, "physical_ceiling": ceiling, "physical_ceiling_centre_band": ceiling_centre,
                "peak_db_threshold": {"db": thr, "train_accuracy": thr_train, "test_accuracy": thr_test},
                "seconds": time.time() - t0}
     (out / "results.json").write_text(json.dumps(summary, indent=1))
@@ -448,12 +453,18 @@ def main(argv=None) -> int:
               f"(seeds {[round(100 * v, 1) for v in res['seed_accuracy']]}), recall glass "
               f"{100 * a_['recall_glass']:.0f} %, plastic {100 * a_['recall_plastic']:.0f} %, opaque "
               f"{100 * a_['recall_opaque']:.0f} %, ECE {res['ece']:.3f}")
+        for key in ("matched", "transparent_matched"):
+            m_ = res[key]
+            print(f"    {key:18s} n={m_['n']:3d} {100 * m_['accuracy']:.0f} % [{100 * m_['ci95'][0]:.0f}, {100 * m_['ci95'][1]:.0f}]")
         for k, v in res.items():
             if k.startswith(("lighting:", "wall_mm:", "height_cm:")):
                 print(f"    {k:18s} n={v['n']:3d} {100 * v['accuracy']:.0f} % [{100 * v['ci95'][0]:.0f}, {100 * v['ci95'][1]:.0f}]")
     c = s["physical_ceiling"]
     print(f"physical ceiling (noise-free band evidence, transparent objects): {100 * c['accuracy']:.1f} % "
           f"[{100 * c['ci95'][0]:.1f}, {100 * c['ci95'][1]:.1f}] of {c['n']}")
+    c = s["physical_ceiling_centre_band"]
+    print(f"the same from the centre band's level alone: {100 * c['accuracy']:.1f} % [{100 * c['ci95'][0]:.1f}, "
+          f"{100 * c['ci95'][1]:.1f}]")
     t = s["peak_db_threshold"]
     print(f"one feature (peak dB >= {t['db']}): train {t['train_accuracy']}, test {t['test_accuracy']}")
     return 0
