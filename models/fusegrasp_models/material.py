@@ -39,7 +39,8 @@ DEPTH_OF = {"radar": "depth_fused", "radar_rgb": "depth_fused", "rgb": "depth_fu
 
 
 def scene_rows(npz_path) -> tuple[list[dict], list[dict]]:
-    """(detections with features and their matched truth, truths no detection matched) of one scene."""
+    """(rows, truths no detection matched) of one scene: a row per detection (features, matched truth)
+    and a row per true footprint (``from_truth``: training samples only)."""
     p = Path(npz_path)
     d = np.load(p)
     lab = json.loads(p.with_suffix(".json").read_text())
@@ -49,6 +50,24 @@ def scene_rows(npz_path) -> tuple[list[dict], list[dict]]:
     pairs, spurious, missed = match_objects(dets, d["instance"], len(truths))
     truth_of = dict(pairs)
     rows = []
+    # training samples: every true footprint (the truth defines what a training sample is; at test time
+    # and on the robot the objects come from find_objects alone)
+    from fusegrasp.material.objects import Detection
+
+    truth_dets = []
+    for k, t in enumerate(truths):
+        m = d["instance"] == k
+        if m.sum() >= 150:
+            vv, uu = np.where(m)
+            truth_dets.append((k, Detection(m, (int(uu.min()), int(vv.min()), int(uu.max()) + 1, int(vv.max()) + 1))))
+    truth_rows = []
+    for k, det in truth_dets:
+        feats = {src: object_features(det, rgb=d["rgb"], depth_raw=d["depth_raw"], depth=d[src], K=K, R_wc=R,
+                                      position_m=pos, stack_db=d["stack_db"], bands_db=d["bands_db"],
+                                      radar_top_m=d["net_radar_height_m"], heights_m=STACK_HEIGHTS_M)
+                 for src in ("depth_fused", "depth_camera")}
+        truth_rows.append({"scene": lab["scene"], "lighting": lab["lighting"], "bbox": list(det.bbox),
+                           "truth": truths[k], "label": truths[k]["class"], "features": feats, "from_truth": True})
     for i, det in enumerate(dets):
         feats = {}
         for src in ("depth_fused", "depth_camera"):
@@ -59,7 +78,7 @@ def scene_rows(npz_path) -> tuple[list[dict], list[dict]]:
         rows.append({"scene": lab["scene"], "lighting": lab["lighting"], "bbox": list(map(int, det.bbox)),
                      "truth": t, "label": t["class"] if t else None, "features": feats})
     miss = [dict(truths[k], scene=lab["scene"], lighting=lab["lighting"]) for k in missed]
-    return rows, miss
+    return rows + truth_rows, miss
 
 
 def load_rows(folder) -> tuple[list[dict], list[dict]]:
@@ -95,7 +114,7 @@ def labels_of(rows) -> np.ndarray:
     return np.array([CLASSES.index(r["label"]) for r in rows])
 
 
-def _net(n_in: int, mean, std, hidden: int = 32):
+def _net(n_in: int, mean, std, hidden: int = 16):
     import torch
     from torch import nn
 
@@ -118,7 +137,7 @@ def _net(n_in: int, mean, std, hidden: int = 32):
 
 
 def train_model(X: np.ndarray, y: np.ndarray, *, seed: int, steps: int, X_val=None, y_val=None,
-                lr: float = 3e-3, weight_decay: float = 1e-3):
+                lr: float = 3e-3, weight_decay: float = 1e-2):
     """A classifier trained full-batch for ``steps`` Adam steps; its temperature fitted on (X_val, y_val)."""
     import torch
 
@@ -133,7 +152,7 @@ def train_model(X: np.ndarray, y: np.ndarray, *, seed: int, steps: int, X_val=No
     gen = torch.Generator().manual_seed(seed)
     for _ in range(steps):
         opt.zero_grad()
-        noise = 0.05 * torch.randn(xt.shape, generator=gen)          # a little input noise against overfitting
+        noise = 0.2 * torch.randn(xt.shape, generator=gen)          # a little input noise against overfitting
         loss = torch.nn.functional.cross_entropy(net.logits(xt + noise * torch.as_tensor(std)), yt, weight=w)
         loss.backward()
         opt.step()
@@ -363,7 +382,8 @@ def run(train_dir, test_dir, out, *, seeds=(0, 1, 2), steps: int = 1500, ship=No
     t0 = time.time()
     tr_rows, _ = load_rows(train_dir)
     te_rows, te_missed = load_rows(test_dir)
-    tr = [r for r in tr_rows if r["label"] is not None]
+    te_rows = [r for r in te_rows if not r.get("from_truth")]
+    tr = [r for r in tr_rows if r.get("from_truth")]
     val = [r for r in tr if r["scene"] % 5 == 0]
     fit = [r for r in tr if r["scene"] % 5 != 0] if len(val) >= 5 else tr
     results, per_seed, models = {}, {}, {}
@@ -425,7 +445,7 @@ def run(train_dir, test_dir, out, *, seeds=(0, 1, 2), steps: int = 1500, ship=No
             a = results[kind]["all"]
             export_model(net, kind, Path(ship) / f"material_{kind}", training={
                 "train_dir": str(train_dir), "objects": len(fit), "val_objects": len(val), "steps": steps,
-                "seed": seeds[0], "optimiser": "Adam 3e-3, weight decay 1e-3, full batch",
+                "seed": seeds[0], "optimiser": "Adam 3e-3, weight decay 1e-2, full batch, input noise 0.2 std",
                 "raster": raster_fingerprint(default_config())},
                 test={"set": str(test_dir), "accuracy_all_seeds": a["accuracy"], "ci95": a["ci95"],
                       "seed_accuracy": results[kind]["seed_accuracy"]})
