@@ -105,7 +105,7 @@ def test_cli_over_uart(elf, tmp_path):
         assert r.rstrip().endswith("Done")
         r = fw.command("sensorStart")
         assert "24 bins make 896 B frames" in r and "at most 19 bins" in r and r.rstrip().endswith("Error -1")
-        assert fw.command("rangeGateCfg 4 20").rstrip().endswith("Done")
+        assert fw.command("rangeGateCfg 4 19").rstrip().endswith("Done")
         assert fw.command("sensorStart").rstrip().endswith("Done")
         r = fw.command("sgFilterCfg 5 2")
         assert "not allowed after sensor has started" in r

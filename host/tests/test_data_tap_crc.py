@@ -18,12 +18,15 @@ def _frames(n: int) -> list[bytes]:
 
 
 def _through_tap(faults: Faults, frames: list[bytes]) -> list[bytes]:
+    """The frames as the tap schedules them for the line (caught as they are queued: its sender thread
+    would otherwise take them off the queue as their time comes)."""
     tap = DataTap(None, baud=921600, faults=faults)
+    sent: list[bytes] = []
+    tap._queue = lambda _t, kind, item: sent.append(item) if kind == "frame" else None
     try:
         for w in frames:
             tap.offer(w, 0.0)
-        with tap._cv:
-            return [c for _t, _k, c in tap._q]
+        return sent
     finally:
         tap.close()
 
