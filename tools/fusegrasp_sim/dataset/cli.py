@@ -45,15 +45,31 @@ def _add_height(args) -> int:
     return 0
 
 
+def _add_grasps(args) -> int:
+    from .grasps import add_grasp_labels
+
+    c = add_grasp_labels(args.root, progress=not args.no_progress)
+    print(f"{args.root}: grasps1.json written for {c['views']} views: {c['rects']} rectangles, "
+          f"{c['ungraspable']} of {c['objects']} objects ungraspable")
+    return 0
+
+
 def _check(args) -> int:
+    from .grasps import check_grasp_labels
     from .io import DatasetError, read_view, scan_dataset
 
     views, intr, problems = scan_dataset(args.root, args.split)
     heights = []
+    grasps = {"views": 0, "rects": 0, "objects": 0, "ungraspable": 0}
     for v in views[: args.limit] if args.limit else views:
         try:
-            heights += [o["height_m"] for o in read_view(v, intr).get("labels", {}).get("objects", [])
+            view = read_view(v, intr)
+            heights += [o["height_m"] for o in view.get("labels", {}).get("objects", [])
                         if o.get("height_m") is not None]
+            g = check_grasp_labels(v, view)
+            if g is not None:
+                for k in grasps:
+                    grasps[k] += g[k]
         except DatasetError as exc:
             problems.append(str(exc))
     for p in problems:
@@ -64,6 +80,8 @@ def _check(args) -> int:
         summary["object_heights_m"] = {"objects": int(h.size), "distinct": int(np.unique(np.round(h, 4)).size),
                                        "mean": round(float(h.mean()), 4), "min": round(float(h.min()), 4),
                                        "max": round(float(h.max()), 4)}
+    if grasps["views"]:
+        summary["grasps"] = grasps
     print(json.dumps(summary))
     return 1 if problems else 0
 
@@ -99,6 +117,10 @@ def add_subcommands(sub) -> None:
     h.add_argument("--cache", type=output_dir, help="the radar's PSF banks and background scan (default ROOT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")
     h.add_argument("--no-progress", action="store_true")
     h.set_defaults(func=_add_height)
+    a = ds.add_parser("add-grasps", help="write the grasp labels (grasps1.json) into an existing generated set")
+    a.add_argument("root", type=input_dir)
+    a.add_argument("--no-progress", action="store_true")
+    a.set_defaults(func=_add_grasps)
     c = ds.add_parser("check", help="read every view of a dataset (ours or real TransCG); list broken folders")
     c.add_argument("root", type=input_dir)
     c.add_argument("--split", default="train", choices=("train", "test"))

@@ -30,6 +30,7 @@ from ..rgbd.camera import D435_COLOR_640, capture_pose, project
 from ..rgbd.depth_sensor import artifact_statistics, raw_depth
 from ..rgbd.render import expose, render_view
 from ..scenes import LIGHTING, TRAIN_BACKGROUNDS, TEST_BACKGROUNDS, background_texture, random_scene, stretch_heights
+from .grasps import write_grasp_labels
 from .io import write_scene_metadata, write_top_metadata, write_view
 
 __all__ = ["SetSpec", "SETS", "scene_plan", "generate", "add_height_channel", "grasp_rectangles", "parse_shard"]
@@ -299,6 +300,7 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed, height_scale=N
                                "valid_share": float(valid.mean())}
         write_view(sdir / str(v), rgb=rgb, depth_m=raw, depth_gt_m=view.depth_gt_m, transparent_mask=view.transparent,
                    instance=view.instance, labels=labels, **kw)
+        write_grasp_labels(sdir / str(v), scene, intr, pose)
     # TransCG's scene types: one object on the table is "isolated", several are "cluttered"
     write_scene_metadata(sdir, split=spec.split, views=range(len(lights)),
                          scene_type="isolated" if len(base.objects) == 1 else "cluttered",
