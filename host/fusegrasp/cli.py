@@ -236,12 +236,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .emulate.cli import add_subcommand as add_emulate
     from .flash.cli import add_subcommands as add_flash
+    from .grasp.cli import add_subcommand as add_grasp
     from .plugins import add_plugin_commands
     from .record.cli import add_subcommand as add_record
 
     add_flash(sub)          # metaimage, flash
     add_record(sub)
     add_emulate(sub)
+    add_grasp(sub)
     add_plugin_commands(sub)    # simulate, dataset, ... from the simulator package (fusegrasp.plugins)
     return ap
 
