@@ -40,6 +40,7 @@ bench: setup
 	$(PY) scripts/bench_firmware.py
 	$(PY) scripts/bench_dataset.py
 	$(PY) scripts/bench_radar_inputs.py
+	$(PY) scripts/bench_grasp_model.py
 
 clean:
 	rm -rf out .pytest_cache

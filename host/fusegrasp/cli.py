@@ -14,7 +14,7 @@ import struct
 import sys
 from pathlib import Path
 
-from .cliargs import finite_float, input_file, output_dir, output_file
+from .cliargs import error_message, finite_float, input_file, output_dir, output_file
 
 log = logging.getLogger("fusegrasp")
 

@@ -12,7 +12,9 @@ of the memory; (b) ``channels`` (default 8, GR-ConvNet 32) is sized for CPU trai
 Targets (GR-ConvNet's / GG-CNN's): inside each label rectangle's central third along the closing
 direction (full jaw width), quality 1, cos 2θ, sin 2θ and the opening ÷ :data:`WIDTH_SCALE_PX`; the
 same constant is written into the manifest and the host multiplies by it (GR-ConvNet's published
-post-processing multiplies by another constant than it divided by). Loss: smooth L1 on the four maps.
+post-processing multiplies by another constant than it divided by). Loss: smooth L1 on the quality
+over the image, and on the angle and opening maps over the labelled pixels only (GR-ConvNet: all four
+over the image; the small regions of rim pinches then count for almost nothing).
 Training sees the ground-truth depth with 1 mm noise, random flips and random 160 × 128 crops (the net
 is fully convolutional; inference runs at 320 × 240).
 
@@ -39,8 +41,9 @@ from fusegrasp.infer.runtime import sha256_file
 __all__ = ["GraspNetConfig", "GRConvNet", "GraspSet", "load_grasp_set", "synthetic_grasp_set", "targets", "train",
            "load_grasp_checkpoint", "export_grasp_onnx", "grasp_parity", "WIDTH_SCALE_PX", "main"]
 
-#: the opening target's unit (px at 320 × 240): openings of up to 80 mm at 0.6 m are about 40 px
-WIDTH_SCALE_PX = 50.0
+#: the opening target's unit (px at 320 × 240): openings of up to 80 mm at 0.6 m are about 40 px, a rim
+#: pinch's about 10 px
+WIDTH_SCALE_PX = 25.0
 
 
 @dataclass
@@ -223,7 +226,15 @@ def make_batch(ds: GraspSet, idx, rng: np.random.Generator, *, crop=(160, 128), 
 
 
 def grasp_loss(out: dict, t: torch.Tensor) -> torch.Tensor:
-    return sum(F.smooth_l1_loss(out[k], t[:, i:i + 1]) for i, k in enumerate(GRASP_OUTPUTS))
+    """Smooth L1 on the quality everywhere, and on cos 2θ, sin 2θ and the opening where a label is drawn
+    (their mean over those pixels): elsewhere they carry no meaning, and an average over the whole image
+    lets the small regions of rim pinches count for almost nothing."""
+    m = t[:, :1] > 0
+    loss = F.smooth_l1_loss(out["quality"], t[:, :1])
+    if m.any():
+        for i, k in enumerate(list(GRASP_OUTPUTS)[1:], start=1):
+            loss = loss + F.smooth_l1_loss(out[k][m], t[:, i:i + 1][m])
+    return loss
 
 
 # ---------------------------------------------------------------- training

@@ -62,32 +62,52 @@ def _from_depth_folder(folder: Path):
     return depth, rgb8, K, R, pos, str(folder)
 
 
+def _model(path, loader, what):
+    """A model through its loader, the error naming the file given."""
+    from ..infer import ModelError
+
+    try:
+        return loader(path)
+    except ModelError as exc:
+        msg = str(exc)
+        raise ModelError(msg if msg.startswith(str(path)) else f"{path}: {what}: {msg}") from None
+
+
 def _cmd_grasp(args) -> int:
     from ..config import default_config, load_config
     from ..models import shipped_model
     from . import load_grasp_model
     from .figure import save_grasp_overlay
 
-    if (args.session is None) == (args.from_depth is None):
-        raise ValueError("give a scan session (with --capture, --calibration, --background) or --from-depth DIR, "
-                         "not both")
+    # every input given is read (and refused, naming it) before the mode is chosen
     cfg = load_config(args.config) if args.config else default_config()
-    gm = load_grasp_model(args.grasp_model or shipped_model("grasp"))
-    if args.from_depth:
-        depth, rgb, K, R, pos, what = _from_depth_folder(Path(args.from_depth))
-    else:
+    gm = _model(args.grasp_model or shipped_model("grasp"), load_grasp_model, "grasp model")
+    folder = _from_depth_folder(Path(args.from_depth)) if args.from_depth else None
+    dm = cap = bg = cal = scan = None
+    if args.depth_model or args.session:
         from ..infer import load_depth_model
-        from ..radar.calibration import load_calibration
-        from ..infer.complete import complete_session
+
+        dm = _model(args.depth_model or shipped_model("fusegrasp"), load_depth_model, "depth model")
+    if args.capture or args.background or args.session:
         from ..session import open_session
 
-        dm = load_depth_model(args.depth_model or shipped_model("fusegrasp"))
-        scan = open_session(args.session)
         cap = open_session(args.capture) if args.capture else None
         bg = open_session(args.background) if args.background else None
-        cal = load_calibration(args.calibration) if args.calibration else None
-        c = complete_session(scan, cal, dm, capture_session=cap, index=args.frame,
-                             background=bg)
+    if args.calibration:
+        from ..radar.calibration import load_calibration
+
+        cal = load_calibration(args.calibration)
+    if args.session:
+        scan = open_session(args.session)
+    if (scan is None) == (folder is None):
+        raise ValueError("give a scan session (with --capture, --calibration, --background) or --from-depth DIR, "
+                         "one of the two")
+    if folder is not None:
+        depth, rgb, K, R, pos, what = folder
+    else:
+        from ..infer.complete import complete_session
+
+        c = complete_session(scan, cal, dm, capture_session=cap, index=args.frame, background=bg)
         depth, rgb, K, R, pos = c.depth_m, c.capture.rgb, c.capture.K, c.capture.R_wc, c.capture.position_m
         what = f"{Path(args.capture or args.session).name} frame {c.capture.frame_number}"
     ok, refused, maps = grasps_for(depth, rgb, K, R, pos, gm, cfg, top_k=args.top_k)

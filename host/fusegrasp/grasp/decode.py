@@ -4,8 +4,8 @@ size from the gripper's pad size instead of a fraction of the length).
 The maps are the quality q ∈ [0, 1], cos 2θ, sin 2θ and the opening in units of the model's
 ``width_scale_px`` (the same constant the training targets were divided by, read from the manifest, so
 a decoded length is the length the network was taught). Like GR-ConvNet the maps are smoothed with a
-Gaussian first (σ 2 px on q, 1 px on the angle and width: the angle from the smoothed cos/sin, which
-stays right across the ±90° wrap) and the grasps are the local maxima of q.
+Gaussian first (σ 2 px on q; σ 1 px on cos 2θ, sin 2θ and the width, each weighted by q: the angle from
+the smoothed cos/sin stays right across the ±90° wrap) and the grasps are the local maxima of q.
 """
 from __future__ import annotations
 
@@ -82,8 +82,13 @@ def decode_maps(q, cos2t, sin2t, width, *, width_scale_px: float, depth_m, K, k:
         raise ValueError(f"width_scale_px must be a finite number > 0, not {width_scale_px}")
     depth_m = _check_depth_map(depth_m, q.shape)
     if smooth:
+        # the angle and opening averaged with the quality as weight (a normalised convolution): a thin
+        # region of high quality (a rim pinch's) keeps its own opening instead of one diluted by the
+        # zeros the network puts around it
+        wq = np.clip(q, 0, None)
+        norm = ndimage.gaussian_filter(wq, 1.0) + 1e-6
+        c, s, w = (ndimage.gaussian_filter(a * wq, 1.0) / norm for a in (c, s, w))
         q = ndimage.gaussian_filter(q, 2.0)
-        c, s, w = (ndimage.gaussian_filter(a, 1.0) for a in (c, s, w))
     peaks = (q == ndimage.maximum_filter(q, size=2 * min_distance_px + 1, mode="constant", cval=-np.inf)) & (q > threshold)
     vs, us = np.nonzero(peaks)
     order = np.argsort(-q[vs, us], kind="stable")[:k]

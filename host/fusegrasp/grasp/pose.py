@@ -3,8 +3,8 @@
 The camera's pose in the base frame comes from the arm's tool pose at the capture composed with the
 camera mount (:func:`fusegrasp.infer.camera_pose`). The grasp height comes from the depth under both pads,
 not from the centre pixel (over an open vessel the centre sees the inside bottom): each pad closes onto
-the strip of the rectangle next to it (the outer quarter of the length, at least 2 px, across the pad's
-width), and the surface under it is the 90th percentile of the heights the depth gives there. The grasp
+the strip of the rectangle it sweeps (from its end to a quarter of the length past the centre, across the
+pad's width), and the surface under it is the 98th percentile of the heights the depth gives there. The grasp
 is planned at the lower of the two surfaces: the TCP (the pads' centre) half the finger depth below it,
 the fingertips never nearer the table than the gripper's clearance. The centre and the closing direction
 are where the rays through the rectangle's centre and ends meet that plane, so a tilted camera or an
@@ -29,9 +29,9 @@ from .rect import as_rect, wrap_angle
 
 __all__ = ["Grasp", "height_map", "pad_strips", "pad_heights", "plan_grasp", "PAD_PERCENTILE"]
 
-#: the percentile of the heights in a pad's strip taken as the surface it closes onto (robust to a few
-#: stray pixels, still the top of a thin rim)
-PAD_PERCENTILE = 90.0
+#: the percentile of the heights in a pad's strip taken as the surface it closes onto: the top of a thin
+#: rim that fills a few per cent of the strip, robust to the odd stray pixel
+PAD_PERCENTILE = 98.0
 
 
 @dataclass(frozen=True)
@@ -81,8 +81,9 @@ def height_map(depth_m, K, R_wc, position_m) -> np.ndarray:
 
 
 def pad_strips(rect, shape) -> tuple[np.ndarray, np.ndarray]:
-    """The pixels (rows, cols) each pad closes onto: the outer quarter of the rectangle's length at each
-    end (at least 2 px), across its width. Returns two (rows, cols) index pairs."""
+    """The pixels (rows, cols) each pad sweeps as the jaws close: from its end of the rectangle to a
+    quarter of the length past the centre (a rim pinch's wall need not lie at the centre), across the
+    pad's width. Returns two (rows, cols) index pairs."""
     cx, cy, a, length, width = as_rect(rect)
     H, W = shape
     r = int(math.ceil(math.hypot(length, width) / 2)) + 1
@@ -91,11 +92,10 @@ def pad_strips(rect, shape) -> tuple[np.ndarray, np.ndarray]:
     du, dv = u - cx, v - cy
     s = du * math.cos(a) + dv * math.sin(a)            # along the closing direction
     t = -du * math.sin(a) + dv * math.cos(a)           # across it
-    band = max(2.0, length / 4)
     across = np.abs(t) <= width / 2
     out = []
     for sign in (-1, 1):
-        m = across & (sign * s <= length / 2 + 0.5) & (sign * s >= length / 2 - band)
+        m = across & (sign * s <= length / 2 + 0.5) & (sign * s >= -length / 4)
         out.append((v[m], u[m]))
     return out[0], out[1]
 
