@@ -136,7 +136,7 @@ def test_every_limit_is_checked_before_a_grasp_is_returned():
     with pytest.raises(WorkspaceError, match="yaw"):
         plan_grasp((160, 120, math.radians(45), 40, 12), 0.5, d, K, R_DOWN, POS, yawless)
     holes = d.copy()
-    holes[:, 170:] = 0
+    holes[:, 150:] = 0                                               # all that pad 2 sweeps
     with pytest.raises(ValueError, match="no valid depth under one pad"):
         plan_grasp((160, 120, 0.0, 40, 12), 0.5, holes, K, R_DOWN, POS, cfg)
 
