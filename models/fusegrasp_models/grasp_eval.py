@@ -37,11 +37,15 @@ INPUT_NAMES = {"gt": "ground truth", "raw": "raw sensor", "camera_cvae": "camera
 MIN_PIXELS = 20
 
 
-def depth_inputs(view: dict, models: dict) -> dict:
-    """The four depth maps (240, 320) of a view read at 320 × 240."""
+def depth_inputs(view: dict, models: dict, inputs=INPUTS) -> dict:
+    """The depth maps (240, 320) of a view read at 320 × 240, for each of ``inputs``."""
+    if "fused" in inputs and "radar" not in view:
+        raise ValueError(f"{view.get('path', 'view')}: no radar image, so no fused depth (evaluate --inputs without fused)")
     x = stack_inputs([view_inputs(view, view.get("path", "view"))])
-    return {"gt": view["depth_gt"].astype(np.float32), "raw": view["depth"].astype(np.float32),
-            "camera_cvae": models["camera_cvae"].predict_inputs(x)[0], "fused": models["fused"].predict_inputs(x)[0]}
+    make = {"gt": lambda: view["depth_gt"].astype(np.float32), "raw": lambda: view["depth"].astype(np.float32),
+            "camera_cvae": lambda: models["camera_cvae"].predict_inputs(x)[0],
+            "fused": lambda: models["fused"].predict_inputs(x)[0]}
+    return {k: make[k]() for k in inputs}
 
 
 def _views(test, limit):
@@ -61,7 +65,7 @@ def _views(test, limit):
         yield s
 
 
-def evaluate(test, runs: list, *, limit: int | None = None, progress: bool = True) -> dict:
+def evaluate(test, runs: list, *, limit: int | None = None, progress: bool = True, inputs=INPUTS) -> dict:
     """Per-object records for every (seed run, input); see the module docstring."""
     from tqdm import tqdm
 
@@ -73,7 +77,7 @@ def evaluate(test, runs: list, *, limit: int | None = None, progress: bool = Tru
         lab = s["labels"]
         K = s["intrinsics"].matrix
         R, pos = lab["camera_pose"]["R_wc"], lab["camera_pose"]["position_m"]
-        depths = depth_inputs(s, dms)
+        depths = depth_inputs(s, dms, inputs)
         g = s["grasps"]
         ids = np.asarray(g["object_ids"], int)
         zs = np.asarray(g["contact_z_m"], float)
@@ -99,7 +103,8 @@ def evaluate(test, runs: list, *, limit: int | None = None, progress: bool = Tru
                                     "lighting": lab["lighting"], "group": lab["group"], "input": name, "run": run,
                                     "graspable": bool(mine.any()), "proposed": bool(on), "rect": bool(ok_r),
                                     "3d": bool(ok_3)})
-    return {"records": records, "images": images, "runs": sorted(gms), "views": len(views), "test": str(test)}
+    return {"records": records, "images": images, "runs": sorted(gms), "views": len(views), "test": str(test),
+            "inputs": list(inputs)}
 
 
 def _rate(rs, key):
@@ -109,6 +114,7 @@ def _rate(rs, key):
 def summarise(res: dict) -> dict:
     """Rates (%) per run, input and split; mean ± std over runs; paired gains of ``fused`` over the others."""
     recs = res["records"]
+    inputs = res.get("inputs", INPUTS)
     lights = sorted({r["lighting"] for r in recs})
     splits = {"transparent": lambda r: r["transparent"], "opaque": lambda r: not r["transparent"]}
     for li in lights:
@@ -117,7 +123,7 @@ def summarise(res: dict) -> dict:
     splits["transparent, graspable only"] = lambda r: r["transparent"] and r["graspable"]
     per = {}
     for run in res["runs"]:
-        for inp in INPUTS:
+        for inp in inputs:
             rs = [r for r in recs if r["run"] == run and r["input"] == inp]
             ims = [i for i in res["images"] if i["run"] == run and i["input"] == inp]
             d = {sp: {"n": sum(map(f, rs)), "rect": _rate([r for r in rs if f(r)], "rect"),
@@ -125,7 +131,7 @@ def summarise(res: dict) -> dict:
             d["image top-1 (GR-ConvNet)"] = {"n": len(ims), "rect": _rate(ims, "top1_rect"), "3d": float("nan")}
             per.setdefault(run, {})[inp] = d
     table = {}
-    for inp in INPUTS:
+    for inp in inputs:
         for sp in next(iter(per.values()))[inp]:
             for m in ("rect", "3d"):
                 v = np.array([per[run][inp][sp][m] for run in res["runs"]])
@@ -134,26 +140,30 @@ def summarise(res: dict) -> dict:
     gains = {}
     for sp in ("transparent", "transparent dim", "opaque"):
         for base in ("camera_cvae", "raw"):
+            if "fused" not in inputs or base not in inputs:
+                continue
             g = np.array([per[r]["fused"][sp]["3d"] - per[r][base][sp]["3d"] for r in res["runs"]])
             gains[f"{sp}: fused − {base} (3-D)"] = {"mean": float(np.mean(g)), "std": float(np.std(g)),
                                                      "ahead_seeds": int((g > 0).sum()), "seeds": len(g),
                                                      "pass": bool(np.mean(g) > 2 * np.std(g))}
     ungr = sorted({r["object"] for r in recs if not r["graspable"]})
-    return {"per_run": per, "table": table, "gains": gains, "ungraspable_objects": ungr}
+    return {"per_run": per, "table": table, "gains": gains, "ungraspable_objects": ungr, "inputs": list(inputs)}
 
 
 def table_md(summary: dict, runs: int) -> str:
     t = summary["table"]
+    inputs = summary["inputs"]
     lines = [f"Success (%), mean ± std over {runs} seed(s) of the grasp network; per object, top-1 grasp on it.", "",
-             "| split (objects) | " + " | ".join(f"{INPUT_NAMES[i]}: rect / 3-D" for i in INPUTS) + " |",
-             "|---|" + "---|" * len(INPUTS)]
+             "| split (objects) | " + " | ".join(f"{INPUT_NAMES[i]}: rect / 3-D" for i in inputs) + " |",
+             "|---|" + "---|" * len(inputs)]
     for sp, row in t.items():
         cells = []
-        for i in INPUTS:
+        for i in inputs:
             (rm, rs), (dm, ds) = row[i]["rect"], row[i]["3d"]
             cells.append(f"{rm:.1f} ± {rs:.1f} / " + ("–" if np.isnan(dm) else f"**{dm:.1f}** ± {ds:.1f}"))
-        lines.append(f"| {sp} ({row[INPUTS[0]]['n']}) | " + " | ".join(cells) + " |")
-    lines += ["", "| paired gain (points, 3-D metric) | mean ± std | seeds ahead | > 2 std |", "|---|---|---|---|"]
+        lines.append(f"| {sp} ({row[inputs[0]]['n']}) | " + " | ".join(cells) + " |")
+    if summary["gains"]:
+        lines += ["", "| paired gain (points, 3-D metric) | mean ± std | seeds ahead | > 2 std |", "|---|---|---|---|"]
     for k, g in summary["gains"].items():
         lines.append(f"| {k} | {g['mean']:+.1f} ± {g['std']:.1f} | {g['ahead_seeds']}/{g['seeds']} | "
                      f"{'PASS' if g['pass'] else 'no'} |")
@@ -169,14 +179,15 @@ def figure(summary: dict, path) -> None:
     import matplotlib.pyplot as plt
 
     t = summary["table"]
+    inputs = summary["inputs"]
     splits = [s for s in t if s.startswith("transparent ") and "graspable" not in s] + ["transparent", "opaque"]
     fig, axs = plt.subplots(1, 2, figsize=(12, 3.8), dpi=110, layout="constrained", sharey=True)
-    w = 0.8 / len(INPUTS)
+    w = 0.8 / len(inputs)
     for ax, m in zip(axs, ("rect", "3d")):
-        for j, inp in enumerate(INPUTS):
+        for j, inp in enumerate(inputs):
             mu = [t[s][inp][m][0] for s in splits]
             sd = [t[s][inp][m][1] for s in splits]
-            ax.bar(np.arange(len(splits)) + (j - 1.5) * w, mu, w, yerr=sd, label=INPUT_NAMES[inp], capsize=2)
+            ax.bar(np.arange(len(splits)) + (j - (len(inputs) - 1) / 2) * w, mu, w, yerr=sd, label=INPUT_NAMES[inp], capsize=2)
         ax.set_xticks(np.arange(len(splits)), [s.replace("transparent ", "transp.\n") for s in splits], fontsize=8)
         ax.set_title("rectangle metric" if m == "rect" else "3-D metric (rect + pad height within 1 cm)")
         ax.set_ylim(0, 100)
@@ -198,13 +209,18 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--limit", type=int)
     ap.add_argument("--figure", help="also write the metric figure here")
+    ap.add_argument("--inputs", default=",".join(INPUTS), help=f"depth inputs, of {','.join(INPUTS)}")
     a = ap.parse_args(argv)
     runs = sorted({p for r in a.runs for p in glob.glob(r)})
     if not runs:
         ap.error("no run folder matched")
-    res = {"records": [], "images": [], "runs": [Path(r).name for r in runs], "views": 0, "test": a.test}
+    inputs = a.inputs.split(",")
+    if not inputs or any(i not in INPUTS for i in inputs):
+        ap.error(f"--inputs: choose from {','.join(INPUTS)}")
+    res = {"records": [], "images": [], "runs": [Path(r).name for r in runs], "views": 0, "test": a.test,
+           "inputs": inputs}
     for t in a.test:
-        r = evaluate(t, runs, limit=a.limit)
+        r = evaluate(t, runs, limit=a.limit, inputs=inputs)
         res["records"] += r["records"]
         res["images"] += r["images"]
         res["views"] += r["views"]

@@ -20,11 +20,12 @@ pytestmark = pytest.mark.skipif(not (MODELS_DIR / "grasp.onnx").is_file(), reaso
 @pytest.fixture(scope="module")
 def depth_folder(tmp_path_factory):
     """The folder ``fusegrasp depth`` writes, from a rendered training-object view's true depth."""
-    from fusegrasp_sim.dataset import generate, read_view
+    from fusegrasp_sim.dataset import generate, read_view, scan_dataset
 
     root = tmp_path_factory.mktemp("g")
     generate("stage1", root / "set", count=4, progress=False)
-    v = read_view(root / "set" / "scene1" / "1")
+    views, intr, _ = scan_dataset(root / "set", "train")
+    v = read_view(views[1], intr)
     lab = v["labels"]
     out = root / "depth"
     out.mkdir()
@@ -36,6 +37,9 @@ def depth_folder(tmp_path_factory):
 
 def _cfg(tmp_path, **workspace):
     cfg = default_config().replace(workspace={"z_m": (0.0, 0.9), **workspace})
+    from fusegrasp.config import validate
+
+    validate(cfg)
     p = tmp_path / "cfg.toml"
     p.write_text(dumps_config(cfg))
     return p, cfg
@@ -69,9 +73,9 @@ def _one_line_error(rc, capsys, *words):
 
 
 def test_a_grasp_outside_the_workspace_is_refused(depth_folder, tmp_path, capsys):
-    cfgp, _ = _cfg(tmp_path, x_m=(0.30, 0.35))          # no object is there
+    cfgp, _ = _cfg(tmp_path, z_m=(0.30, 0.90))          # the TCP may not go below 30 cm: every grasp is refused
     rc = main(["grasp", "--from-depth", str(depth_folder), "--config", str(cfgp), "--json", str(tmp_path / "g.json")])
-    _one_line_error(rc, capsys, "no grasp within the configuration's limits", "workspace.x_m")
+    _one_line_error(rc, capsys, "no grasp within the configuration's limits", "workspace.z_m")
     assert not (tmp_path / "g.json").exists()
 
 

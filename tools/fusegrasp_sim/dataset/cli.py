@@ -103,7 +103,8 @@ def add_subcommands(sub) -> None:
     g.add_argument("--height-scale", metavar="LO:HI",
                    help="every object's height times a factor drawn uniformly from LO…HI (clipped to 2–15 cm); "
                         "the scenes are otherwise the plain set's")
-    g.add_argument("--radar", choices=("fast", "full"), default="fast", help="radar path (full: ~1 min a pair)")
+    g.add_argument("--radar", choices=("fast", "full", "none"), default="fast",
+                   help="radar path (full: ~1 min a pair; none: a radar set's scenes in RGB-D only)")
     g.add_argument("--workers", type=int, default=2, help="processes for the radar simulator")
     g.add_argument("--cache", type=output_dir, help="the radar's PSF banks and background scan (default OUT/_cache): one folder can serve every set made with the same radar configuration (the banks take ≈ 14 min to make)")
     g.add_argument("--no-progress", action="store_true")

@@ -325,8 +325,8 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
 
     if set_name not in SETS:
         raise ValueError(f"unknown set {set_name!r}; known: {sorted(SETS)}")
-    if radar not in ("fast", "full"):
-        raise ValueError("radar must be 'fast' or 'full'")
+    if radar not in ("fast", "full", "none"):
+        raise ValueError("radar must be 'fast', 'full' or 'none'")
     spec = SETS[set_name]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -346,7 +346,8 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
                              "one folder holds one set (use another --out)")
     i, n = shard
     mine = [p for p in plan if (p[0] - 1) % n == i]
-    rad = _Radar(radar, out, workers, cache=cache) if spec.radar else None
+    # radar "none": a radar set's scenes in RGB-D only (the same views: the radar draws come after them)
+    rad = _Radar(radar, out, workers, cache=cache) if spec.radar and radar != "none" else None
     t0 = time.time()
     results = []
     for sid, lights, bg in tqdm(mine, desc=f"{set_name} shard {i}/{n}", unit="scene", disable=not progress):
@@ -361,7 +362,7 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
                 a[k] += s[k]
     shard_manifest = {"set": set_name, "shard": [i, n], "scenes": {str(r[0]): r[1] for r in results},
                       "objects": {str(r[0]): r[3] for r in results}, "backgrounds": {str(r[0]): r[4] for r in results},
-                      "artifacts": per_light, "seconds": dt, "radar": radar if spec.radar else None,
+                      "artifacts": per_light, "seconds": dt, "radar": radar if rad is not None else None,
                       "plan": {"count": spec.count if count is None else int(count), "first": first, "skip": skip,
                                "lighting": lighting,
                                "height_scale": hs}}
@@ -374,9 +375,11 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
     counts and statistics under ``"fusegrasp"``)."""
     scenes, objects, bgs, arts, secs, shards = {}, {}, {}, {}, 0.0, []
     height_scale = None
+    with_radar = False
     for f in sorted(out.glob("manifest-shard*.json")):
         m = json.loads(f.read_text())
         height_scale = m.get("plan", {}).get("height_scale")
+        with_radar = with_radar or m.get("radar") is not None
         scenes.update({int(k): v for k, v in m["scenes"].items()})
         objects.update(m["objects"])
         bgs.update(m["backgrounds"])
@@ -403,7 +406,7 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
         bg_counts[b] = bg_counts.get(b, 0) + 1
     extra = {"set": spec.name, "views": int(sum(scenes.values())), "scenes": len(scenes), "lighting_views": lights,
              "groups": groups, "backgrounds": bg_counts, "objects": obj_counts, "artifacts": arts,
-             "generation_seconds_summed": secs, "shards_present": shards, "radar": spec.radar,
+             "generation_seconds_summed": secs, "shards_present": shards, "radar": spec.radar and with_radar,
              "height_scale": height_scale}
     return write_top_metadata(out, scenes_by_split={spec.split: list(scenes)}, views_per_scene=scenes,
                               intrinsics=D435_COLOR_640.scaled(*spec.size), extra=extra)
