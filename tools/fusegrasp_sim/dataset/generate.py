@@ -30,6 +30,7 @@ from ..rgbd.camera import D435_COLOR_640, capture_pose, project
 from ..rgbd.depth_sensor import artifact_statistics, raw_depth
 from ..rgbd.render import expose, render_view
 from ..scenes import LIGHTING, TRAIN_BACKGROUNDS, TEST_BACKGROUNDS, background_texture, random_scene, stretch_heights
+from .grasps import write_grasp_labels
 from .io import write_scene_metadata, write_top_metadata, write_view
 
 __all__ = ["SetSpec", "SETS", "scene_plan", "generate", "add_height_channel", "grasp_rectangles", "parse_shard"]
@@ -303,6 +304,7 @@ def _one_scene(spec, sid, lights, bg, out: Path, radar, set_seed, height_scale=N
                                "valid_share": float(valid.mean())}
         write_view(sdir / str(v), rgb=rgb, depth_m=raw, depth_gt_m=view.depth_gt_m, transparent_mask=view.transparent,
                    instance=view.instance, labels=labels, **kw)
+        write_grasp_labels(sdir / str(v), scene, intr, pose)
     # TransCG's scene types: one object on the table is "isolated", several are "cluttered"
     write_scene_metadata(sdir, split=spec.split, views=range(len(lights)),
                          scene_type="isolated" if len(base.objects) == 1 else "cluttered",
@@ -327,8 +329,8 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
 
     if set_name not in SETS:
         raise ValueError(f"unknown set {set_name!r}; known: {sorted(SETS)}")
-    if radar not in ("fast", "full"):
-        raise ValueError("radar must be 'fast' or 'full'")
+    if radar not in ("fast", "full", "none"):
+        raise ValueError("radar must be 'fast', 'full' or 'none'")
     spec = SETS[set_name]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -348,7 +350,8 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
                              "one folder holds one set (use another --out)")
     i, n = shard
     mine = [p for p in plan if (p[0] - 1) % n == i]
-    rad = _Radar(radar, out, workers, cache=cache) if spec.radar else None
+    # radar "none": a radar set's scenes in RGB-D only (the same views: the radar draws come after them)
+    rad = _Radar(radar, out, workers, cache=cache) if spec.radar and radar != "none" else None
     t0 = time.time()
     results = []
     for sid, lights, bg in tqdm(mine, desc=f"{set_name} shard {i}/{n}", unit="scene", disable=not progress):
@@ -363,7 +366,7 @@ def generate(set_name: str, out, *, shard: tuple[int, int] = (0, 1), count: int 
                 a[k] += s[k]
     shard_manifest = {"set": set_name, "shard": [i, n], "scenes": {str(r[0]): r[1] for r in results},
                       "objects": {str(r[0]): r[3] for r in results}, "backgrounds": {str(r[0]): r[4] for r in results},
-                      "artifacts": per_light, "seconds": dt, "radar": radar if spec.radar else None,
+                      "artifacts": per_light, "seconds": dt, "radar": radar if rad is not None else None,
                       "plan": {"count": spec.count if count is None else int(count), "first": first, "skip": skip,
                                "lighting": lighting,
                                "height_scale": hs}}
@@ -376,9 +379,11 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
     counts and statistics under ``"fusegrasp"``)."""
     scenes, objects, bgs, arts, secs, shards = {}, {}, {}, {}, 0.0, []
     height_scale = None
+    with_radar = False
     for f in sorted(out.glob("manifest-shard*.json")):
         m = json.loads(f.read_text())
         height_scale = m.get("plan", {}).get("height_scale")
+        with_radar = with_radar or m.get("radar") is not None
         scenes.update({int(k): v for k, v in m["scenes"].items()})
         objects.update(m["objects"])
         bgs.update(m["backgrounds"])
@@ -405,7 +410,7 @@ def merge_manifests(out: Path, spec: SetSpec) -> dict:
         bg_counts[b] = bg_counts.get(b, 0) + 1
     extra = {"set": spec.name, "views": int(sum(scenes.values())), "scenes": len(scenes), "lighting_views": lights,
              "groups": groups, "backgrounds": bg_counts, "objects": obj_counts, "artifacts": arts,
-             "generation_seconds_summed": secs, "shards_present": shards, "radar": spec.radar,
+             "generation_seconds_summed": secs, "shards_present": shards, "radar": spec.radar and with_radar,
              "height_scale": height_scale}
     return write_top_metadata(out, scenes_by_split={spec.split: list(scenes)}, views_per_scene=scenes,
                               intrinsics=D435_COLOR_640.scaled(*spec.size), extra=extra)
