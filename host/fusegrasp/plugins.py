@@ -52,11 +52,23 @@ def add_plugin_commands(sub) -> None:
     stand-in that says what to install."""
     for name, ep in _entry_points(COMMANDS).items():
         try:
-            _load(ep)(sub)
+            add = _load(ep)
+            try:
+                add(sub)
+            except ImportError as exc:          # the plug-in imports its dependencies when it adds itself
+                raise PluginMissing(_hint(ep, exc)) from None
         except PluginMissing as exc:
+            _forget(sub, name)                  # a parser it had half built before the import failed
             p = sub.add_parser(name, help=f"(not available: {exc})", prefix_chars="\0")
             p.add_argument("rest", nargs=argparse.REMAINDER)
             p.set_defaults(func=lambda _args, _name=name, _why=str(exc): _missing(_name, _why))
+
+
+def _forget(sub, name: str) -> None:
+    """Remove subcommand ``name`` from argparse's subparsers action (argparse has no public call for it)."""
+    sub._name_parser_map.pop(name, None)
+    sub.choices.pop(name, None)
+    sub._choices_actions[:] = [a for a in sub._choices_actions if a.dest != name]
 
 
 def _missing(name: str, why: str) -> int:

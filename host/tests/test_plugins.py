@@ -63,3 +63,17 @@ def test_a_command_whose_dependencies_are_missing_says_which_extra_to_install(tm
 def test_an_unknown_scene_source_is_a_clear_error():
     with pytest.raises(PluginMissing, match="no emulator scene source 'no-such-scene'"):
         load_scene_source("no-such-scene")
+
+
+def test_a_command_that_imports_a_missing_module_as_it_adds_itself_says_so_too(tmp_path):
+    env = _distribution(tmp_path, """
+        [fusegrasp.commands]
+        physics = standin_physics:add [sim]
+        """, {"standin_physics": "def add(sub):\n    p = sub.add_parser('physics', help='half built')\n"
+                              "    p.add_argument('--out', required=True)\n"
+                              "    import a_physics_engine_that_is_not_installed\n"})
+    h = _fusegrasp(env, "--help")
+    assert h.returncode == 0 and "physics" in h.stdout, h.stderr
+    p = _fusegrasp(env, "physics")
+    assert p.returncode == 2 and "pip install 'fusegrasp-edge[sim]'" in p.stderr and "Traceback" not in p.stderr
+
