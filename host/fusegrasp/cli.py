@@ -302,12 +302,14 @@ def build_parser() -> argparse.ArgumentParser:
     from .grasp.cli import add_subcommand as add_grasp
     from .plugins import add_plugin_commands
     from .record.cli import add_subcommand as add_record
+    from .run.cli import add_subcommand as add_run
 
     add_calib(sub)          # calibrate-hand-eye, calibrate-radar-mount, calibrate-gripper
     add_flash(sub)          # metaimage, flash
     add_record(sub)
     add_emulate(sub)
     add_grasp(sub)
+    add_run(sub)            # the whole cycle
     add_plugin_commands(sub)    # simulate, dataset, ... from the simulator package (fusegrasp.plugins)
     return ap
 

@@ -9,6 +9,10 @@ appears and says which extra to install.
 * ``fusegrasp.commands``: ``name = "module:add"``; ``add(subparsers)`` adds the subcommand ``name``.
 * ``fusegrasp.scene_sources``: ``name = "module:make"``; ``make(cfg, scene, **options)`` returns what
   the emulator plays (see :mod:`fusegrasp.emulate`).
+* ``fusegrasp.camera_backends``: ``scheme = "module:Class"``; a camera backend
+  (:class:`fusegrasp.links.camera.backend.Backend`) for device URLs ``scheme://…`` beyond the host's own.
+* ``fusegrasp.tables``: ``name = "module:make"``; ``make(cfg, seed=N)`` returns an emulated table for
+  ``fusegrasp run --emulated`` (:mod:`fusegrasp.run.emulated` says what it provides).
 """
 from __future__ import annotations
 
@@ -16,11 +20,14 @@ import argparse
 import sys
 from importlib.metadata import EntryPoint, entry_points
 
-__all__ = ["COMMANDS", "SCENE_SOURCES", "PluginMissing", "add_plugin_commands", "load_scene_source",
-           "scene_source_names", "DISTRIBUTION"]
+__all__ = ["COMMANDS", "SCENE_SOURCES", "CAMERA_BACKENDS", "TABLES", "PluginMissing", "add_plugin_commands",
+           "load_scene_source", "scene_source_names", "load_camera_backend", "camera_backend_names", "load_table",
+           "table_names", "DISTRIBUTION"]
 
 COMMANDS = "fusegrasp.commands"
 SCENE_SOURCES = "fusegrasp.scene_sources"
+CAMERA_BACKENDS = "fusegrasp.camera_backends"
+TABLES = "fusegrasp.tables"
 #: the distribution to name in "pip install" hints
 DISTRIBUTION = "fusegrasp-edge"
 
@@ -75,4 +82,29 @@ def load_scene_source(name: str):
         have = ", ".join(eps) or "none installed"
         raise PluginMissing(f"no emulator scene source {name!r} (have: {have}); the simulated scenes come with "
                             f"the simulator package of {DISTRIBUTION}")
+    return _load(eps[name])
+
+
+def camera_backend_names() -> list[str]:
+    return list(_entry_points(CAMERA_BACKENDS))
+
+
+def load_camera_backend(scheme: str):
+    """The camera backend class for URLs ``scheme://``; None when no installed package announces one,
+    PluginMissing when one is announced but cannot load."""
+    eps = _entry_points(CAMERA_BACKENDS)
+    return _load(eps[scheme]) if scheme in eps else None
+
+
+def table_names() -> list[str]:
+    return list(_entry_points(TABLES))
+
+
+def load_table(name: str):
+    """The emulated table ``name`` (a maker ``make(cfg, seed=N)``); PluginMissing says what to install."""
+    eps = _entry_points(TABLES)
+    if name not in eps:
+        have = ", ".join(eps) or "none installed"
+        raise PluginMissing(f"no emulated table {name!r} (have: {have}); the simulated tables come with the "
+                            f"simulator package of {DISTRIBUTION}")
     return _load(eps[name])

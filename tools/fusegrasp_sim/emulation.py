@@ -18,13 +18,14 @@ __all__ = ["simulate_for_emulation", "bowls", "point", "empty"]
 
 
 def simulate_for_emulation(cfg, scene, *, seed: int = 0, noise: bool = True, workers: int = 2,
-                           errors=None) -> ScanPlan:
-    """Simulate a scan on the ADC path with an ideal device clock (the emulator's clock is the host's)."""
+                           errors=None, spacing_m: float | None = None) -> ScanPlan:
+    """Simulate a scan on the ADC path with an ideal device clock (the emulator's clock is the host's);
+    ``spacing_m``: the scene's facet spacing (default the simulator's λ/2)."""
     clocks = SimClocks(radar_drift_ppm=0.0, tick_jitter_s=0.0, radar_arm_latency_s=0.0, arm_latency_s=0.0,
                        host_jitter_s=0.0)
     errors = errors if errors is not None else HardwareErrors(clocks=clocks)
     res = simulate_scan(cfg, scene, path="adc", errors=errors, rng=np.random.default_rng(seed), noise=noise,
-                        workers=workers)
+                        workers=workers, spacing_m=spacing_m)
     c = errors.clocks
     traj = res.trajectory
     return ScanPlan(cfg, res.adc, traj.position, c.radar_start_s,

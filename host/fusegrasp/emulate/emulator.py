@@ -133,6 +133,8 @@ class Emulator:
         self._old_devices: list[FgDevice] = []
         self.device_restarts = 0
         self._replay_thread: threading.Thread | None = None
+        self._frame0 = 0                        # the data tap's count of frames at the device's start
+        self.plan_source = None                 # () -> ScanPlan | None: see play_next_on_stop
 
     # ------------------------------------------------------------------
     @property
@@ -194,6 +196,7 @@ class Emulator:
         """Lock the arm's script to the radar: frame k's ADC was computed for true time start + k·period."""
         if self.replay or self.plan.position_fn is None or self.arm is None:
             return
+        k -= self._frame0                   # frames of this device program
         tt = frame_ticks(wire)
         if tt is None:
             return
@@ -245,7 +248,33 @@ class Emulator:
         return {"radar_clock0_s": self._radar_clock0_s, "arm_epoch_s": self.arm.epoch,
                 "arm_offset_s": self.arm.clock_offset_s, "arm_drift": self.arm.drift}
 
+    def play(self, plan: ScanPlan) -> None:
+        """Play another scan plan from now on (the table changed): a fresh device program fed its ADC
+        frames behind the same ports, the arm locked to its frame 0 when it streams."""
+        if self.replay:
+            raise ValueError("a replaying emulator plays its recording; play() takes simulated plans")
+        self.plan = plan
+        p = self.workdir / "adc_iq.bin"
+        if p.exists():
+            p.unlink()
+        self._radar_clock0_s = None
+        self.restart_radar()
+        self._frame0 = self.data_tap.n_in
+
+    def play_next_on_stop(self, plan_source) -> None:
+        """When the host configures the radar again (its ``flushCfg``) after a scan was streamed, call
+        ``plan_source()`` and :meth:`play` the plan it returns (the table as it is now); the line and the
+        rest of the configuration go to the new device program. A host that configures the radar for each
+        scan thus scans the table as it is then. ``plan_source`` should have its plan ready: the host's
+        CLI command waits for the reply meanwhile."""
+        self.plan_source = plan_source
+
     def _on_cli_line(self, line: str) -> None:
+        if (self.plan_source is not None and not self.replay and line.split()[:1] == ["flushCfg"]
+                and self.data_tap.n_in > self._frame0):
+            plan = self.plan_source()
+            if plan is not None:
+                self.play(plan)
         if self.replay and line.split()[:1] == ["sensorStart"]:
             if self._replay_thread is None or not self._replay_thread.is_alive():
                 self._replay_thread = threading.Thread(target=self._replay, daemon=True, name="replay")

@@ -12,7 +12,10 @@ frame of the wrong length is ignored (counted in ``bad_frames``): it does not en
 
 Scripted mode (:meth:`SimArm.follow`) plays a given trajectory (a function of time) instead of
 executing moves: the emulator uses it so the arm moves exactly along the path a simulated radar scan
-was computed for.
+was computed for. A move commanded meanwhile (the raster's) is acknowledged and reported moving until
+the scripted tool passes within ``SCRIPT_REACH_M`` of its target, so a raster driven over a scripted
+scan takes the scan's time; when the script's window ends the arm stays where the script left it,
+takes moves again, and any move still waiting is reported done.
 """
 from __future__ import annotations
 
@@ -26,7 +29,10 @@ from .codec import CMD_EXEC, CMD_ORIENT, CMD_TARGET, MODE_STOP, STATUS, encode_p
 from .link import tilt_yaw_deg
 from .sim_controller import SimController
 
-__all__ = ["SimArm", "TrapezoidMove"]
+__all__ = ["SimArm", "TrapezoidMove", "SCRIPT_REACH_M"]
+
+#: a move commanded during a scripted scan is done once the script's tool comes this close to its target
+SCRIPT_REACH_M = 3e-3
 
 
 class TrapezoidMove:
@@ -109,11 +115,13 @@ class SimArm(SimController):
         self._staged: dict[int, dict] = {}      # CMD_SEQ -> the target and orientation frames' signals
         self._script = None
         self._window: tuple[float, float] | None = None
+        self._pending: np.ndarray | None = None   # a move's target while the script moves the arm
         self.epoch = time.monotonic()
         self.sent = 0
         self.lost = 0                      # samples skipped after a stall of over a second (see _stream)
         self.lateness_s: list[float] = []  # send time − servo tick of each sample (this host's load)
         self.paused_until = 0.0           # a fault: the stream stops (cable pulled) until then
+        self.fault_next = False           # a fault: the next move ends in STATE fault (a protective stop)
         SimController.__init__(self, bus, "simarm", self._stream)
 
     def arm_time(self, mono: float) -> float:
@@ -125,6 +133,8 @@ class SimArm(SimController):
         with self._lock:
             self._script = (position_fn, t_zero_mono)
             self._window = window_s
+            if self.move is not None:          # a move under way is now the script's to finish
+                self._pending, self.move, self.state = self.move.p1.copy(), None, 1
 
     # ------------------------------------------------------------------
     def _position(self, m: float) -> tuple[np.ndarray, tuple, bool]:
@@ -132,7 +142,19 @@ class SimArm(SimController):
         with self._lock:
             if self._script is not None:
                 fn, t0 = self._script
-                return np.asarray(fn(np.array([m - t0]))[0], float), self.quat, True
+                end = self._window[1] if self._window is not None else None
+                if end is None or m - t0 <= end:
+                    p = np.asarray(fn(np.array([m - t0]))[0], float)
+                    if self._pending is not None and np.linalg.norm(p - self._pending) <= SCRIPT_REACH_M:
+                        self._pending, self.state, self.moves_done = None, 0, self.moves_done + 1
+                        self._status()
+                    return p, self.quat, True
+                # the script's window is over: the arm holds where it ended and takes moves again
+                self.pos = np.asarray(fn(np.array([end]))[0], float)
+                self._script = self._window = None
+                if self._pending is not None:
+                    self._pending, self.state, self.moves_done = None, 0, self.moves_done + 1
+                    self._status()
             if self.move is not None:
                 p, q = self.move.position(m), self.move.orientation(m)
                 if self.move.done(m):
@@ -204,7 +226,12 @@ class SimArm(SimController):
                 now = time.monotonic()
                 if self.move is not None:
                     self.pos, self.quat = self.move.position(now), self.move.orientation(now)
+                if self._script is not None:       # a stop halts a scripted scan too, where it is
+                    fn, t0 = self._script
+                    self.pos = np.asarray(fn(np.array([now - t0]))[0], float)
+                    self._script = self._window = None
                 self.move, self.state, self.error, self.ack = None, 0, 0, s
+                self._pending = None
                 self._staged.clear()
                 self._status()
             return
@@ -227,7 +254,10 @@ class SimArm(SimController):
             now = time.monotonic()
             cur = self.move.position(now) if self.move is not None else self.pos
             cur_q = self.move.orientation(now) if self.move is not None else self.quat
-            if not all(lo <= c <= hi for c, (lo, hi) in zip(target, (self.ws.x_m, self.ws.y_m, self.ws.z_m))):
+            if self.fault_next:
+                self.fault_next = False
+                self.state, self.error = 3, 0
+            elif not all(lo <= c <= hi for c, (lo, hi) in zip(target, (self.ws.x_m, self.ws.y_m, self.ws.z_m))):
                 self.state, self.error = 2, 1
             elif not (tilt <= self.ws.max_tilt_deg + 0.01 and
                       self.ws.yaw_deg[0] - 0.01 <= yaw <= self.ws.yaw_deg[1] + 0.01):
@@ -236,9 +266,8 @@ class SimArm(SimController):
                 self.state, self.error = 2, 2
             elif not 0 < a <= self.ws.max_accel_m_s2 + 1e-4:
                 self.state, self.error = 2, 3
-            elif self._script is not None:     # scripted: acknowledge, the script moves the arm
-                self.state, self.error = 0, 0
-                self.moves_done += 1
+            elif self._script is not None:     # scripted: acknowledge; done once the script gets there
+                self._pending, self.state, self.error = target, 1, 0
             else:
                 self.move = TrapezoidMove(cur, target, v, a, now, cur_q, quat, self.max_turn_rate)
                 self.state, self.error = (1, 0) if self.move.T > 0 else (0, 0)

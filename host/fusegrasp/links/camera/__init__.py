@@ -71,13 +71,22 @@ def realsense_available() -> bool:
 
 
 def open_backend(url: str, streams: dict) -> Backend:
-    """The backend for a device URL, its module imported now."""
+    """The backend for a device URL, its module imported now: the host's own (:data:`BACKENDS`) or one
+    an installed package announces (``fusegrasp.camera_backends`` entry points, :mod:`fusegrasp.plugins`)."""
+    from ...plugins import PluginMissing, camera_backend_names, load_camera_backend
+
     u = urlparse(url)
-    if u.scheme not in BACKENDS or ":" not in BACKENDS[u.scheme]:
-        raise ValueError(f"unknown camera URL scheme {u.scheme!r} in {url!r}; valid: "
-                         + ", ".join(f"{k}://" for k in BACKENDS))
-    module, _, name = BACKENDS[u.scheme].partition(":")
-    cls = getattr(importlib.import_module(module, __name__), name)
+    if u.scheme in BACKENDS and ":" in BACKENDS[u.scheme]:
+        module, _, name = BACKENDS[u.scheme].partition(":")
+        cls = getattr(importlib.import_module(module, __name__), name)
+    else:
+        try:
+            cls = load_camera_backend(u.scheme) if u.scheme not in BACKENDS else None
+        except PluginMissing as exc:
+            raise OpenFailed(f"camera {url}: {exc}") from None
+        if cls is None:
+            raise ValueError(f"unknown camera URL scheme {u.scheme!r} in {url!r}; valid: "
+                             + ", ".join(f"{k}://" for k in [*BACKENDS, *camera_backend_names()]))
     return cls(u, parse_qs(u.query), streams)
 
 

@@ -1,0 +1,725 @@
+"""``fusegrasp run``: the whole cycle with the radar, the arm, the gripper and the camera (docs/run.md).
+
+    check ─ observation pose ─ capture ─ scan (raster, radar) ─ z-stack ─ depth ─ material, force
+          ─ grasp choice ─ pre-grasp ─ grasp ─ close (the material's force) ─ lift ─ drop pose ─ open
+          ─ back to the observation pose ─ again, until no target is left or a limit is reached
+
+Everything is checked before anything moves: the configuration, the rig's files (calibration with
+the radar's full scale, the empty table's scan of the same raster), the three models, every pose of
+the cycle and every raster waypoint. The devices are opened by URL (:func:`open_devices`), the same on
+the robot and on the emulators (``--emulated`` only starts those and fills in their URLs).
+
+Faults (docs/run.md's table) are handled here: a scan whose radar stalled or went away, or lost more
+than ``run.max_lost_frames`` of its frames, is redone (``run.scan_retries``); an arm that refuses a
+target ends that attempt (``out_of_workspace``) and the arm is stopped; an arm fault, a camera that
+sends nothing, or a stop (Ctrl-C, SIGTERM) end the run with the arm halted, the gripper opened only
+when the tool is over the drop zone, and the session closed readable. An object that slips is
+re-imaged. Nothing recorded is lost: each scan and capture is its own file, copied into the run's
+session as soon as it is complete.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import resource
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..links.errors import LinkError, LinkIOError, LinkTimeout
+
+log = logging.getLogger("fusegrasp.run")
+
+__all__ = ["RunPlan", "Devices", "Attempt", "RunSummary", "check_run", "open_devices", "run_cycle", "peak_rss_mb",
+           "RunStopped"]
+
+OUTCOMES = ("lifted", "missed", "collided", "slipped", "crushed", "toppled", "out_of_workspace", "aborted")
+
+
+class RunStopped(Exception):
+    """The run was stopped (Ctrl-C, SIGTERM) or met a fault it does not go on after."""
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+@dataclass
+class RunPlan:
+    """What :func:`check_run` checked and loaded: the models, the rig's files, the moves."""
+    rc: object
+    depth_model: object
+    material_model: object
+    grasp_model: object
+    calibration: object
+    background: object
+    waypoints: list
+    poses: dict
+
+
+@dataclass
+class Devices:
+    radar: object
+    arm: object
+    camera: object                # a started camera pipeline
+    camera_intrinsics: dict
+
+    def close(self) -> None:
+        for x in (self.radar, self.arm):
+            if x is not None:
+                try:
+                    x.close()
+                except Exception:      # noqa: BLE001 — closing everything else still
+                    pass
+        if self.camera is not None:
+            try:
+                self.camera.stop()
+            except Exception:          # noqa: BLE001
+                pass
+
+
+@dataclass
+class Attempt:
+    material: str
+    force_n: float | None
+    outcome: str
+    why: str = ""
+    object_index: int = -1
+    grasp: dict = field(default_factory=dict)
+    scan: int = 0
+
+    def to_dict(self) -> dict:
+        return {"material": self.material, "force_n": self.force_n, "outcome": self.outcome, "why": self.why,
+                "object": self.object_index, "scan": self.scan, "grasp": self.grasp}
+
+
+@dataclass
+class RunSummary:
+    objects_found: int = 0
+    attempts: list = field(default_factory=list)
+    scans: list = field(default_factory=list)          # per scan: duration, frames, lost, objects, compute
+    compute_s: dict = field(default_factory=dict)      # the first grasp's: image, depth, material, grasp
+    first_grasp_compute_s: float | None = None         # end of scan to the first grasp command
+    cycle_s: float = 0.0
+    ended_by: str = ""
+    faults: list = field(default_factory=list)
+    session: str = ""
+    dry_run: bool = False
+
+    @property
+    def scan_s(self) -> float | None:
+        return self.scans[0]["scan_s"] if self.scans else None
+
+    def to_json(self) -> dict:
+        """docs/design.md §6 (``fusegrasp run``), with the per-scan and timing details after it."""
+        return {"objects_found": self.objects_found,
+                "attempts": [{"material": a.material, "force_n": a.force_n, "outcome": a.outcome, "why": a.why}
+                             for a in self.attempts],
+                "peak_rss_mb": round(peak_rss_mb(), 1), "scan_s": self.scan_s, "compute_s": self.compute_s,
+                "first_grasp_compute_s": self.first_grasp_compute_s, "cycle_s": round(self.cycle_s, 3),
+                "ended_by": self.ended_by, "scans": self.scans, "faults": self.faults, "session": self.session,
+                "dry_run": self.dry_run, "attempt_details": [a.to_dict() for a in self.attempts]}
+
+    def text(self) -> str:
+        lines = [f"objects found: {self.objects_found}; grasps tried: {len(self.attempts)}; ended by {self.ended_by}"]
+        for i, a in enumerate(self.attempts):
+            f = "no force" if a.force_n is None else f"{a.force_n:.1f} N"
+            lines.append(f"  attempt {i + 1} (scan {a.scan}, object {a.object_index}): {a.material}, {f} -> {a.outcome}"
+                         + (f" ({a.why})" if a.why else ""))
+        for s in self.scans:
+            c = s.get("compute_s") or {}
+            lines.append(f"  scan {s['scan']}: {s['scan_s']:.1f} s, {s['frames']} frames ({s['lost']} lost), "
+                         f"{s.get('objects', 0)} object(s); compute " + ", ".join(f"{k} {v:.2f} s" for k, v in c.items()))
+        if self.first_grasp_compute_s is not None:
+            lines.append(f"end of scan to first grasp command: {self.first_grasp_compute_s * 1e3:.0f} ms")
+        lines.append(f"cycle {self.cycle_s:.1f} s, peak RSS {peak_rss_mb():.0f} MB")
+        for f in self.faults:
+            lines.append(f"  fault: {f}")
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------- checks
+def _model(path, shipped: str, loader, what: str):
+    from ..infer import ModelError
+    from ..models import shipped_model
+
+    p = Path(path) if path else shipped_model(shipped)
+    try:
+        return loader(p)
+    except ModelError as exc:
+        msg = str(exc)
+        raise ModelError(msg if msg.startswith(str(p)) else f"{p}: {what}: {msg}") from None
+
+
+def check_run(rc) -> RunPlan:
+    """Check and load everything before any link is opened: ValueError / ConfigError / ModelError name
+    the file or key at fault."""
+    from ..config import ConfigError
+    from ..grasp import load_grasp_model
+    from ..infer import load_depth_model
+    from ..links.arm import HOME_QUAT, check_grip, check_raster, check_target
+    from ..material import load_material_model
+    from ..material.pipeline import check_model_raster
+    from ..radar.calibration import load_calibration
+    from ..radar.full_scale import full_scale_for, raster_fingerprint
+    from ..session import open_session
+
+    cfg, r = rc.config, rc.run
+    ws = cfg.workspace
+    # poses first (cheap), then the files
+    poses = {"observation": tuple(r.observation_m), "drop": tuple(r.drop_m)}
+    for name, p in poses.items():
+        check_target(p, ws, quat_wxyz=HOME_QUAT, speed_m_s=r.speed_m_s, label=f"run.{name}_m")
+    if not r.drop_radius_m < math.hypot(ws.x_m[1] - ws.x_m[0], ws.y_m[1] - ws.y_m[0]):
+        raise ConfigError("run.drop_radius_m", f"{r.drop_radius_m} m is larger than the workspace")
+    d = np.hypot(*r.drop_m[:2])
+    if d - r.drop_radius_m < min(ws.table_size_m) / 2 * 0.5:
+        raise ConfigError("run.drop_m", f"the drop zone ({r.drop_radius_m} m about {list(r.drop_m)}) reaches into "
+                                        f"the table's middle, where the objects are scanned")
+    check_grip(cfg.gripper, width_m=cfg.gripper.opening_m[1], label="gripper full opening")
+    waypoints = check_raster(cfg)
+    if not r.calibration:
+        raise ConfigError("run.calibration", "no calibration file given (`fusegrasp calibrate --reflector-edge`: "
+                                             "the channels and the radar full scale)")
+    if not r.background:
+        raise ConfigError("run.background", "no scan of the empty table given (the same raster)")
+    cal_path, bg_path = rc.path(r.calibration), rc.path(r.background)
+    cal = load_calibration(cal_path)
+    try:
+        full_scale_for(cal, cfg)
+    except ValueError as exc:
+        raise ValueError(f"{cal_path}: {exc}") from None
+    bg = open_session(bg_path)
+    if raster_fingerprint(bg.config) != raster_fingerprint(cfg):
+        diff = {k: (v, raster_fingerprint(cfg)[k]) for k, v in raster_fingerprint(bg.config).items()
+                if raster_fingerprint(cfg)[k] != v}
+        raise ValueError(f"{bg_path}: the empty table's scan is of another raster than the run's ("
+                         + ", ".join(f"{k}: {a} there, {b} here" for k, (a, b) in diff.items()) + ")")
+    if "/radar/frames" not in bg.topics:
+        raise ValueError(f"{bg_path}: holds no radar frames: not a scan of the empty table")
+    dm = _model(rc.path(r.depth_model), "fusegrasp", load_depth_model, "depth model")
+    mm = _model(rc.path(r.material_model), "material_radar_rgb", load_material_model, "material model")
+    check_model_raster(mm, cfg)
+    gm = _model(rc.path(r.grasp_model), "grasp", load_grasp_model, "grasp model")
+    return RunPlan(rc, dm, mm, gm, cal, bg, waypoints, poses)
+
+
+def open_devices(rc) -> Devices:
+    """The radar, the arm (and gripper) and the camera, by the URLs of ``[run]``."""
+    from ..config import ConfigError
+    from ..links import camera as rs
+    from ..links.arm import open_arm
+    from ..links.radar import open_radar
+
+    r = rc.run
+    for key in ("arm", "camera"):
+        if not getattr(r, key):
+            raise ConfigError(f"run.{key}", "no device URL given")
+    radar = arm = cam = None
+    try:
+        radar = open_radar(r.radar, stall_timeout_s=2.0)
+        arm = open_arm(r.arm, config=rc.config)
+        c = rs.config()
+        c.enable_device(r.camera)
+        cam = rs.pipeline()
+        cam.start(c)
+        intr = {k: (v.to_dict() if hasattr(v, "to_dict") else v) for k, v in cam.b.intr.items()}
+    except BaseException:
+        Devices(radar, arm, cam, {}).close()
+        raise
+    return Devices(radar, arm, cam, intr)
+
+
+# ---------------------------------------------------------------------------------------------- geometry
+def _world_points(depth_m, K, R_wc, position_m, box):
+    """World points of the pixels of ``box`` (u0, v0, u1, v1) with depth."""
+    u0, v0, u1, v1 = (int(v) for v in box)
+    d = np.asarray(depth_m, float)[v0:v1, u0:u1]
+    v, u = np.mgrid[v0:v1, u0:u1].astype(float)
+    ok = d > 0
+    K = np.asarray(K, float)
+    x = (u[ok] - K[0, 2]) / K[0, 0] * d[ok]
+    y = (v[ok] - K[1, 2]) / K[1, 1] * d[ok]
+    pc = np.stack([x, y, d[ok]], -1)
+    return pc @ np.asarray(R_wc, float).T + np.asarray(position_m, float)
+
+
+def object_geometry(obj, depth_m, K, R_wc, position_m) -> dict:
+    """Centre, size and footprint radius (world, m) of a found object from the completed depth in its box."""
+    pts = _world_points(depth_m, K, R_wc, position_m, obj.bbox)
+    pts = pts[pts[:, 2] > 0.01] if (pts[:, 2] > 0.01).sum() >= 10 else pts
+    if len(pts) == 0:
+        return {"centre_m": [0.0, 0.0, 0.0], "size_m": [0.0, 0.0, 0.0], "radius_m": 0.0, "top_m": 0.0}
+    lo, hi = np.percentile(pts[:, :2], 3, axis=0), np.percentile(pts[:, :2], 97, axis=0)
+    top = float(np.percentile(pts[:, 2], 97))
+    c = (lo + hi) / 2
+    return {"centre_m": [float(c[0]), float(c[1]), top / 2], "size_m": [float(hi[0] - lo[0]), float(hi[1] - lo[1]), top],
+            "radius_m": float(np.max(hi - lo) / 2), "top_m": top}
+
+
+def _segment_distance(p, a, b) -> float:
+    ab, ap = b - a, p - a
+    t = float(np.clip(np.dot(ap, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * ab - p))
+
+
+def neighbour_in_the_way(grasp, geoms: list[dict], own: int, clearance_m: float, pad_m: float = 0.01):
+    """The index of another object the open jaws of ``grasp`` would come within ``clearance_m`` of (the
+    line through both pads, ``pad_m`` past each), or None."""
+    yaw = math.radians(grasp.yaw_deg)
+    d = np.array([math.cos(yaw), math.sin(yaw)])
+    p = np.asarray(grasp.position_m[:2], float)
+    half = grasp.opening_m / 2 + pad_m
+    a, b = p - half * d, p + half * d
+    for j, g in enumerate(geoms):
+        if j == own or g["radius_m"] <= 0:
+            continue
+        if _segment_distance(np.asarray(g["centre_m"][:2]), a, b) < g["radius_m"] + clearance_m:
+            return j
+    return None
+
+
+# ---------------------------------------------------------------------------------------------- the cycle
+class _Cycle:
+    def __init__(self, plan: RunPlan, dev: Devices, session, out: Path, *, progress: bool = True,
+                 hooks: dict | None = None):
+        self.plan, self.dev, self.s, self.out = plan, dev, session, out
+        self.rc, self.cfg, self.r = plan.rc, plan.rc.config, plan.rc.run
+        self.summary = RunSummary(session=str(session.path))
+        self.progress = progress
+        self.hooks = hooks or {}
+        self.t0 = time.monotonic()
+        self.n_scan = 0
+        self._first_cmd_t: float | None = None
+        self._scan_end_t: float | None = None
+        self.holding = False
+        self.figures = True
+        self.current: Attempt | None = None
+
+    # -------------------------------------------------------------- logging
+    def say(self, text: str, level: str = "info") -> None:
+        getattr(log, level)(text)
+        self.s.log_line(time.monotonic(), level, text)
+
+    def event(self, kind: str, **kw) -> None:
+        self.s.event("/run/events", {"t": time.monotonic() - self.t0, "event": kind, **kw})
+
+    def fault(self, text: str) -> None:
+        self.summary.faults.append(text)
+        self.say(text, "warning")
+        self.event("fault", what=text)
+
+    def _hook(self, name: str, **kw) -> None:
+        fn = self.hooks.get(name)
+        if fn is not None:
+            fn(**kw)
+
+    # -------------------------------------------------------------- arm and gripper
+    def _command(self, what: str, target, reply: dict | str) -> None:
+        self.s.event("/run/arm/commands", {"t": time.monotonic() - self.t0, "command": what,
+                                           "target": target, "reply": reply})
+
+    def move(self, xyz, quat=None, label: str = "move") -> None:
+        from ..links.arm import HOME_QUAT, check_target
+
+        quat = HOME_QUAT if quat is None else quat
+        xyz = tuple(float(v) for v in xyz)
+        check_target(xyz, self.cfg.workspace, quat_wxyz=quat, speed_m_s=self.r.speed_m_s, label=label)
+        if self._first_cmd_t is None and label.startswith("pre-grasp"):
+            self._first_cmd_t = time.monotonic()
+        try:
+            st = self.dev.arm.move_to(xyz, quat, speed_m_s=self.r.speed_m_s)
+        except LinkError as exc:
+            self._command(label, list(xyz), f"{type(exc).__name__}: {exc}")
+            raise
+        self._command(label, list(xyz), st)
+        p = self.dev.arm.latest()
+        self.s.transforms(time.monotonic(), p.xyz_m, p.quat_wxyz)
+
+    def grip(self, what: str, seq_fn, timeout_s: float = 5.0) -> dict:
+        seq = seq_fn()
+        try:
+            st = self.dev.arm.wait_gripper(seq, timeout_s)
+        except LinkError as exc:
+            self._command(f"gripper {what}", None, f"{type(exc).__name__}: {exc}")
+            raise
+        self._command(f"gripper {what}", None, st)
+        return st
+
+    def open_gripper(self, width=None) -> dict:
+        return self.grip("release", lambda: self.dev.arm.release(width))
+
+    def over_drop_zone(self) -> bool:
+        try:
+            p = self.dev.arm.latest(0.5).xyz_m
+        except LinkError:
+            return False
+        return math.hypot(p[0] - self.r.drop_m[0], p[1] - self.r.drop_m[1]) <= self.r.drop_radius_m
+
+    # -------------------------------------------------------------- capture and scan
+    def capture(self, n_scan: int):
+        from ..infer.capture import capture_from_session
+        from ..session import TOPIC_COLOR, TOPIC_DEPTH, TOPIC_INTRINSICS, SessionWriter, open_session
+
+        path = self.out / f"capture-{n_scan}.mcap"
+        cam, arm = self.dev.camera, self.dev.arm
+        arm.drain()
+        tries = 2
+        for k in range(tries):
+            try:
+                with SessionWriter(path, self.cfg, metadata={"source": "fusegrasp run: capture"}) as w:
+                    w.write_json(TOPIC_INTRINSICS, self.dev.camera_intrinsics)
+                    got = 0
+                    for _ in range(self.r.capture_frames):
+                        fs = cam.wait_for_frames(int(self.r.camera_timeout_s * 1000))
+                        for f in fs:
+                            a = f.get_data()
+                            if f.kind == "depth" or getattr(f, "fmt", "") == "z16":
+                                w.write_image(TOPIC_DEPTH, a, b"Z16 ", f.get_frame_number(), f.host_time_s,
+                                              f.get_timestamp() / 1e3)
+                            else:
+                                code = {"rgb8": b"RGB8", "bgr8": b"BGR8", "yuyv": b"YUYV"}.get(f.fmt, b"RGB8")
+                                w.write_image(TOPIC_COLOR, a, code, f.get_frame_number(), f.host_time_s,
+                                              f.get_timestamp() / 1e3)
+                        got += 1
+                    time.sleep(0.15)                 # the arm's poses past the last frame
+                    for p in arm.drain():
+                        w.write_pose(p.seq, p.arm_time_s, p.host_time_s, p.xyz_m, p.quat_wxyz)
+                break
+            except LinkTimeout as exc:
+                self.fault(f"camera: {exc} (capture {n_scan}, try {k + 1} of {tries})")
+                if k == tries - 1:
+                    raise RunStopped(f"the camera sent nothing twice: {exc}") from None
+        self.s.copy_session(path)
+        return capture_from_session(open_session(path))
+
+    def scan(self, n_scan: int):
+        """One scan (the raster with the radar streaming), redone on a radar fault; its session."""
+        from ..record import record
+        from ..session import open_session
+
+        for k in range(self.r.scan_retries + 1):
+            path = self.out / f"scan-{n_scan}{'' if k == 0 else f'-retry{k}'}.mcap"
+            self._hook("before_scan", n_scan=n_scan, attempt=k)
+            self.move(self.plan.waypoints[0][0], label="raster start")
+            bar = self._scan_progress()
+            try:
+                st = record(path, self.cfg, radar=self.dev.radar, arm=self.dev.arm, scan=True,
+                            calibration=None, metadata={"source": "fusegrasp run: scan", "scan": str(n_scan)},
+                            stall_timeout_s=2.0)
+                why = None
+                if st.ended_by != "scan":
+                    why = f"the scan ended by {st.ended_by}: {st.error}"
+            except LinkError as exc:
+                st, why = None, f"the radar link failed mid-scan: {exc}"
+            finally:
+                if bar is not None:
+                    bar()
+            lost = st.radar_missing if st is not None else 0
+            frames = st.radar_frames if st is not None else 0
+            if why is None and frames and lost / (frames + lost) > self.r.max_lost_frames:
+                why = f"{lost} of {frames + lost} frames lost (more than run.max_lost_frames {self.r.max_lost_frames})"
+            if path.exists():
+                self.s.copy_session(path)
+            if why is None:
+                self._scan_end_t = time.monotonic()
+                info = {"scan": n_scan, "scan_s": round(st.duration_s, 3), "frames": frames, "lost": lost,
+                        "file": path.name}
+                self.summary.scans.append(info)
+                self.event("scan", **info)
+                self.say(f"scan {n_scan}: {frames} frames ({lost} lost) in {st.duration_s:.1f} s")
+                return open_session(path)
+            self.fault(f"scan {n_scan}: {why}; the arm was stopped" + ("; scanning again" if k < self.r.scan_retries else ""))
+            if k < self.r.scan_retries:
+                self._reopen_radar()
+        raise RunStopped(f"scan {n_scan} failed {self.r.scan_retries + 1} times (radar): see the faults")
+
+    def _reopen_radar(self) -> None:
+        from ..links.radar import open_radar
+
+        try:
+            self.dev.radar.close()
+        except Exception:        # noqa: BLE001
+            pass
+        deadline = time.monotonic() + 10.0
+        while True:
+            try:
+                self.dev.radar = open_radar(self.r.radar, stall_timeout_s=2.0)
+                return
+            except LinkError as exc:
+                if time.monotonic() > deadline:
+                    raise RunStopped(f"the radar did not come back within 10 s: {exc}") from None
+                time.sleep(0.5)
+
+    def _scan_progress(self):
+        """A progress bar of the scan's radar frames while it runs; returns the function that ends it."""
+        if not self.progress:
+            return None
+        from tqdm import tqdm
+
+        from ..config import derive
+
+        d = derive(self.cfg)
+        total = int(round(d.scan_duration_s * 1000.0 / self.cfg.chirp.frame_period_ms))
+        stop = threading.Event()
+
+        def show():
+            with tqdm(total=total, desc=f"scan {self.n_scan}", unit="frame", leave=False) as bar:
+                while not stop.wait(0.25):
+                    radar = self.dev.radar
+                    bar.n = min(total, radar.stats.frames)
+                    bar.refresh()
+
+        th = threading.Thread(target=show, daemon=True)
+        th.start()
+
+        def end():
+            stop.set()
+            th.join(1.0)
+        return end
+
+    # -------------------------------------------------------------- stages
+    def stages(self, scan, cap):
+        from ..grasp.cli import grasps_for
+        from ..material.pipeline import identify_capture
+
+        t0 = time.perf_counter()
+        res = identify_capture(scan, cap, self.plan.calibration, self.plan.material_model, self.plan.depth_model,
+                               background=self.plan.background, cfg=self.cfg)
+        t1 = time.perf_counter()
+        ok, refused, _maps = grasps_for(res.depth_m, cap.rgb, cap.K, cap.R_wc, cap.position_m, self.plan.grasp_model,
+                                        self.cfg, top_k=20, candidates=40)
+        t2 = time.perf_counter()
+        compute = {"image": res.timings_s["image"], "depth": res.timings_s["depth"],
+                   "material": res.timings_s["material"], "grasp": t2 - t1}
+        self.say("compute: " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in compute.items())
+                 + f" ({(t2 - t0) * 1e3:.0f} ms in all)")
+        return res, ok, refused, compute
+
+    def record_products(self, res, cap, geoms, cands) -> None:
+        t = time.monotonic()
+        ev = res.evidence
+        self.s.image("/run/camera/color", cap.rgb, t)
+        peak = np.where(ev.valid, ev.stack_db.max(0), -60.0)
+        self.s.image("/run/radar/image", np.clip((peak + 60.0) / 60.0 * 255, 0, 255).astype(np.uint8), t)
+        self.s.image("/run/depth/completed", res.depth_m, t)
+        self.s.image("/run/depth/raw", cap.depth_m, t)
+        from scipy.spatial.transform import Rotation
+
+        from ..infer.camera_pose import camera_pose  # noqa: F401 — the mount's transform, as the stages use it
+        m = self.cfg.camera
+        q = Rotation.from_euler("xyz", m.rpy_deg, degrees=True).as_quat()
+        p = self.dev.arm.latest().xyz_m if self.dev.arm is not None else (0, 0, 0)
+        self.s.transforms(t, p, self.dev.arm.latest().quat_wxyz, m.position_m, (q[3], q[0], q[1], q[2]))
+        self.s.materials(t, [{**g, "material": o.material, "confidence": o.confidence, "force_n": o.force.force_n}
+                             for o, g in zip(res.objects, geoms)])
+        self.s.grasps(t, cands, next((c for c in cands if c.get("state") == "chosen"), None))
+        self.s.flush()
+
+    def choose(self, res, ok, geoms, tried: dict):
+        """(object index, grasp, force) of the best grasp on a target that keeps clear of its neighbours;
+        the candidates with what was decided about each."""
+        targets = set(self.r.targets)
+        cands, chosen = [], None
+        for g in ok:
+            cx, cy = g.rect[0], g.rect[1]
+            idx = next((i for i, o in enumerate(res.objects)
+                        if o.bbox[0] <= cx < o.bbox[2] and o.bbox[1] <= cy < o.bbox[3]), None)
+            c = {"position_m": list(g.position_m), "yaw_rad": math.radians(g.yaw_deg), "opening_m": g.opening_m,
+                 "quality": g.quality, "object": idx, "state": "refused", "why": "", "rect": list(g.rect)}
+            cands.append(c)
+            if idx is None:
+                c["why"] = "on no object found"
+                continue
+            o = res.objects[idx]
+            if o.material not in targets:
+                c["why"] = f"{o.material}: not a target"
+                continue
+            force = o.force.force_n
+            if force is None and o.force.refused:
+                c["why"] = "no force holds it"
+                continue
+            if force is None:            # an opaque object configured as a target: the gripper's least force
+                force = float(self.cfg.gripper.force_n[0])
+            if tried.get(idx, 0) >= 2:
+                c["why"] = "tried twice"
+                continue
+            j = neighbour_in_the_way(g, geoms, idx, self.r.clearance_m)
+            if j is not None:
+                c["why"] = f"the jaws would touch object {j}"
+                continue
+            if chosen is None:
+                c["state"], chosen = "chosen", (idx, g, force)
+            else:
+                c["state"] = "candidate"
+        return chosen, cands
+
+    def attempt(self, idx: int, g, force: float, mat) -> Attempt:
+        """Pre-grasp → grasp → close → lift → drop pose → open → observation pose."""
+        from ..links.arm import check_grip
+
+        a = Attempt(mat.material, force, "aborted", object_index=idx, grasp=g.to_json(), scan=self.n_scan)
+        self.current = a
+        cfg = self.cfg
+        opening = min(cfg.gripper.opening_m[1], g.opening_m + 0.02)
+        check_grip(cfg.gripper, width_m=opening, force_n=force, label="grasp")
+        pre = (g.position_m[0], g.position_m[1], g.position_m[2] + self.r.approach_m)
+        lift = (g.position_m[0], g.position_m[1], g.position_m[2] + self.r.lift_m)
+        try:
+            self.open_gripper(opening)
+            self.move(pre, g.quat_wxyz, label=f"pre-grasp object {idx}")
+            self.move(g.position_m, g.quat_wxyz, label=f"grasp object {idx}")
+            st = self.grip(f"close at {force:.1f} N", lambda: self.dev.arm.grasp(cfg.gripper.opening_m[0], force_n=force))
+            if not st.get("OBJECT_DETECTED"):
+                a.outcome, a.why = "missed", f"the jaws closed to {st.get('WIDTH', float('nan')) * 1e3:.1f} mm on nothing"
+                self.open_gripper(opening)
+                self.move(pre, g.quat_wxyz, label="retreat")
+                return a
+            self.holding = True
+            self.move(lift, g.quat_wxyz, label="lift")
+            time.sleep(0.1)
+            gs = self.dev.arm.grip_status
+            if gs.get("OBJECT_LOST") or not gs.get("OBJECT_DETECTED"):
+                self.holding = False
+                a.outcome, a.why = "slipped", "the object left the jaws during the lift"
+                self.open_gripper()
+                return a
+            drop = tuple(self.r.drop_m)
+            self.move((lift[0], lift[1], max(lift[2], drop[2])), label="carry up")
+            self.move(drop, label="drop pose")
+            gs = self.dev.arm.grip_status
+            if gs.get("OBJECT_LOST") or not gs.get("OBJECT_DETECTED"):
+                self.holding = False
+                a.outcome, a.why = "slipped", "the object left the jaws on the way to the drop pose"
+                self.open_gripper()
+                return a
+            if not self.over_drop_zone():
+                raise RunStopped("the tool is not over the drop zone where it should be: not opening the gripper")
+            self.open_gripper()
+            self.holding = False
+            a.outcome, a.why = "lifted", "placed at the drop pose"
+            return a
+        except LinkIOError as exc:
+            text = str(exc)
+            if "rejected" in text:
+                self._stop_arm()
+                a.outcome, a.why = "out_of_workspace", f"the arm refused a target: {text}"
+                self.fault(f"attempt on object {idx}: {a.why}")
+                return a
+            raise
+
+    def _figure(self, res, cap, cands) -> None:
+        from .figures import save_scan_figure
+
+        if not self.figures:
+            return
+        p = save_scan_figure(self.out / f"scan-{self.n_scan}.png", res=res, cap=cap, cands=cands,
+                             attempts=[a for a in self.summary.attempts if a.scan == self.n_scan],
+                             title=f"fusegrasp run: scan {self.n_scan}")
+        self.say(f"wrote {p}")
+
+    def _stop_arm(self) -> None:
+        try:
+            self.dev.arm.stop()
+        except LinkError as exc:
+            log.error("could not stop the arm (%s): STOP IT BY HAND", exc)
+
+    # -------------------------------------------------------------- the loop
+    def run(self) -> RunSummary:
+        tried: dict[int, int] = {}
+        obs = tuple(self.r.observation_m)
+        self.open_gripper()
+        while self.n_scan < self.r.max_scans and len(self.summary.attempts) < self.r.max_attempts:
+            self.n_scan += 1
+            self.move(obs, label="observation pose")
+            self.say(f"capture {self.n_scan} at the observation pose {list(obs)} m")
+            cap = self.capture(self.n_scan)
+            scan = self.scan(self.n_scan)
+            res, ok, refused, compute = self.stages(scan, cap)
+            geoms = [object_geometry(o, res.depth_m, cap.K, cap.R_wc, cap.position_m) for o in res.objects]
+            if self.n_scan == 1:
+                self.summary.objects_found = len(res.objects)
+            chosen, cands = self.choose(res, ok, geoms, tried)
+            self.summary.scans[-1].update(objects=len(res.objects), compute_s={k: round(v, 4) for k, v in compute.items()},
+                                          materials=[o.material for o in res.objects])
+            self.record_products(res, cap, geoms, cands)
+            for i, (o, gm) in enumerate(zip(res.objects, geoms)):
+                f = "no force" if o.force.force_n is None else f"{o.force.force_n:.1f} N"
+                self.say(f"object {i} at {np.round(gm['centre_m'][:2], 3).tolist()} m: {o.material} "
+                         f"({o.confidence:.2f}), {f}")
+            self.event("stages", objects=[o.to_dict() | {"geometry": g} for o, g in zip(res.objects, geoms)],
+                       candidates=cands, refused=[r[2] for r in refused], compute_s=compute)
+            if chosen is None:
+                left = sum(o.material in self.r.targets for o in res.objects)
+                self.say("no target left on the table" if left == 0 else
+                         f"{left} target(s) left, but no grasp on them keeps clear of the rest")
+                self.summary.ended_by = "done" if left == 0 else "no_grasp"
+                self._figure(res, cap, cands)
+                break
+            idx, g, force = chosen
+            tried[idx] = tried.get(idx, 0) + 1
+            self._first_cmd_t = None
+            self.say(f"grasp object {idx} ({res.objects[idx].material}) at {np.round(g.position_m, 3).tolist()} m, "
+                     f"yaw {g.yaw_deg:.0f}°, opening {g.opening_m * 1e3:.0f} mm, {force:.1f} N")
+            self._hook("before_attempt", n_scan=self.n_scan)
+            a = self.attempt(idx, g, force, res.objects[idx])
+            if self._first_cmd_t is not None and self._scan_end_t is not None and self.summary.first_grasp_compute_s is None:
+                self.summary.first_grasp_compute_s = round(self._first_cmd_t - self._scan_end_t, 4)
+                self.summary.compute_s = {k: round(v, 4) for k, v in compute.items()}
+            self.summary.attempts.append(a)
+            self.event("attempt", **a.to_dict())
+            self.say(f"attempt {len(self.summary.attempts)}: {a.outcome}" + (f" ({a.why})" if a.why else ""))
+            self._figure(res, cap, cands)
+        else:
+            self.summary.ended_by = ("max_attempts" if len(self.summary.attempts) >= self.r.max_attempts
+                                     else "max_scans")
+        self.move(obs, label="back to the observation pose")
+        return self.summary
+
+
+def run_cycle(plan: RunPlan, dev: Devices, out, *, progress: bool = True, hooks: dict | None = None,
+              figures: bool = True) -> RunSummary:
+    """The cycle (module docstring) into ``out/run.mcap``; the summary, also on ``/run/summary``. On a
+    stop or a fault the arm is halted, the gripper opened only over the drop zone, the session closed."""
+    from .session import RunSession
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    with RunSession(out / "run.mcap", plan.rc.config, metadata={"source": "fusegrasp run"}) as s:
+        s.write_calibration(plan.calibration.to_dict() if hasattr(plan.calibration, "to_dict") else {})
+        c = _Cycle(plan, dev, s, out, progress=progress, hooks=hooks)
+        c.figures = figures
+        try:
+            c.run()
+        except (KeyboardInterrupt, RunStopped, LinkError) as exc:
+            why = "stopped (Ctrl-C)" if isinstance(exc, KeyboardInterrupt) else f"{type(exc).__name__}: {exc}"
+            c.summary.ended_by = "stopped" if isinstance(exc, KeyboardInterrupt) else "fault"
+            if not isinstance(exc, KeyboardInterrupt):
+                c.summary.faults.append(why)
+            if c.current is not None and c.current not in c.summary.attempts:
+                c.current.why = c.current.why or why          # the attempt under way when it ended
+                c.summary.attempts.append(c.current)
+            log.warning("run ended: %s; halting the arm", why)
+            c._stop_arm()
+            if c.holding:
+                if c.over_drop_zone():
+                    try:
+                        c.dev.arm.release()
+                        log.warning("the tool is over the drop zone: the gripper was opened")
+                    except LinkError as e2:
+                        log.error("could not open the gripper over the drop zone: %s", e2)
+                else:
+                    log.warning("the gripper holds an object away from the drop zone: it stays closed (take the "
+                                "object by hand, then open it)")
+            c.event("ended", why=why)
+            if isinstance(exc, KeyboardInterrupt):
+                c.summary.cycle_s = time.monotonic() - t0
+                s.write_json("/run/summary", c.summary.to_json(), time.monotonic())
+                raise
+        c.summary.cycle_s = time.monotonic() - t0
+        s.write_json("/run/summary", c.summary.to_json(), time.monotonic())
+    return c.summary
