@@ -3,7 +3,8 @@ radar scans, the simulated camera sees and the simulated gripper closes on.
 
 It is announced to the host as the ``fusegrasp.tables`` entry point ``tabletop`` (``make(cfg, seed=N)``)
 and its camera as the ``fusegrasp.camera_backends`` entry point ``simtable`` (device URLs
-``simtable://TOKEN``), so the host finds both by name and never imports this package.
+``simtable://HOST:PORT``: the world serves its camera on loopback from the emulators' process), so the
+host finds both by name and never imports this package.
 
 What it does, and what it does not:
 
@@ -19,7 +20,8 @@ What it does, and what it does not:
   (the configuration's mount), colour and D435-like raw depth, 640 × 480 at the D435's colour
   intrinsics; a render is reused while the arm and the scene stay as they are;
 * gripper: kinematics only, no physics. When the jaws close with the tool point within an
-  object's footprint and below its top, the gripper meets the object: across its body (the width
+  object's footprint and the pads (reaching :data:`PAD_REACH_M` below it) below its top, the gripper
+  meets the object: across its body (the width
   of the body along the closing direction) when the tool point is within half its radius of the
   axis, else on its wall (the wall's thickness, a rim pinch). The held object goes with the tool;
   released over the drop zone it leaves the table, released elsewhere it stands where it was let go;
@@ -54,9 +56,10 @@ log = logging.getLogger(__name__)
 
 __all__ = ["TabletopWorld", "SimTableCamera", "make", "default_scene", "DEFAULT_SEED"]
 
+#: the pads reach this far below the tool point (half a 2 cm pad, [grip] pad_height_m's default)
+PAD_REACH_M = 0.01
 #: the default scene's generator seed: a glass bowl and a PMMA box, apart (two picks, then an empty table)
 DEFAULT_SEED = 6
-_WORLDS: dict[str, "TabletopWorld"] = {}
 
 
 def default_scene(seed: int = DEFAULT_SEED):
@@ -103,7 +106,6 @@ class TabletopWorld:
         self._render_cache: tuple | None = None
         self._stop = threading.Event()
         self._watcher: threading.Thread | None = None
-        _WORLDS[self.token] = self
 
     # ------------------------------------------------------------------ the scene now
     def current_scene(self):
@@ -123,10 +125,6 @@ class TabletopWorld:
         self.prepare_plan()             # the next scan's frames, while the arm moves on
 
     # ------------------------------------------------------------------ radar
-    @property
-    def camera_url(self) -> str:
-        return f"simtable://{self.token}"
-
     def _plan_key(self, scene) -> str:
         from fusegrasp.config import dumps_config
 
@@ -239,7 +237,7 @@ class TabletopWorld:
         closing = np.array([math.cos(yaw), math.sin(yaw)])      # the jaws close along the tool's x
         for o in self.on_table:
             s = o.spec
-            if not 0.0 <= p[2] <= s.top_m:
+            if not 0.0 <= p[2] - PAD_REACH_M <= s.top_m:
                 continue
             local = _in_frame(o, p[:2])
             if s.shape in ("box", "cuboid", "block"):
@@ -327,47 +325,112 @@ class TabletopWorld:
         self._render_cache = (key, out)
         return out
 
+    def frame(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The camera's frame now (rgb, depth mm) from the arm's pose and the mount; None for an injected
+        timeout (once)."""
+        from fusegrasp.infer import camera_pose
+
+        from .rgbd.camera import D435_COLOR_640
+
+        if "camera_timeout" in self.faults:
+            self.faults.discard("camera_timeout")
+            return None
+        p, q = self.tool_pose()
+        R_wc, pos = camera_pose(p, q, self.cfg.camera)
+        return self.render(R_wc, pos, D435_COLOR_640)
+
+    def serve_camera(self, host: str = "127.0.0.1") -> str:
+        """Serve :meth:`frame` on a loopback TCP port (one request byte, then a header and the pixels);
+        the camera's URL ``simtable://HOST:PORT``."""
+        import socket
+
+        srv = socket.create_server((host, 0))
+        srv.settimeout(0.5)
+        self._camera_server = srv
+
+        def serve():
+            while not self._stop.is_set():
+                try:
+                    c, _ = srv.accept()
+                except OSError:
+                    continue
+                threading.Thread(target=self._camera_client, args=(c,), daemon=True).start()
+
+        threading.Thread(target=serve, daemon=True, name="table-camera").start()
+        return f"simtable://{host}:{srv.getsockname()[1]}"
+
+    def _camera_client(self, c) -> None:
+        with c:
+            while not self._stop.is_set():
+                try:
+                    if not c.recv(1):
+                        return
+                    f = self.frame()
+                    if f is None:
+                        c.sendall(_FRAME.pack(1, 0, 0))
+                        continue
+                    rgb, depth = f
+                    c.sendall(_FRAME.pack(0, rgb.shape[0], rgb.shape[1]) + rgb.tobytes() + depth.astype("<u2").tobytes())
+                except OSError:
+                    return
+
     def close(self) -> None:
         self._stop.set()
-        _WORLDS.pop(self.token, None)
+        srv = getattr(self, "_camera_server", None)
+        if srv is not None:
+            srv.close()
+
+
+#: a camera reply: status (0 a frame, 1 none: an injected timeout), height, width; then RGB8 and Z16 pixels
+_FRAME = __import__("struct").Struct("<BHH")
 
 
 class SimTableCamera(Backend):
-    """``simtable://TOKEN``: the emulated table's camera on the wrist (the configuration's mount), at the
-    D435's colour intrinsics, 640 × 480, depth registered to colour; 5 frames/s (each frame is rendered
-    when the arm or the scene moved)."""
+    """``simtable://HOST:PORT``: the emulated table's camera (:meth:`TabletopWorld.serve_camera`, in the
+    emulators' process) on the wrist at the configuration's mount, the D435's colour intrinsics,
+    640 × 480, depth registered to colour; 5 frames/s (a frame is rendered when the arm or the scene moved)."""
     name = "simtable"
 
     def __init__(self, url, params, streams):
+        import socket
+
+        from fusegrasp.links.errors import OpenFailed
+
         from .rgbd.camera import D435_COLOR_640
 
         super().__init__(url, params, streams)
-        token = url.netloc or url.path.strip("/")
-        if token not in _WORLDS:
-            from fusegrasp.links.errors import DeviceNotFound
-
-            raise DeviceNotFound(f"camera {url.geturl()}: no emulated table {token!r} in this process")
-        self.world = _WORLDS[token]
+        try:
+            self.sock = socket.create_connection((url.hostname, url.port), timeout=5)
+        except (OSError, TypeError, ValueError) as exc:
+            raise OpenFailed(f"camera {url.geturl()}: cannot reach the emulated table's camera ({exc})") from None
         self.K = D435_COLOR_640
         self.intr = {"depth": self.K, "color": self.K, "depth_scale": 0.001, "depth_to_color": IDENTITY_EXTRINSICS}
         self.period = 0.2
         self.next_t = time.monotonic()
 
-    def read(self, timeout_s):
-        from fusegrasp.infer import camera_pose
+    def _recv(self, n: int) -> bytes:
+        buf = bytearray()
+        while len(buf) < n:
+            got = self.sock.recv(n - len(buf))
+            if not got:
+                raise OSError("the emulated table's camera closed the connection")
+            buf += got
+        return bytes(buf)
 
-        if "camera_timeout" in self.world.faults:       # one read times out
-            self.world.faults.discard("camera_timeout")
+    def read(self, timeout_s):
+        time.sleep(max(0.0, self.next_t - time.monotonic()))
+        self.next_t = max(self.next_t + self.period, time.monotonic())
+        self.sock.settimeout(max(timeout_s, 30.0))     # a first render of a scene takes seconds
+        self.sock.sendall(b"F")
+        status, h, w = _FRAME.unpack(self._recv(_FRAME.size))
+        if status:
             time.sleep(timeout_s)
             raise LinkTimeout(f"camera {self.url.geturl()}: no frame within {timeout_s:.1f} s; check the USB cable "
                               "and that no other program holds the camera")
-        time.sleep(max(0.0, self.next_t - time.monotonic()))
-        self.next_t = max(self.next_t + self.period, time.monotonic())
-        p, q = self.world.tool_pose()
-        R_wc, pos = camera_pose(p, q, self.world.cfg.camera)
-        rgb, depth = self.world.render(R_wc, pos, self.K)
+        rgb = np.frombuffer(self._recv(h * w * 3), np.uint8).reshape(h, w, 3)
+        depth = np.frombuffer(self._recv(h * w * 2), "<u2").reshape(h, w)
         t_ms = time.monotonic() * 1e3
-        out = {}
-        for s in self.streams:
-            out[s] = (depth, fmt.z16, t_ms) if s == stream.depth else (rgb, fmt.rgb8, t_ms)
-        return out
+        return {s: ((depth, fmt.z16, t_ms) if s == stream.depth else (rgb, fmt.rgb8, t_ms)) for s in self.streams}
+
+    def close(self) -> None:
+        self.sock.close()

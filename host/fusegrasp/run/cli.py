@@ -35,7 +35,9 @@ def _dry_run(plan, rc) -> int:
 
 def _cmd_run(args) -> int:
     from .config import load_run_config
-    from .cycle import check_run, open_devices, run_cycle
+    from .cycle import check_run, limit_arenas, open_devices, run_cycle
+
+    limit_arenas()
 
     rc = load_run_config(args.config) if args.config else load_run_config(None)
     out = Path(args.out)
@@ -44,7 +46,7 @@ def _cmd_run(args) -> int:
     if args.emulated:
         from .emulated import EmulatedRig
 
-        rig = EmulatedRig(rc, table=args.table, seed=args.scene_seed, cache=args.cache, faults=args.inject or ())
+        rig = EmulatedRig(rc, args.config, table=args.table, seed=args.scene_seed, cache=args.cache, faults=args.inject or ())
     elif args.inject:
         raise ValueError("--inject acts on the emulated devices: give --emulated")
     elif args.scene_seed is not None:

@@ -47,6 +47,52 @@ def peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def rss_mb() -> float:
+    """This process's resident memory now (Linux /proc; the peak where that is missing)."""
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * resource.getpagesize() / 2 ** 20
+    except OSError:
+        return peak_rss_mb()
+
+
+def _libc():
+    import ctypes
+    import ctypes.util
+
+    try:
+        return ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+    except OSError:
+        return None
+
+
+def limit_arenas(n: int = 2) -> None:
+    """Cap glibc's malloc arenas (one per thread by default: the link threads' arenas each keep freed
+    memory); a no-op elsewhere."""
+    libc = _libc()
+    if libc is not None and hasattr(libc, "mallopt"):
+        libc.mallopt(-8, int(n))          # M_ARENA_MAX
+
+
+def release_memory() -> None:
+    """Hand the heap's freed pages back to the system (glibc's malloc_trim): a stage's large
+    temporaries (the z-stack's images) would otherwise stay in the resident set."""
+    import gc
+
+    gc.collect()
+    libc = _libc()
+    if libc is not None and hasattr(libc, "malloc_trim"):
+        libc.malloc_trim(0)
+
+
+#: where the memory goes: the resident set at the cycle's milestones (filled as the run passes them)
+MEMORY: dict[str, float] = {}
+
+
+def note_memory(where: str) -> None:
+    MEMORY.setdefault(where, round(rss_mb(), 1))
+
+
 @dataclass
 class RunPlan:
     """What :func:`check_run` checked and loaded: the models, the rig's files, the moves."""
@@ -120,7 +166,7 @@ class RunSummary:
                              for a in self.attempts],
                 "peak_rss_mb": round(peak_rss_mb(), 1), "scan_s": self.scan_s, "compute_s": self.compute_s,
                 "first_grasp_compute_s": self.first_grasp_compute_s, "cycle_s": round(self.cycle_s, 3),
-                "ended_by": self.ended_by, "scans": self.scans, "faults": self.faults, "session": self.session,
+                "ended_by": self.ended_by, "memory_mb": dict(MEMORY), "scans": self.scans, "faults": self.faults, "session": self.session,
                 "dry_run": self.dry_run, "attempt_details": [a.to_dict() for a in self.attempts]}
 
     def text(self) -> str:
@@ -158,6 +204,8 @@ def check_run(rc) -> RunPlan:
     """Check and load everything before any link is opened: ValueError / ConfigError / ModelError name
     the file or key at fault."""
     from ..config import ConfigError
+
+    note_memory("start")
     from ..grasp import load_grasp_model
     from ..infer import load_depth_model
     from ..links.arm import HOME_QUAT, check_grip, check_raster, check_target
@@ -167,6 +215,7 @@ def check_run(rc) -> RunPlan:
     from ..radar.full_scale import full_scale_for, raster_fingerprint
     from ..session import open_session
 
+    note_memory("stage_modules_imported")
     cfg, r = rc.config, rc.run
     ws = cfg.workspace
     # poses first (cheap), then the files
@@ -204,6 +253,7 @@ def check_run(rc) -> RunPlan:
     mm = _model(rc.path(r.material_model), "material_radar_rgb", load_material_model, "material model")
     check_model_raster(mm, cfg)
     gm = _model(rc.path(r.grasp_model), "grasp", load_grasp_model, "grasp model")
+    note_memory("models_loaded")
     return RunPlan(rc, dm, mm, gm, cal, bg, waypoints, poses)
 
 
@@ -406,6 +456,7 @@ class _Cycle:
             self._hook("before_scan", n_scan=n_scan, attempt=k)
             self.move(self.plan.waypoints[0][0], label="raster start")
             bar = self._scan_progress()
+            before = (self.dev.radar.stats.frames, self.dev.radar.stats.missing_frames)
             try:
                 st = record(path, self.cfg, radar=self.dev.radar, arm=self.dev.arm, scan=True,
                             calibration=None, metadata={"source": "fusegrasp run: scan", "scan": str(n_scan)},
@@ -418,8 +469,9 @@ class _Cycle:
             finally:
                 if bar is not None:
                     bar()
-            lost = st.radar_missing if st is not None else 0
-            frames = st.radar_frames if st is not None else 0
+            # the link's counts run over the scans it streamed: this scan's are the difference
+            lost = st.radar_missing - before[1] if st is not None else 0
+            frames = st.radar_frames - before[0] if st is not None else 0
             if why is None and frames and lost / (frames + lost) > self.r.max_lost_frames:
                 why = f"{lost} of {frames + lost} frames lost (more than run.max_lost_frames {self.r.max_lost_frames})"
             if path.exists():
@@ -637,8 +689,14 @@ class _Cycle:
             self.move(obs, label="observation pose")
             self.say(f"capture {self.n_scan} at the observation pose {list(obs)} m")
             cap = self.capture(self.n_scan)
+            release_memory()
+            note_memory("first_capture")
             scan = self.scan(self.n_scan)
+            note_memory("first_scan")
             res, ok, refused, compute = self.stages(scan, cap)
+            del scan
+            release_memory()
+            note_memory("first_stages")
             geoms = [object_geometry(o, res.depth_m, cap.K, cap.R_wc, cap.position_m) for o in res.objects]
             if self.n_scan == 1:
                 self.summary.objects_found = len(res.objects)
@@ -654,8 +712,10 @@ class _Cycle:
                        candidates=cands, refused=[r[2] for r in refused], compute_s=compute)
             if chosen is None:
                 left = sum(o.material in self.r.targets for o in res.objects)
+                whys = sorted({c["why"] for c in cands if c["object"] is not None and c["why"]})
                 self.say("no target left on the table" if left == 0 else
-                         f"{left} target(s) left, but no grasp on them keeps clear of the rest")
+                         f"{left} target(s) left, but no grasp on them is taken: " + ("; ".join(whys) or
+                                                                                    "the network proposed none on them"))
                 self.summary.ended_by = "done" if left == 0 else "no_grasp"
                 self._figure(res, cap, cands)
                 break

@@ -1,0 +1,160 @@
+"""``fusegrasp run`` end to end: the whole cycle on a rig, the session it writes, its Foxglove channels.
+
+The rig is the emulators (``--emulated``: fgdevice behind the emulator's taps fed the emulated table's
+scans, the simulated arm and gripper on a CAN bus, the emulated table's camera) on a reduced raster
+(``fusegrasp/config/run_emulated.toml``: 41 × 2 passes, so a scan is simulated and streamed in seconds),
+unless ``FUSEGRASP_RUN_CONFIG`` names a run TOML of a real rig (its devices by URL): then the same test
+runs the cycle on it — an operator's opt-in, since the arm moves.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+REAL = os.environ.get("FUSEGRASP_RUN_CONFIG")
+SMALL_GRASP = ROOT / "hil_tests" / "fixtures" / "grasp_small" / "grasp.onnx"
+SEED = 11            # the generator's scene 11: one PET bowl on a dotted board, dark
+
+
+def _config(tmp: Path) -> Path:
+    """The run TOML: the real rig's, or the emulated one's with the small grasp model when no grasp model
+    ships with the host."""
+    if REAL:
+        return Path(REAL)
+    from fusegrasp.models import MODELS_DIR
+
+    text = (ROOT / "host" / "fusegrasp" / "config" / "run_emulated.toml").read_text()
+    if not (MODELS_DIR / "grasp.onnx").is_file():
+        text = text.replace("[run]\n", f"[run]\ngrasp_model = \"{SMALL_GRASP}\"\n")
+    p = tmp / "run.toml"
+    p.write_text(text)
+    return p
+
+
+def _run(tmp: Path, cache: Path, *extra, name="run"):
+    out = tmp / name
+    args = [sys.executable, "-m", "fusegrasp.cli", "run", "--config", str(_config(tmp)), "--out", str(out),
+            "--json", str(out / "summary.json"), "--no-progress", *extra]
+    if not REAL:
+        args += ["--emulated", "--scene-seed", str(SEED), "--cache", str(cache)]
+    p = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    return p, out
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("emulated-cache")
+
+
+@pytest.fixture(scope="module")
+def full_run(tmp_path_factory, cache):
+    tmp = tmp_path_factory.mktemp("run")
+    p, out = _run(tmp, cache)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    return p, out, json.loads((out / "summary.json").read_text())
+
+
+def _decode_foxglove(schema, data: bytes):
+    """Decode ``data`` with the protobuf schema the session itself carries (the published FileDescriptorSet)."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+    return cls.FromString(data)
+
+
+def test_the_cycle_runs_and_reports_as_the_design_says(full_run):
+    p, out, s = full_run
+    # docs/design.md §6
+    assert set(s) >= {"objects_found", "attempts", "peak_rss_mb", "scan_s", "compute_s"}
+    assert s["objects_found"] >= 1 and s["scan_s"] > 0 and s["peak_rss_mb"] > 0
+    assert s["ended_by"] in ("done", "no_grasp", "max_attempts", "max_scans"), s["ended_by"]
+    for a in s["attempts"]:
+        assert a["outcome"] in ("lifted", "missed", "collided", "slipped", "crushed", "toppled", "out_of_workspace",
+                                "aborted") and a["why"]
+    if s["attempts"]:
+        assert set(s["compute_s"]) == {"image", "depth", "material", "grasp"}
+        assert 0 < s["first_grasp_compute_s"] < 60
+    assert "objects found" in p.stdout and "peak RSS" in p.stdout
+    assert (out / "scan-1.png").stat().st_size > 20_000
+
+
+def test_the_session_opens_with_the_reader_and_holds_every_stage(full_run):
+    from fusegrasp.links.arm import check_target
+    from fusegrasp.session import open_session
+
+    _, out, s = full_run
+    sess = open_session(out / "run.mcap")
+    t = sess.topics
+    n_frames = sum(x["frames"] for x in s["scans"])
+    assert t["/radar/frames"] >= n_frames > 0 and t["/arm/pose"] > 1000 and t["/camera/color"] >= 1
+    assert len(sess.poses()) == t["/arm/pose"]
+    for topic in ("/run/camera/color", "/run/radar/image", "/run/depth/completed", "/run/materials", "/run/grasps",
+                  "/tf", "/run/log", "/run/arm/commands", "/run/events", "/run/summary"):
+        assert t.get(topic, 0) >= 1, topic
+    assert sess.json("/run/summary")["objects_found"] == s["objects_found"]
+    # every move sent was inside the configuration's workspace, and the arm acknowledged it
+    cfg = sess.config
+    cmds = [json.loads(d) for _, d in sess._payloads("/run/arm/commands")]
+    moves = [c for c in cmds if c["target"] is not None]
+    assert {"observation pose", "raster start"} <= {c["command"] for c in moves}
+    for c in moves:
+        check_target(c["target"], cfg.workspace, label=c["command"])
+        assert isinstance(c["reply"], dict), c
+
+
+def test_the_foxglove_channels_validate_against_the_published_schemas(full_run):
+    from mcap.reader import make_reader
+
+    from fusegrasp.run.session import FOXGLOVE_TOPICS
+
+    _, out, _ = full_run
+    seen = set()
+    with open(out / "run.mcap", "rb") as fh:
+        for schema, channel, msg in make_reader(fh).iter_messages():
+            if channel.topic not in FOXGLOVE_TOPICS:
+                continue
+            assert channel.message_encoding == "protobuf" and schema.encoding == "protobuf"
+            assert schema.name == f"foxglove.{FOXGLOVE_TOPICS[channel.topic]}"
+            m = _decode_foxglove(schema, msg.data)
+            seen.add(channel.topic)
+            if schema.name == "foxglove.RawImage":
+                bpp = {"rgb8": 3, "mono8": 1, "32FC1": 4}[m.encoding]
+                assert m.step == m.width * bpp and len(m.data) == m.step * m.height and m.width == 320
+                if m.encoding == "32FC1":
+                    d = np.frombuffer(m.data, "<f4")
+                    assert np.isfinite(d).all() and (d >= 0).all() and (d < 3).all()
+            elif schema.name == "foxglove.FrameTransforms":
+                for tf in m.transforms:
+                    q = np.array([tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w])
+                    assert tf.parent_frame_id in ("world", "tool") and abs(np.linalg.norm(q) - 1) < 1e-6
+            elif schema.name == "foxglove.SceneUpdate":
+                assert all(e.frame_id == "world" and e.id for e in m.entities)
+    assert seen == set(FOXGLOVE_TOPICS)
+
+
+@pytest.mark.skipif(bool(REAL), reason="faults are injected on the emulated devices")
+def test_a_fault_mid_run_is_handled_and_nothing_recorded_is_lost(tmp_path, cache, full_run):
+    # the same table (its scans cached): the first object slips out once lifted, the camera's first read
+    # times out; the run must say both, re-image, and keep every scan in its session
+    p, out = _run(tmp_path, cache, "--inject", "slip", "--inject", "camera_timeout", name="faulty")
+    s = json.loads((out / "summary.json").read_text())
+    assert any("camera" in f for f in s["faults"]), s["faults"]
+    outcomes = [a["outcome"] for a in s["attempts"]]
+    if full_run[2]["attempts"] and full_run[2]["attempts"][0]["outcome"] == "lifted":
+        assert outcomes[0] == "slipped" and len(s["scans"]) >= 2, s
+    from fusegrasp.session import open_session
+
+    sess = open_session(out / "run.mcap")
+    assert sess.topics["/radar/frames"] >= sum(x["frames"] for x in s["scans"])
+    assert p.returncode == 0, p.stderr[-2000:]
