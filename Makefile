@@ -29,9 +29,14 @@ hil-full: setup firmware-host
 firmware-host:
 	@$(MAKE) --no-print-directory -C firmware -s host qemu
 
-## make demo: simulate a scan of a plastic and a glass bowl; write raw, calibrated and background-cancelled images
+## make demo: simulate a scan of a plastic and a glass bowl; write raw, calibrated and background-cancelled images;
+## then the whole cycle (`fusegrasp run --emulated`, reduced raster) on the emulators' default table: figures
+## out/demo/run/scan-N.png, the session out/demo/run/run.mcap, the summary
+GRASP_MODEL := $(if $(wildcard host/fusegrasp/models/grasp.onnx),,--grasp-model hil_tests/fixtures/grasp_small/grasp.onnx)
 demo: setup
 	$(PY) -m fusegrasp_sim.demo --out out/demo
+	$(PY) -m fusegrasp.cli run --emulated --config host/fusegrasp/config/run_emulated.toml $(GRASP_MODEL) \
+		--out out/demo/run --json out/demo/run/summary.json
 
 ## make bench: the budget benchmarks (print numbers, assert nothing)
 bench: setup
@@ -42,6 +47,7 @@ bench: setup
 	$(PY) scripts/bench_radar_inputs.py
 	$(PY) scripts/bench_depth_model.py
 	$(PY) scripts/bench_grasp_model.py
+	$(PY) scripts/bench_run.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -20,7 +20,11 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 REAL = os.environ.get("FUSEGRASP_RUN_CONFIG")
 SMALL_GRASP = ROOT / "hil_tests" / "fixtures" / "grasp_small" / "grasp.onnx"
-SEED = 11            # the generator's scene 11: one PET bowl on a dotted board, dark
+SEED = 1             # the generator's scene 1: a chipboard block and a polycarbonate cylinder, dark
+#: the test's limits: every class a target (the emulated radar's reduced raster is far from the material
+#: models' training, so a class may come out opaque), two scans and two attempts at most, quick moves
+TEST_RUN = ('targets = ["glass", "plastic", "opaque"]\nmax_attempts = 2\nmax_scans = 2\nspeed_m_s = 0.25\n'
+            'camera_timeout_s = 2.0\n')
 
 
 def _config(tmp: Path) -> Path:
@@ -31,6 +35,8 @@ def _config(tmp: Path) -> Path:
     from fusegrasp.models import MODELS_DIR
 
     text = (ROOT / "host" / "fusegrasp" / "config" / "run_emulated.toml").read_text()
+    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans"))) + "\n"
+    text = text.replace("[run]\n", "[run]\n" + TEST_RUN)
     if not (MODELS_DIR / "grasp.onnx").is_file():
         text = text.replace("[run]\n", f"[run]\ngrasp_model = \"{SMALL_GRASP}\"\n")
     p = tmp / "run.toml"
@@ -105,7 +111,10 @@ def test_the_session_opens_with_the_reader_and_holds_every_stage(full_run):
     assert sess.json("/run/summary")["objects_found"] == s["objects_found"]
     # every move sent was inside the configuration's workspace, and the arm acknowledged it
     cfg = sess.config
-    cmds = [json.loads(d) for _, d in sess._payloads("/run/arm/commands")]
+    from mcap.reader import make_reader
+
+    with open(out / "run.mcap", "rb") as fh:
+        cmds = [json.loads(m.data) for _, _, m in make_reader(fh).iter_messages(topics=["/run/arm/commands"])]
     moves = [c for c in cmds if c["target"] is not None]
     assert {"observation pose", "raster start"} <= {c["command"] for c in moves}
     for c in moves:
@@ -130,7 +139,8 @@ def test_the_foxglove_channels_validate_against_the_published_schemas(full_run):
             seen.add(channel.topic)
             if schema.name == "foxglove.RawImage":
                 bpp = {"rgb8": 3, "mono8": 1, "32FC1": 4}[m.encoding]
-                assert m.step == m.width * bpp and len(m.data) == m.step * m.height and m.width == 320
+                assert m.step == m.width * bpp and len(m.data) == m.step * m.height
+                assert (m.width, m.height) == ((160, 120) if channel.topic == "/run/radar/image" else (320, 240))
                 if m.encoding == "32FC1":
                     d = np.frombuffer(m.data, "<f4")
                     assert np.isfinite(d).all() and (d >= 0).all() and (d < 3).all()

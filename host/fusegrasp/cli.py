@@ -232,7 +232,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(plugins: bool = True) -> argparse.ArgumentParser:
+    """The command line; ``plugins=False``: the host's own subcommands only (the plugged-in ones import
+    the simulator, tens of MB a host command does not need)."""
     ap = _Parser(prog="fusegrasp", description="FuseGrasp edge: radar-camera fusion for "
                                  "grasping transparent objects")
     ap.add_argument("-v", "--verbose", action="store_true", help="debug logging")
@@ -310,8 +312,17 @@ def build_parser() -> argparse.ArgumentParser:
     add_emulate(sub)
     add_grasp(sub)
     add_run(sub)            # the whole cycle
-    add_plugin_commands(sub)    # simulate, dataset, ... from the simulator package (fusegrasp.plugins)
+    if plugins:
+        add_plugin_commands(sub)    # simulate, dataset, ... from the simulator package (fusegrasp.plugins)
     return ap
+
+
+def _host_command(argv: list[str]) -> bool:
+    """Whether ``argv`` names one of the host's own subcommands (then the plug-ins are not loaded)."""
+    host = build_parser(plugins=False)
+    names = next(a for a in host._actions if isinstance(a, argparse._SubParsersAction)).choices
+    words = [a for a in argv if not a.startswith("-")]
+    return bool(words) and words[0] in names
 
 
 def _fail(exc: BaseException, code: int) -> int:
@@ -320,7 +331,8 @@ def _fail(exc: BaseException, code: int) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(plugins=not _host_command(argv)).parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     from .links.errors import LinkError
 

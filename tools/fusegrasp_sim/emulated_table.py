@@ -58,8 +58,9 @@ __all__ = ["TabletopWorld", "SimTableCamera", "make", "default_scene", "DEFAULT_
 
 #: the pads reach this far below the tool point (half a 2 cm pad, [grip] pad_height_m's default)
 PAD_REACH_M = 0.01
-#: the default scene's generator seed: a glass bowl and a PMMA box, apart (two picks, then an empty table)
-DEFAULT_SEED = 6
+#: the default scene's generator seed: a chipboard block (opaque: avoided unless a target) and a
+#: polycarbonate cylinder, 13 cm apart, under dark lighting
+DEFAULT_SEED = 1
 
 
 def default_scene(seed: int = DEFAULT_SEED):

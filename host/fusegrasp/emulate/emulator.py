@@ -258,6 +258,7 @@ class Emulator:
         if p.exists():
             p.unlink()
         self._radar_clock0_s = None
+        self.cli_tap.swallow_banner = True        # a silent swap: the host is waiting on a command's reply
         self.restart_radar()
         self._frame0 = self.data_tap.n_in
 

@@ -215,6 +215,9 @@ class CliTap(_Tap):
         self.on_line = on_line
         self.data_tap = data_tap
         self.lines: list[str] = []
+        #: drop what the device sends up to its first prompt (a device swapped in silently, whose
+        #: banner the host must not take for the reply to the command it is waiting on)
+        self.swallow_banner = False
         super().__init__("cli")
         self.retarget(upstream)
 
@@ -227,6 +230,15 @@ class CliTap(_Tap):
                 return
             if not d:
                 return
+            if self.swallow_banner:
+                banner = replies + d
+                if PROMPT not in banner:
+                    replies = banner
+                    continue
+                self.swallow_banner = False
+                d, replies = banner.split(PROMPT, 1)[1], b""
+                if not d:
+                    continue
             self.send(d)
             *lines, replies = (replies + d).split(b"\n")
             for raw in lines:

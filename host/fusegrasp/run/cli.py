@@ -39,7 +39,13 @@ def _cmd_run(args) -> int:
 
     limit_arenas()
 
+    from .config import with_devices
+
     rc = load_run_config(args.config) if args.config else load_run_config(None)
+    models = {k: str(Path(v).resolve()) for k, v in (("depth_model", args.depth_model),
+                                                    ("material_model", args.material_model),
+                                                    ("grasp_model", args.grasp_model)) if v}
+    rc = with_devices(rc, **models)
     out = Path(args.out)
     signal.signal(signal.SIGTERM, _sigterm)
     rig = None
@@ -63,7 +69,7 @@ def _cmd_run(args) -> int:
             return _dry_run(plan, rc)
         dev = open_devices(rc)
         try:
-            summary = run_cycle(plan, dev, out, progress=not args.no_progress, hooks=rig.hooks() if rig else None,
+            summary = run_cycle(plan, dev, out, progress=not args.no_progress, hooks=rig.hooks() if rig is not None else None,
                                 figures=not args.no_figures)
         except KeyboardInterrupt:
             print(f"stopped: the arm was halted; the session {out / 'run.mcap'} is closed and readable", file=sys.stderr)
@@ -105,6 +111,9 @@ def add_subcommand(sub) -> None:
     r.add_argument("--inject", action="append", metavar="FAULT",
                    help="--emulated: inject a fault (radar_dropout, lost_frames, arm_reject, arm_fault, slip, "
                         "camera_timeout); repeatable")
+    r.add_argument("--depth-model", type=input_file, help="ONNX depth model instead of [run] depth_model")
+    r.add_argument("--material-model", type=input_file, help="ONNX material model instead of [run] material_model")
+    r.add_argument("--grasp-model", type=input_file, help="ONNX grasp model instead of [run] grasp_model")
     r.add_argument("--json", type=output_file, metavar="FILE", help="write the summary as JSON (docs/design.md §6)")
     r.add_argument("--no-progress", action="store_true", help="no progress bars")
     r.add_argument("--no-figures", action="store_true", help="no scan-N.png figures")

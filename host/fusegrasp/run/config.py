@@ -49,6 +49,9 @@ class RunSettings:
     max_lost_frames: float = 0.02             # share of a scan's frames that may be lost before it is redone
     capture_frames: int = 3                   # camera frames per capture (the last is used)
     camera_timeout_s: float = 5.0
+    # memory: the RMA's cache of phase factors (fusegrasp.radar.sar); it saves a third of a repeated
+    # z-stack's time but holds up to this much; 0 keeps the run's peak within the 400 MB budget
+    rma_phase_cache_mb: int = 0
 
 
 @dataclass(frozen=True)
@@ -105,7 +108,7 @@ def run_config_from_dict(data: dict, *, base: Path = Path("."), source: str = "d
                 raise ConfigError(key, f"{v!r}: a non-empty list of {', '.join(TARGET_CLASSES)}")
             kw[k] = tuple(v)
         elif isinstance(default, int):
-            kw[k] = int(_number(key, v, 0 if k == "scan_retries" else 1, integer=True))
+            kw[k] = int(_number(key, v, 0 if k in ("scan_retries", "rma_phase_cache_mb") else 1, integer=True))
         elif k == "max_lost_frames":
             kw[k] = float(_number(key, v, 0.0, 1.0))
         else:

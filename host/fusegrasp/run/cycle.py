@@ -230,6 +230,10 @@ def check_run(rc) -> RunPlan:
                                         f"the table's middle, where the objects are scanned")
     check_grip(cfg.gripper, width_m=cfg.gripper.opening_m[1], label="gripper full opening")
     waypoints = check_raster(cfg)
+    # every file given is read (and refused, naming it) before what is missing is asked for
+    dm = _model(rc.path(r.depth_model), "fusegrasp", load_depth_model, "depth model")
+    mm = _model(rc.path(r.material_model), "material_radar_rgb", load_material_model, "material model")
+    gm = _model(rc.path(r.grasp_model), "grasp", load_grasp_model, "grasp model")
     if not r.calibration:
         raise ConfigError("run.calibration", "no calibration file given (`fusegrasp calibrate --reflector-edge`: "
                                              "the channels and the radar full scale)")
@@ -249,10 +253,7 @@ def check_run(rc) -> RunPlan:
                          + ", ".join(f"{k}: {a} there, {b} here" for k, (a, b) in diff.items()) + ")")
     if "/radar/frames" not in bg.topics:
         raise ValueError(f"{bg_path}: holds no radar frames: not a scan of the empty table")
-    dm = _model(rc.path(r.depth_model), "fusegrasp", load_depth_model, "depth model")
-    mm = _model(rc.path(r.material_model), "material_radar_rgb", load_material_model, "material model")
     check_model_raster(mm, cfg)
-    gm = _model(rc.path(r.grasp_model), "grasp", load_grasp_model, "grasp model")
     note_memory("models_loaded")
     return RunPlan(rc, dm, mm, gm, cal, bg, waypoints, poses)
 
@@ -748,6 +749,9 @@ def run_cycle(plan: RunPlan, dev: Devices, out, *, progress: bool = True, hooks:
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    from ..radar.sar import set_phase_cache_limit
+
+    set_phase_cache_limit(plan.rc.run.rma_phase_cache_mb << 20)
     t0 = time.monotonic()
     with RunSession(out / "run.mcap", plan.rc.config, metadata={"source": "fusegrasp run"}) as s:
         s.write_calibration(plan.calibration.to_dict() if hasattr(plan.calibration, "to_dict") else {})

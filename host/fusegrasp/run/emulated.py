@@ -13,9 +13,10 @@ process holds what the robot's would and no more (its peak RSS is the host's):
   generator's scene of ``--scene-seed N``). It knows what the jaws meet and where objects go; it also
   makes the emulated rig's calibration and empty-table scan when the configuration names none.
 
-Faults to inject for the fault table (:data:`FAULTS`) act on the emulated devices only, at the points
-of the cycle the run reports to the emulators' process (``before_scan``, ``before_attempt``); the
-run's handling of them is the robot's code.
+The run tells the emulators' process where the cycle is (``before_scan``, ``before_attempt``): before
+a scan it waits there until the table as it is then has been simulated (the emulated radar's scan of
+it), and the faults to inject for the fault table (:data:`FAULTS`) act on the emulated devices at those
+points. The run's handling of them is the robot's code.
 """
 from __future__ import annotations
 
@@ -91,19 +92,20 @@ class EmulatedRig:
         return out[0].strip() if out and out[0].strip() else None
 
     def tell(self, event: str) -> None:
-        """Tell the emulators' process where the cycle is, and wait until it has acted on it."""
+        """Tell the emulators' process where the cycle is, and wait until it has acted on it (before a
+        scan: until the emulated radar has the table's scan simulated, minutes at most)."""
         if self.proc is None or self.proc.poll() is not None:
             return
         try:
             self.proc.stdin.write(event + "\n")
             self.proc.stdin.flush()
-            self._read_line(10.0)
+            self._read_line(self.start_timeout_s)
         except OSError:
             pass
 
     def hooks(self) -> dict:
-        if not self.faults:
-            return {}
+        """The cycle's hooks: where it is, for the injected faults and so that a scan starts when the
+        emulated radar has the table as it is now simulated (a robot's radar needs no such wait)."""
         return {"before_scan": lambda **kw: self.tell("before_scan"),
                 "before_attempt": lambda **kw: self.tell("before_attempt")}
 
@@ -160,6 +162,8 @@ def serve(args: dict) -> int:
             if ev in state:
                 state[ev] += 1
                 _inject(ev, state[ev], faults, emu, world, ws0)
+            if ev == "before_scan":
+                world.scan_plan()           # the table as it is now, simulated before the host configures
             print("ok", flush=True)
     finally:
         emu.close()

@@ -1,0 +1,97 @@
+"""`fusegrasp run`'s pieces that need no rig: the run TOML's checks, the grasp choice's neighbour test, the
+checks before anything moves, and the simulated arm finishing raster moves over a scripted scan."""
+from __future__ import annotations
+
+import math
+import time
+from types import SimpleNamespace
+
+import can
+import numpy as np
+import pytest
+
+from fusegrasp.config import ConfigError, default_config
+from fusegrasp.run.config import load_run_config, run_config_from_dict
+from fusegrasp.run.cycle import check_run, neighbour_in_the_way
+
+
+def test_the_run_toml_is_checked_key_by_key(tmp_path):
+    rc = run_config_from_dict({"scan": {"nx": 41, "passes": 2}, "run": {"drop_m": [0.3, -0.2, 0.25],
+                                                                        "targets": ["glass"], "max_attempts": 3}})
+    assert rc.config.scan.nx == 41 and rc.run.drop_m == (0.3, -0.2, 0.25) and rc.run.targets == ("glass",)
+    for run, key in (({"drop_m": [0.3, 0.2]}, "run.drop_m"), ({"targets": ["metal"]}, "run.targets"),
+                     ({"max_attempts": 0}, "run.max_attempts"), ({"speed_m_s": 0.5}, "run.speed_m_s"),
+                     ({"approach_m": float("nan")}, "run.approach_m"), ({"arm": 3}, "run.arm"),
+                     ({"colour": 1}, "run.colour")):
+        with pytest.raises(ConfigError) as e:
+            run_config_from_dict({"run": run})
+        assert e.value.key == key
+    p = tmp_path / "r.toml"
+    p.write_text('[run]\ncalibration = "cal.json"\nmax_scans = 2.5\n')
+    with pytest.raises(ConfigError, match=r"run.max_scans: 2.5 is not a whole number \(in .*r.toml\)"):
+        load_run_config(p)
+    p.write_text('[run]\ncalibration = "cal.json"\n')
+    assert load_run_config(p).path("cal.json") == tmp_path / "cal.json"
+
+
+def test_nothing_is_opened_before_every_pose_and_file_is_checked(tmp_path):
+    with pytest.raises(ValueError, match=r"run.drop_m \(x=0.5000.*above workspace.x_m maximum 0.35"):
+        check_run(run_config_from_dict({"run": {"drop_m": [0.5, 0.0, 0.2]}}))
+    with pytest.raises(ConfigError, match="run.drop_m: the drop zone .* reaches into the table's middle"):
+        check_run(run_config_from_dict({"run": {"drop_m": [0.05, 0.0, 0.2]}}))
+    with pytest.raises(ValueError, match=r"run.observation_m .* above workspace.z_m maximum 0.9"):
+        check_run(run_config_from_dict({"run": {"observation_m": [0.0, 0.0, 0.95]}}))
+    # a wrong-kind model given is named before the missing calibration is asked for
+    bad = tmp_path / "bad.onnx"
+    bad.write_text("not a model")
+    with pytest.raises(ValueError, match="bad.onnx"):
+        check_run(run_config_from_dict({"run": {"depth_model": str(bad)}}))
+
+
+def _grasp(x, y, yaw_deg, opening):
+    return SimpleNamespace(position_m=(x, y, 0.05), yaw_deg=yaw_deg, opening_m=opening)
+
+
+def test_a_grasp_whose_open_jaws_would_touch_a_neighbour_is_not_taken():
+    geoms = [{"centre_m": [0.0, 0.0, 0.03], "radius_m": 0.03},      # the object grasped
+             {"centre_m": [0.09, 0.0, 0.03], "radius_m": 0.03}]     # a neighbour 9 cm along +x
+    # jaws along x, 60 mm open: pads reach 4 cm out, the neighbour's edge is at 6 cm: 1 cm clearance fails
+    assert neighbour_in_the_way(_grasp(0, 0, 0.0, 0.06), geoms, 0, clearance_m=0.025) == 1
+    assert neighbour_in_the_way(_grasp(0, 0, 0.0, 0.06), geoms, 0, clearance_m=0.01) is None
+    # the same jaws turned 90°: they close along y, away from the neighbour
+    assert neighbour_in_the_way(_grasp(0, 0, 90.0, 0.06), geoms, 0, clearance_m=0.025) is None
+
+
+def test_raster_moves_over_a_scripted_scan_end_when_the_script_gets_there():
+    from fusegrasp.links.arm import SimArm, open_arm, raster_waypoints
+
+    cfg = default_config().replace(scan={"nx": 21, "passes": 2})
+    wps = raster_waypoints(cfg)
+    speed = wps[1][1]
+    # the script: along pass 0 at scan speed, from 2 cm before its start
+    (x0, y0, z), (x1, _, _) = wps[0][0], wps[1][0]
+    x_start = x0 - 0.02
+
+    def path(t):
+        t = np.asarray(t, float)
+        return np.stack([x_start + speed * np.clip(t, 0, None), np.full_like(t, y0), np.full_like(t, z)], -1)
+
+    sim = SimArm(can.Bus(interface="virtual", channel="run-script"), cfg.workspace, start_xyz=(x_start, y0, z)).start()
+    try:
+        with open_arm("virtual:run-script", config=cfg) as arm:
+            arm.latest(2.0)
+            t_zero = time.monotonic()
+            t_end = (x1 - x_start) / speed + 0.3
+            sim.follow(path, t_zero, (0.0, t_end))
+            arm.move_to(wps[0][0], speed_m_s=0.25, timeout_s=5.0)
+            t_first = time.monotonic() - t_zero
+            arm.move_to(wps[1][0], speed_m_s=speed, timeout_s=10.0)
+            t_second = time.monotonic() - t_zero
+            # each move ended when the script reached its target, not at once
+            assert t_first == pytest.approx(0.02 / speed, abs=0.08)
+            assert t_second == pytest.approx((x1 - x_start) / speed, abs=0.1)
+            time.sleep(0.5)                          # the window is over: the arm takes moves again
+            arm.move_to((x1, y0, z + 0.02), speed_m_s=0.1, timeout_s=5.0)
+            assert math.isclose(arm.latest().xyz_m[2], z + 0.02, abs_tol=1e-4)
+    finally:
+        sim.close()
