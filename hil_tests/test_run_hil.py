@@ -168,3 +168,31 @@ def test_a_fault_mid_run_is_handled_and_nothing_recorded_is_lost(tmp_path, cache
     sess = open_session(out / "run.mcap")
     assert sess.topics["/radar/frames"] >= sum(x["frames"] for x in s["scans"])
     assert p.returncode == 0, p.stderr[-2000:]
+
+
+@pytest.mark.skipif(bool(REAL), reason="a Ctrl-C mid-scan is tested on the emulators")
+def test_ctrl_c_mid_scan_halts_the_arm_and_leaves_the_session_readable(tmp_path, cache, full_run):
+    import signal
+    import time
+
+    from fusegrasp.session import open_session
+
+    out = tmp_path / "stopped"
+    log = tmp_path / "log.txt"
+    args = [sys.executable, "-m", "fusegrasp.cli", "run", "--config", str(_config(tmp_path)), "--out", str(out),
+            "--no-progress", "--emulated", "--scene-seed", str(SEED), "--cache", str(cache)]
+    with open(log, "w") as fh:
+        p = subprocess.Popen(args, stdout=fh, stderr=subprocess.STDOUT, text=True)
+        deadline = time.monotonic() + 300
+        while "arm locked to radar frame 0" not in log.read_text():      # the scan is under way
+            assert p.poll() is None and time.monotonic() < deadline, log.read_text()[-2000:]
+            time.sleep(0.1)
+        time.sleep(0.8)
+        p.send_signal(signal.SIGINT)
+        rc = p.wait(60)
+    text = log.read_text()
+    assert rc == 130, text[-2000:]
+    assert "Traceback" not in text and "halting the arm" in text
+    s = open_session(out / "run.mcap")
+    assert s.json("/run/summary")["ended_by"] == "stopped"
+    assert "/radar/frames" in open_session(out / "scan-1.mcap").topics      # what the scan recorded is kept

@@ -25,11 +25,18 @@ ROOT = Path(__file__).resolve().parents[1]
 SMALL_GRASP = ROOT / "hil_tests" / "fixtures" / "grasp_small" / "grasp.onnx"
 
 
+#: every class a target (on the reduced raster a class may come out opaque) and two attempts, so each
+#: fault meets a grasp; quick moves
+BASE = ['targets = ["glass", "plastic", "opaque"]', "max_attempts = 2", "max_scans = 3", "speed_m_s = 0.25",
+        "camera_timeout_s = 2.0"]
+
+
 def _config(out: Path, extra: str = "") -> Path:
     from fusegrasp.models import MODELS_DIR
 
     text = (ROOT / "host" / "fusegrasp" / "config" / "run_emulated.toml").read_text()
-    lines = [extra] if extra else []
+    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans"))) + "\n"
+    lines = BASE + ([extra] if extra else [])
     if not (MODELS_DIR / "grasp.onnx").is_file() and "grasp_model" not in extra:
         lines.append(f'grasp_model = "{SMALL_GRASP}"')
     text = text.replace("[run]\n", "[run]\n" + "".join(l + "\n" for l in lines))

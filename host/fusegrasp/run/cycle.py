@@ -465,7 +465,7 @@ class _Cycle:
                 why = None
                 if st.ended_by != "scan":
                     why = f"the scan ended by {st.ended_by}: {st.error}"
-            except LinkError as exc:
+            except (LinkError, OSError) as exc:      # OSError: a port that vanished (pyserial's SerialException)
                 st, why = None, f"the radar link failed mid-scan: {exc}"
             finally:
                 if bar is not None:
@@ -473,6 +473,8 @@ class _Cycle:
             # the link's counts run over the scans it streamed: this scan's are the difference
             lost = st.radar_missing - before[1] if st is not None else 0
             frames = st.radar_frames - before[0] if st is not None else 0
+            if st is None:
+                self._stop_arm()                     # the recorder stopped it; once more, whatever it had sent
             if why is None and frames and lost / (frames + lost) > self.r.max_lost_frames:
                 why = f"{lost} of {frames + lost} frames lost (more than run.max_lost_frames {self.r.max_lost_frames})"
             if path.exists():
@@ -502,7 +504,7 @@ class _Cycle:
             try:
                 self.dev.radar = open_radar(self.r.radar, stall_timeout_s=2.0)
                 return
-            except LinkError as exc:
+            except (LinkError, OSError) as exc:
                 if time.monotonic() > deadline:
                     raise RunStopped(f"the radar did not come back within 10 s: {exc}") from None
                 time.sleep(0.5)
@@ -779,6 +781,12 @@ def run_cycle(plan: RunPlan, dev: Devices, out, *, progress: bool = True, hooks:
                 else:
                     log.warning("the gripper holds an object away from the drop zone: it stays closed (take the "
                                 "object by hand, then open it)")
+            for f in sorted(out.glob("capture-*.mcap")) + sorted(out.glob("scan-*.mcap")):
+                if str(f) not in s.copied:          # a recording the stop cut short: kept in the session too
+                    try:
+                        s.copy_session(f)
+                    except Exception as e2:          # noqa: BLE001 — it stays in its own file
+                        log.warning("%s: not copied into the session (%s)", f, e2)
             c.event("ended", why=why)
             if isinstance(exc, KeyboardInterrupt):
                 c.summary.cycle_s = time.monotonic() - t0

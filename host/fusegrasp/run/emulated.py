@@ -174,7 +174,8 @@ def serve(args: dict) -> int:
 def _inject(event: str, n: int, faults: set, emu, world, ws0) -> None:
     if event == "before_scan":
         emu.arm.ws = ws0                        # an injected narrow workspace lasts one attempt
-        if n != 1:
+        if n != 1:                              # the injected losses last one scan
+            emu.data_tap.faults = replace(emu.data_tap.faults, drop_frames=set())
             return
         if "radar_dropout" in faults:
             def pull():
@@ -191,8 +192,6 @@ def _inject(event: str, n: int, faults: set, emu, world, ws0) -> None:
             threading.Thread(target=_fault_on_second_move, args=(emu.arm,), daemon=True).start()
         if "slip" in faults:
             world.faults.add("lose_object")
-    if event == "before_scan" and n == 2 and "lost_frames" in faults:
-        emu.data_tap.faults = replace(emu.data_tap.faults, drop_frames=set())
 
 
 def _fault_on_second_move(arm) -> None:

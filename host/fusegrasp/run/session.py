@@ -67,6 +67,7 @@ class RunSession(SessionWriter):
     def __init__(self, path, config, *, metadata=None):
         super().__init__(path, config, metadata=metadata)
         self._schemas: dict[str, int] = {}
+        self.copied: set[str] = set()
 
     # ------------------------------------------------------------------ Foxglove channels
     def _fox_channel(self, topic: str, msg) -> None:
@@ -166,12 +167,13 @@ class RunSession(SessionWriter):
     def copy_session(self, path) -> int:
         """Append the messages of a recorded session (scan or capture) on their own channels, as recorded
         (its /config is this session's already); the number copied."""
-        from mcap.reader import make_reader
+        from mcap.reader import NonSeekingReader
 
         n = 0
+        self.copied.add(str(path))
         with open(path, "rb") as fh:
-            reader = make_reader(fh)
-            for _schema, channel, msg in reader.iter_messages(log_time_order=False):
+            reader = NonSeekingReader(fh)      # a file whose writer was cut short has no summary to seek by
+            for _schema, channel, msg in reader.iter_messages():
                 if channel.topic == "/config":
                     continue
                 self._write(channel.topic, msg.data, msg.log_time, msg.publish_time)
