@@ -501,13 +501,21 @@ class _Cycle:
             pass
         deadline = time.monotonic() + 10.0
         while True:
+            time.sleep(0.5)
+            radar = None
             try:
-                self.dev.radar = open_radar(self.r.radar, stall_timeout_s=2.0)
+                radar = open_radar(self.r.radar, stall_timeout_s=2.0)
+                radar.sync_prompt(2.0)               # its CLI answers: the board is back
+                self.dev.radar = radar
                 return
             except (LinkError, OSError) as exc:
+                if radar is not None:
+                    try:
+                        radar.close()
+                    except Exception:                # noqa: BLE001
+                        pass
                 if time.monotonic() > deadline:
                     raise RunStopped(f"the radar did not come back within 10 s: {exc}") from None
-                time.sleep(0.5)
 
     def _scan_progress(self):
         """A progress bar of the scan's radar frames while it runs; returns the function that ends it."""
