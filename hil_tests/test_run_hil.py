@@ -23,7 +23,7 @@ SMALL_GRASP = ROOT / "hil_tests" / "fixtures" / "grasp_small" / "grasp.onnx"
 SEED = 1             # the generator's scene 1: a chipboard block and a polycarbonate cylinder, dark
 #: the test's limits: every class a target (the emulated radar's reduced raster is far from the material
 #: models' training, so a class may come out opaque), two scans and two attempts at most, quick moves
-TEST_RUN = ('targets = ["glass", "plastic", "opaque"]\nmax_attempts = 2\nmax_scans = 2\nspeed_m_s = 0.25\n'
+TEST_RUN = ('targets = ["glass", "plastic", "opaque", "unknown"]\nmax_attempts = 2\nmax_scans = 2\nspeed_m_s = 0.25\n'
             'camera_timeout_s = 2.0\n')
 
 
@@ -35,7 +35,7 @@ def _config(tmp: Path) -> Path:
     from fusegrasp.models import MODELS_DIR
 
     text = (ROOT / "host" / "fusegrasp" / "config" / "run_emulated.toml").read_text()
-    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans"))) + "\n"
+    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans", "targets"))) + "\n"
     text = text.replace("[run]\n", "[run]\n" + TEST_RUN)
     if not (MODELS_DIR / "grasp.onnx").is_file():
         text = text.replace("[run]\n", f"[run]\ngrasp_model = \"{SMALL_GRASP}\"\n")

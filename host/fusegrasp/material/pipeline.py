@@ -70,10 +70,11 @@ def identify_capture(scan, capture, calibration, model, depth_model, *, backgrou
     from ..radar.full_scale import full_scale_for
     from ..radar.imaging import session_aperture
 
-    if model.kind not in ("radar", "radar_rgb"):
-        raise ValueError(f"{model.path}: a {model.kind!r} model; `fusegrasp material` runs the radar models "
-                         "(radar or radar_rgb)")
-    check_model_raster(model, scan.config)
+    if model is not None:           # None: objects found but not classified (see below)
+        if model.kind not in ("radar", "radar_rgb"):
+            raise ValueError(f"{model.path}: a {model.kind!r} model; `fusegrasp material` runs the radar models "
+                             "(radar or radar_rgb)")
+        check_model_raster(model, scan.config)
     full_scale = full_scale_for(calibration, scan.config)
     if background is None:
         raise ValueError("the material models were trained on table-cancelled radar images: give the empty table's "
@@ -92,7 +93,22 @@ def identify_capture(scan, capture, calibration, model, depth_model, *, backgrou
     dets = find_objects(depth, capture.depth_m, capture.K, capture.R_wc, capture.position_m, ev.stack_db,
                         table_size_m=cfg.workspace.table_size_m)
     objs = []
-    if dets:
+    if dets and model is None:
+        # no classifier for this raster: every object is "unknown" and gets the low-confidence rule (the
+        # plastic force, a test lift, the glass force if the width shows slip)
+        for d in dets:
+            f = object_features(d, rgb=capture.rgb, depth_raw=capture.depth_m, depth=depth, K=capture.K,
+                                R_wc=capture.R_wc, position_m=capture.position_m, stack_db=ev.stack_db,
+                                bands_db=ev.bands_db, radar_top_m=ev.net_inputs["radar_height_m"],
+                                heights_m=STACK_HEIGHTS_M)
+            where = f"object at {list(map(int, d.bbox))}"
+            try:
+                force = grip_force("plastic", 0.0, f["diameter_cm"] / 100, max(f["height_m"], 0.01), cfg)
+            except ForceError as exc:
+                log.warning("%s: %s", where, exc)
+                force = GripForce("unknown", None, None, None, None, False, None, "", refused=f"{where}: {exc}")
+            objs.append(MaterialObject(d.bbox, "unknown", 0.0, {}, force, {}))
+    elif dets:
         feats = [object_features(d, rgb=capture.rgb, depth_raw=capture.depth_m, depth=depth, K=capture.K,
                                  R_wc=capture.R_wc, position_m=capture.position_m, stack_db=ev.stack_db,
                                  bands_db=ev.bands_db, radar_top_m=ev.net_inputs["radar_height_m"],

@@ -25,7 +25,7 @@ def _dry_run(plan, rc) -> int:
     print(f"dry run: configuration {rc.source} checked, nothing opened or moved")
     print(f"  devices: radar {r.radar or '-'}, arm {r.arm or '-'}, camera {r.camera or '-'}")
     print(f"  rig: calibration {rc.path(r.calibration)}, empty table {rc.path(r.background)}")
-    print(f"  models: depth {plan.depth_model.path}, material {plan.material_model.path}, grasp {plan.grasp_model.path}")
+    print(f"  models: depth {plan.depth_model.path}, material {plan.material_model.path if plan.material_model is not None else 'none (objects unclassified)'}, grasp {plan.grasp_model.path}")
     print(f"  poses: observation {list(r.observation_m)} m, drop {list(r.drop_m)} m (zone {r.drop_radius_m} m), "
           f"approach {r.approach_m} m, lift {r.lift_m} m, {r.speed_m_s} m/s")
     print(f"  raster: {len(raster_waypoints(rc.config))} waypoints, every one inside the workspace")

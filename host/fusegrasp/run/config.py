@@ -17,7 +17,7 @@ from ..config.schema import read_text
 
 __all__ = ["RunSettings", "RunConfig", "load_run_config", "run_config_from_dict", "TARGET_CLASSES"]
 
-TARGET_CLASSES = ("glass", "plastic", "opaque")
+TARGET_CLASSES = ("glass", "plastic", "opaque", "unknown")   # unknown: not classified (material_model = "none")
 
 
 @dataclass(frozen=True)
@@ -31,7 +31,7 @@ class RunSettings:
     background: str = ""
     # models ("" = the shipped one of fusegrasp.models)
     depth_model: str = ""
-    material_model: str = ""
+    material_model: str = ""                  # "none": find objects but do not classify them
     grasp_model: str = ""
     # poses (tool point, world frame: table centre, z up), the reference orientation (radar looking down)
     observation_m: tuple = (0.0, 0.0, 0.60)   # where the camera captures the table (the paper's 0.6 m)

@@ -232,7 +232,9 @@ def check_run(rc) -> RunPlan:
     waypoints = check_raster(cfg)
     # every file given is read (and refused, naming it) before what is missing is asked for
     dm = _model(rc.path(r.depth_model), "fusegrasp", load_depth_model, "depth model")
-    mm = _model(rc.path(r.material_model), "material_radar_rgb", load_material_model, "material model")
+    # "none": no classifier (a raster no shipped material model was trained on): objects are "unknown"
+    mm = None if r.material_model == "none" else _model(rc.path(r.material_model), "material_radar_rgb",
+                                                          load_material_model, "material model")
     gm = _model(rc.path(r.grasp_model), "grasp", load_grasp_model, "grasp model")
     if not r.calibration:
         raise ConfigError("run.calibration", "no calibration file given (`fusegrasp calibrate --reflector-edge`: "
@@ -253,7 +255,8 @@ def check_run(rc) -> RunPlan:
                          + ", ".join(f"{k}: {a} there, {b} here" for k, (a, b) in diff.items()) + ")")
     if "/radar/frames" not in bg.topics:
         raise ValueError(f"{bg_path}: holds no radar frames: not a scan of the empty table")
-    check_model_raster(mm, cfg)
+    if mm is not None:
+        check_model_raster(mm, cfg)
     note_memory("models_loaded")
     return RunPlan(rc, dm, mm, gm, cal, bg, waypoints, poses)
 
