@@ -15,14 +15,13 @@ checksum mismatch, a depth model given in its place or I/O that differ raise :cl
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
 
 from ..infer.preprocess import IMAGE_SIZE
-from ..infer.runtime import ModelError, sha256_file
+from ..infer.runtime import ModelError, manifest_json, open_checked
 
 __all__ = ["GRASP_MANIFEST_FORMAT", "GRASP_INPUTS", "GRASP_OUTPUTS", "DEPTH_SCALE_M", "GraspModel", "check_depth_m",
            "grasp_inputs", "load_grasp_model", "read_grasp_manifest"]
@@ -81,13 +80,7 @@ def _entries(p: Path, m: dict, key: str) -> dict:
 
 def read_grasp_manifest(path) -> dict:
     """Read and check a grasp model's manifest (not the ONNX file)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ModelError(f"{p}: manifest missing")
-    try:
-        m = json.loads(p.read_text())
-    except (ValueError, RecursionError) as exc:
-        raise ModelError(f"{p}: manifest is not JSON ({str(exc)[:200]})") from None
+    p, m = manifest_json(path)
     fmt = m.get("format") if isinstance(m, dict) else None
     if fmt != GRASP_MANIFEST_FORMAT:
         kind = " (a depth model: give a grasp model)" if fmt == "fusegrasp-depth-model/1" else ""
@@ -137,25 +130,7 @@ class GraspModel:
 def load_grasp_model(onnx_path, manifest_path=None, *, threads: int = 1) -> GraspModel:
     """Check the manifest (format, sha256, I/O) and open the model with onnxruntime; :class:`ModelError`
     names the file and what is wrong."""
-    import onnxruntime as ort
-
-    p = Path(onnx_path)
-    mp = Path(manifest_path) if manifest_path else p.with_suffix(".json")
-    if not p.is_file():
-        raise ModelError(f"{p}: model file missing")
-    m = read_grasp_manifest(mp)
-    if Path(m["onnx"]).name != p.name:
-        raise ModelError(f"{mp}: describes {m['onnx']!r}, not {p.name!r}")
-    digest = sha256_file(p)
-    if digest != m["sha256"]:
-        raise ModelError(f"{p}: sha256 {digest[:16]}… does not match the manifest's {str(m['sha256'])[:16]}…")
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = threads
-    opts.inter_op_num_threads = 1
-    try:
-        sess = ort.InferenceSession(str(p), opts, providers=["CPUExecutionProvider"])
-    except Exception as exc:   # noqa: BLE001 - onnxruntime raises several types for a bad graph
-        raise ModelError(f"{p}: onnxruntime cannot load it ({exc})") from None
+    p, m, sess = open_checked(onnx_path, manifest_path, read_grasp_manifest, threads=threads)
     shape = lambda s: ["N" if not isinstance(d, int) else d for d in s]   # noqa: E731
     got_in = {i.name: shape(i.shape) for i in sess.get_inputs()}
     got_out = {o.name: shape(o.shape) for o in sess.get_outputs()}

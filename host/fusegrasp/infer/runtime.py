@@ -69,17 +69,22 @@ def _depth_range(p: Path, m: dict) -> tuple[float, float]:
     return float(r[0]), float(r[1])
 
 
-def read_manifest(path) -> dict:
-    """Read and check a manifest's own fields (not the ONNX file)."""
+def manifest_json(path) -> tuple[Path, object]:
+    """The path and the parsed JSON of a model's manifest; ModelError when it is missing or not JSON."""
     p = Path(path)
     if not p.is_file():
         raise ModelError(f"{p}: manifest missing")
     try:
-        m = json.loads(p.read_text())
+        return p, json.loads(p.read_text())
     except (ValueError, RecursionError) as exc:
         # ValueError: bad JSON, bad UTF-8, or an integer longer than Python converts; RecursionError: nesting
         # deeper than the decoder follows
         raise ModelError(f"{p}: manifest is not JSON ({str(exc)[:200]})") from None
+
+
+def read_manifest(path) -> dict:
+    """Read and check a manifest's own fields (not the ONNX file)."""
+    p, m = manifest_json(path)
     if not isinstance(m, dict) or m.get("format") != MANIFEST_FORMAT:
         raise ModelError(f"{p}: not a {MANIFEST_FORMAT} manifest (format = {m.get('format') if isinstance(m, dict) else None!r})")
     for key in ("onnx", "sha256", "inputs", "outputs", "depth_range_m"):
@@ -154,6 +159,32 @@ class DepthModel:
                             batch.get("radar_height"), batch.get("radar_planes"), batch.get("radar_top_depth"))
 
 
+def open_checked(onnx_path, manifest_path, read, *, threads: int = 1):
+    """(path, manifest, onnxruntime session) of a shipped-format model: the manifest read by ``read`` (from
+    ``manifest_path``, default next to the model), the file it names, its sha256, then the session."""
+    import onnxruntime as ort
+
+    p = Path(onnx_path)
+    mp = Path(manifest_path) if manifest_path else p.with_suffix(".json")
+    if not p.is_file():
+        raise ModelError(f"{p}: model file missing")
+    m = read(mp)
+    if Path(m["onnx"]).name != p.name:
+        raise ModelError(f"{mp}: describes {m['onnx']!r}, not {p.name!r}")
+    digest = sha256_file(p)
+    if digest != m["sha256"]:
+        raise ModelError(f"{p}: sha256 {digest[:16]}… does not match the manifest's {str(m['sha256'])[:16]}… "
+                         "(corrupt or a different model)")
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = threads
+    opts.inter_op_num_threads = 1
+    try:
+        sess = ort.InferenceSession(str(p), opts, providers=["CPUExecutionProvider"])
+    except Exception as exc:   # noqa: BLE001 - onnxruntime raises several types for a bad graph
+        raise ModelError(f"{p}: onnxruntime cannot load it ({exc})") from None
+    return p, m, sess
+
+
 def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1) -> DepthModel:
     """Check the manifest (format, sha256, I/O names and shapes) and open the model with onnxruntime.
 
@@ -168,26 +199,7 @@ def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1) -> Dept
     ModelError
         Missing or corrupt file, checksum mismatch, a manifest that disagrees with the graph.
     """
-    import onnxruntime as ort
-
-    p = Path(onnx_path)
-    mp = Path(manifest_path) if manifest_path else p.with_suffix(".json")
-    if not p.is_file():
-        raise ModelError(f"{p}: model file missing")
-    m = read_manifest(mp)
-    if Path(m["onnx"]).name != p.name:
-        raise ModelError(f"{mp}: describes {m['onnx']!r}, not {p.name!r}")
-    digest = sha256_file(p)
-    if digest != m["sha256"]:
-        raise ModelError(f"{p}: sha256 {digest[:16]}… does not match the manifest's {str(m['sha256'])[:16]}… "
-                         "(corrupt or a different model)")
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = threads
-    opts.inter_op_num_threads = 1
-    try:
-        sess = ort.InferenceSession(str(p), opts, providers=["CPUExecutionProvider"])
-    except Exception as exc:   # noqa: BLE001 - onnxruntime raises several types for a bad graph
-        raise ModelError(f"{p}: onnxruntime cannot load it ({exc})") from None
+    p, m, sess = open_checked(onnx_path, manifest_path, read_manifest, threads=threads)
     got_in = {i.name: _session_shape(i.shape) for i in sess.get_inputs()}
     want_in = {i["name"]: i["shape"] for i in m["inputs"]}
     if got_in != want_in:
