@@ -53,7 +53,8 @@ class EmulatedRig:
     def __init__(self, rc, config_path=None, *, table: str = "tabletop", seed: int | None = None, cache=None,
                  faults=(), start_timeout_s: float = 900.0):
         self.rc0, self.config_path, self.table_name, self.seed = rc, config_path, table, seed
-        self.cache = Path(cache) if cache else Path("out") / "emulated-cache"
+        # absolute: the rig files it makes are handed to a configuration that resolves paths against its own folder
+        self.cache = (Path(cache) if cache else Path("out") / "emulated-cache").resolve()
         self.faults = list(faults)
         unknown = [f for f in self.faults if f not in FAULTS]
         if unknown:
