@@ -21,19 +21,25 @@ FGDEVICE = Path(os.environ.get("FUSEGRASP_FGDEVICE") or ROOT / "firmware" / "bui
 
 __all__ = ["FGDEVICE", "FgDevice", "build_fgdevice"]
 
+_BUILT = False
+
 
 def build_fgdevice() -> Path:
-    """The device program's path; built with ``make -C firmware host`` if it is missing and the firmware's
-    sources are at hand."""
-    if FGDEVICE.exists():
+    """The device program's path. In a source tree it is (re)built with ``make -C firmware host`` first
+    (make does nothing when it is up to date; a stale program would speak an older wire format); outside
+    one, ``$FUSEGRASP_FGDEVICE`` or the program must exist."""
+    global _BUILT
+    in_tree = (ROOT / "firmware" / "Makefile").exists() and not os.environ.get("FUSEGRASP_FGDEVICE")
+    if FGDEVICE.exists() and (not in_tree or _BUILT):
         return FGDEVICE
-    if not (ROOT / "firmware" / "Makefile").exists():
+    if not in_tree:
         raise DeviceNotFound(f"the firmware's device program {FGDEVICE} does not exist and there is no firmware "
                            f"source tree to build it from: build it (make -C firmware host in the repository) "
                            f"and point FUSEGRASP_FGDEVICE at it")
     r = subprocess.run(["make", "-C", str(ROOT / "firmware"), "-s", "host"], capture_output=True, text=True)
     if r.returncode != 0 or not FGDEVICE.exists():
         raise RuntimeError(f"could not build {FGDEVICE}: {r.stdout[-2000:]}{r.stderr[-2000:]}")
+    _BUILT = True           # once a process: make is cheap, but not free, and not meant to run concurrently
     return FGDEVICE
 
 
