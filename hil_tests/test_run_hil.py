@@ -104,6 +104,10 @@ def test_the_session_opens_with_the_reader_and_holds_every_stage(full_run):
     t = sess.topics
     n_frames = sum(x["frames"] for x in s["scans"])
     assert t["/radar/frames"] >= n_frames > 0 and t["/arm/pose"] > 1000 and t["/camera/color"] >= 1
+    # every scan's and capture's poses, and the arm's path between them
+    recorded = sum(open_session(f).topics.get("/arm/pose", 0) for f in list(out.glob("scan-*.mcap"))
+                   + list(out.glob("capture-*.mcap")))
+    assert t["/arm/pose"] > recorded
     assert len(sess.poses()) == t["/arm/pose"]
     for topic in ("/run/camera/color", "/run/radar/image", "/run/depth/completed", "/run/materials", "/run/grasps",
                   "/tf", "/run/log", "/run/arm/commands", "/run/events", "/run/summary"):

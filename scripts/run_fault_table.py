@@ -57,8 +57,9 @@ def _kept(folder: Path) -> str:
         t = open_session(f).topics
         frames += t.get("/radar/frames", 0)
         poses += t.get("/arm/pose", 0)
-    ok = run.get("/radar/frames", 0) == frames and run.get("/arm/pose", 0) == poses
-    return f"{'yes' if ok else 'NO'}: {frames} frames, {poses} poses"
+    # the run's session also holds the arm's poses between the recordings (its whole path)
+    ok = run.get("/radar/frames", 0) == frames and run.get("/arm/pose", 0) >= poses
+    return f"{'yes' if ok else 'NO'}: {frames} frames, {poses} poses (of {run.get('/arm/pose', 0)} in the session)"
 
 
 def main(argv=None) -> int:

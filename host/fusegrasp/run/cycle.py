@@ -273,6 +273,10 @@ def open_devices(rc) -> Devices:
     try:
         radar = open_radar(r.radar, stall_timeout_s=2.0)
         arm = open_arm(r.arm, config=rc.config)
+        from collections import deque
+
+        with arm._cv:          # the link keeps 200 s of poses for a recorder by default; the run writes them as
+            arm.poses = deque(arm.poses, maxlen=10_000)       # they come (10 s kept for its waits)
         c = rs.config()
         c.enable_device(r.camera)
         cam = rs.pipeline()
@@ -373,6 +377,12 @@ class _Cycle:
         self.s.event("/run/arm/commands", {"t": time.monotonic() - self.t0, "command": what,
                                            "target": target, "reply": reply})
 
+    def drain_poses(self) -> None:
+        """The arm's poses since the last drain into the session's /arm/pose (outside the scans and
+        captures, which record their own): the whole path of the arm is in the session."""
+        for p in self.dev.arm.drain():
+            self.s.write_pose(p.seq, p.arm_time_s, p.host_time_s, p.xyz_m, p.quat_wxyz)
+
     def move(self, xyz, quat=None, label: str = "move") -> None:
         from ..links.arm import HOME_QUAT, check_target
 
@@ -387,6 +397,7 @@ class _Cycle:
             self._command(label, list(xyz), f"{type(exc).__name__}: {exc}")
             raise
         self._command(label, list(xyz), st)
+        self.drain_poses()
         p = self.dev.arm.latest()
         self.s.transforms(time.monotonic(), p.xyz_m, p.quat_wxyz)
 
@@ -398,6 +409,7 @@ class _Cycle:
             self._command(f"gripper {what}", None, f"{type(exc).__name__}: {exc}")
             raise
         self._command(f"gripper {what}", None, st)
+        self.drain_poses()
         return st
 
     def open_gripper(self, width=None) -> dict:
@@ -417,7 +429,7 @@ class _Cycle:
 
         path = self.out / f"capture-{n_scan}.mcap"
         cam, arm = self.dev.camera, self.dev.arm
-        arm.drain()
+        self.drain_poses()
         tries = 2
         for k in range(tries):
             try:
@@ -523,17 +535,14 @@ class _Cycle:
             return None
         from tqdm import tqdm
 
-        from ..config import derive
-
-        d = derive(self.cfg)
-        total = int(round(d.scan_duration_s * 1000.0 / self.cfg.chirp.frame_period_ms))
+        total = int(self.cfg.scan.nx * self.cfg.scan.passes)      # the aperture's frames (turns come on top)
         stop = threading.Event()
+        start = self.dev.radar.stats.frames
 
         def show():
             with tqdm(total=total, desc=f"scan {self.n_scan}", unit="frame", leave=False) as bar:
                 while not stop.wait(0.25):
-                    radar = self.dev.radar
-                    bar.n = min(total, radar.stats.frames)
+                    bar.n = min(total, max(0, self.dev.radar.stats.frames - start))
                     bar.refresh()
 
         th = threading.Thread(target=show, daemon=True)
