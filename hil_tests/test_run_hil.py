@@ -27,7 +27,7 @@ TEST_RUN = ('targets = ["glass", "plastic", "opaque"]\nmax_attempts = 2\nmax_sca
             'camera_timeout_s = 2.0\n')
 
 
-def _config(tmp: Path) -> Path:
+def _config(tmp: Path, extra: str = "") -> Path:
     """The run TOML: the real rig's, or the emulated one's with the small grasp model when no grasp model
     ships with the host."""
     if REAL:
@@ -35,18 +35,20 @@ def _config(tmp: Path) -> Path:
     from fusegrasp.models import MODELS_DIR
 
     text = (ROOT / "host" / "fusegrasp" / "config" / "run_emulated.toml").read_text()
-    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans"))) + "\n"
-    text = text.replace("[run]\n", "[run]\n" + TEST_RUN)
+    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans", "targets"))) + "\n"
+    run = TEST_RUN if not extra else "\n".join(ln for ln in TEST_RUN.splitlines()
+                                               if ln.split(" =")[0] not in extra) + "\n" + extra
+    text = text.replace("[run]\n", "[run]\n" + run)
     if not (MODELS_DIR / "grasp.onnx").is_file():
         text = text.replace("[run]\n", f"[run]\ngrasp_model = \"{SMALL_GRASP}\"\n")
-    p = tmp / "run.toml"
+    p = tmp / f"run{abs(hash(extra)) % 1000}.toml"
     p.write_text(text)
     return p
 
 
-def _run(tmp: Path, cache: Path, *extra, name="run"):
+def _run(tmp: Path, cache: Path, *extra, name="run", settings=""):
     out = tmp / name
-    args = [sys.executable, "-m", "fusegrasp.cli", "run", "--config", str(_config(tmp)), "--out", str(out),
+    args = [sys.executable, "-m", "fusegrasp.cli", "run", "--config", str(_config(tmp, settings)), "--out", str(out),
             "--json", str(out / "summary.json"), "--no-progress", *extra]
     if not REAL:
         args += ["--emulated", "--scene-seed", str(SEED), "--cache", str(cache)]
@@ -161,12 +163,14 @@ def test_the_foxglove_channels_validate_against_the_published_schemas(full_run):
 def test_a_fault_mid_run_is_handled_and_nothing_recorded_is_lost(tmp_path, cache, full_run):
     # the same table (its scans cached): the first object slips out once lifted, the camera's first read
     # times out; the run must say both, re-image, and keep every scan in its session
-    p, out = _run(tmp_path, cache, "--inject", "slip", "--inject", "camera_timeout", name="faulty")
+    # one attempt: the slip, then the image of the table after it
+    p, out = _run(tmp_path, cache, "--inject", "slip", "--inject", "camera_timeout", name="faulty",
+                  settings="max_attempts = 1\n")
     s = json.loads((out / "summary.json").read_text())
     assert any("camera" in f for f in s["faults"]), s["faults"]
     outcomes = [a["outcome"] for a in s["attempts"]]
     if full_run[2]["attempts"] and full_run[2]["attempts"][0]["outcome"] == "lifted":
-        assert outcomes[0] == "slipped" and len(s["scans"]) >= 2, s
+        assert outcomes == ["slipped"] and s["ended_by"] == "max_attempts", s
     from fusegrasp.session import open_session
 
     sess = open_session(out / "run.mcap")

@@ -36,7 +36,7 @@ def main(argv=None) -> int:
         text = text.split("[run]")[1]
         text = "[run]" + text
     # every class a target (on the reduced raster a class may come out opaque), so the cycle grasps
-    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans"))) + "\n"
+    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans", "targets"))) + "\n"
     text = text.replace("[run]\n", '[run]\ntargets = ["glass", "plastic", "opaque"]\nmax_attempts = 2\nmax_scans = 3\n')
     if not (MODELS_DIR / "grasp.onnx").is_file():
         text = text.replace("[run]\n", f'[run]\ngrasp_model = "{SMALL_GRASP}"\n')

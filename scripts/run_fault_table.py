@@ -35,7 +35,7 @@ def _config(out: Path, extra: str = "") -> Path:
     from fusegrasp.models import MODELS_DIR
 
     text = (ROOT / "host" / "fusegrasp" / "config" / "run_emulated.toml").read_text()
-    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans"))) + "\n"
+    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans", "targets"))) + "\n"
     lines = BASE + ([extra] if extra else [])
     if not (MODELS_DIR / "grasp.onnx").is_file() and "grasp_model" not in extra:
         lines.append(f'grasp_model = "{SMALL_GRASP}"')
