@@ -27,7 +27,7 @@ SMALL_GRASP = ROOT / "hil_tests" / "fixtures" / "grasp_small" / "grasp.onnx"
 
 #: every class a target (on the reduced raster a class may come out opaque) and two attempts, so each
 #: fault meets a grasp; quick moves
-BASE = ['targets = ["glass", "plastic", "opaque"]', "max_attempts = 2", "max_scans = 3", "speed_m_s = 0.25",
+BASE = ['targets = ["glass", "plastic", "opaque", "unknown"]', "max_attempts = 2", "max_scans = 3", "speed_m_s = 0.25",
         "camera_timeout_s = 2.0"]
 
 
@@ -35,7 +35,7 @@ def _config(out: Path, extra: str = "") -> Path:
     from fusegrasp.models import MODELS_DIR
 
     text = (ROOT / "host" / "fusegrasp" / "config" / "run_emulated.toml").read_text()
-    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans"))) + "\n"
+    text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans", "targets"))) + "\n"
     lines = BASE + ([extra] if extra else [])
     if not (MODELS_DIR / "grasp.onnx").is_file() and "grasp_model" not in extra:
         lines.append(f'grasp_model = "{SMALL_GRASP}"')
@@ -57,8 +57,9 @@ def _kept(folder: Path) -> str:
         t = open_session(f).topics
         frames += t.get("/radar/frames", 0)
         poses += t.get("/arm/pose", 0)
-    ok = run.get("/radar/frames", 0) == frames and run.get("/arm/pose", 0) == poses
-    return f"{'yes' if ok else 'NO'}: {frames} frames, {poses} poses"
+    # the run's session also holds the arm's poses between the recordings (its whole path)
+    ok = run.get("/radar/frames", 0) == frames and run.get("/arm/pose", 0) >= poses
+    return f"{'yes' if ok else 'NO'}: {frames} frames, {poses} poses (of {run.get('/arm/pose', 0)} in the session)"
 
 
 def main(argv=None) -> int:
