@@ -87,14 +87,19 @@ def scene_source_names() -> list[str]:
     return list(_entry_points(SCENE_SOURCES))
 
 
-def load_scene_source(name: str):
-    """The scene source ``name``; PluginMissing says what to install when there is none or it cannot load."""
-    eps = _entry_points(SCENE_SOURCES)
+def _load_named(group: str, name: str, what: str):
+    """The entry point ``name`` of ``group``; PluginMissing when none is installed or it cannot load."""
+    eps = _entry_points(group)
     if name not in eps:
         have = ", ".join(eps) or "none installed"
-        raise PluginMissing(f"no emulator scene source {name!r} (have: {have}); the simulated scenes come with "
-                            f"the simulator package of {DISTRIBUTION}")
+        raise PluginMissing(f"no {what} {name!r} (have: {have}); the simulated ones come with the simulator "
+                            f"package of {DISTRIBUTION}")
     return _load(eps[name])
+
+
+def load_scene_source(name: str):
+    """The emulator scene source ``name`` (``make(cfg, seed=N)`` → a ScanPlan)."""
+    return _load_named(SCENE_SOURCES, name, "emulator scene source")
 
 
 def camera_backend_names() -> list[str]:
@@ -113,10 +118,5 @@ def table_names() -> list[str]:
 
 
 def load_table(name: str):
-    """The emulated table ``name`` (a maker ``make(cfg, seed=N)``); PluginMissing says what to install."""
-    eps = _entry_points(TABLES)
-    if name not in eps:
-        have = ", ".join(eps) or "none installed"
-        raise PluginMissing(f"no emulated table {name!r} (have: {have}); the simulated tables come with the "
-                            f"simulator package of {DISTRIBUTION}")
-    return _load(eps[name])
+    """The emulated table ``name`` (a maker ``make(cfg, seed=N)``)."""
+    return _load_named(TABLES, name, "emulated table")
