@@ -142,3 +142,34 @@ def test_gripper_calibration_against_the_simulated_gripper():
     with pytest.raises(ValueError, match="are the measurements in metres"):
         fit_width([0.01, 0.04, 0.08], [10.0, 40.0, 80.0])
     assert isinstance(cal, GripperCalibration)
+
+
+def test_the_run_sends_the_gripper_commands_through_its_calibration(tmp_path):
+    import json
+    from types import SimpleNamespace
+
+    from fusegrasp.calib.gripper import load_gripper_calibration
+    from fusegrasp.run.cycle import _Cycle
+
+    cfg = default_config()
+    p = tmp_path / "gripper.json"
+    p.write_text(json.dumps(GripperCalibration(0.0012, 1.01, 1e-4, 0.92, 0.1).to_dict()))
+    gc = load_gripper_calibration(p)
+    cyc = SimpleNamespace(plan=SimpleNamespace(gripper_calibration=gc), cfg=cfg)
+    # an opening of 50 mm is commanded 1.2 mm short (and the scale undone); a force 1/0.92 higher
+    assert abs(_Cycle.width_command(cyc, 0.05) - (0.05 - 0.0012) / 1.01) < 1e-12
+    assert abs(_Cycle.force_command(cyc, 20.0) - 20.0 / 0.92) < 1e-9
+    # the widest opening asked for is the widest the jaws can reach, never a command past the limit
+    assert _Cycle.width_command(cyc, cfg.gripper.opening_m[1]) <= cfg.gripper.opening_m[1]
+    assert _Cycle.width_command(cyc, None) is None                       # "fully open" stays that
+    # without a calibration the commands go as they are
+    plain = SimpleNamespace(plan=SimpleNamespace(gripper_calibration=None), cfg=cfg)
+    assert _Cycle.width_command(plain, 0.05) == 0.05 and _Cycle.force_command(plain, 20.0) == 20.0
+    # a file of another kind, or with values no gripper has, is refused naming the file
+    for d, msg in (({"format": "x"}, "not a gripper calibration"),
+                   ({**GripperCalibration(0.05, 1.0, 0.0).to_dict()}, "width scale 1.0 / offset 0.05 m is no gripper"),
+                   ({**GripperCalibration(0.0, 1.0, 0.0, 5.0).to_dict()}, "force scale 5.0 is outside"),
+                   ({**GripperCalibration(0.0, float("nan"), 0.0).to_dict()}, "width_scale = nan is not a finite")):
+        p.write_text(json.dumps(d))
+        with pytest.raises(ValueError, match=f"gripper.json: {msg}"):
+            load_gripper_calibration(p)

@@ -4,12 +4,15 @@ configuration (``--write-config``) and a report; nothing moves before every pose
 from __future__ import annotations
 
 import json
+import logging
 import sys
 from pathlib import Path
 
 from ..cliargs import finite_float, input_dir, input_file, output_dir, output_file, positive_float, positive_int
 
 __all__ = ["add_subcommands"]
+
+log = logging.getLogger(__name__)
 
 
 def _config(path):
@@ -131,6 +134,10 @@ def _cmd_radar_mount(args) -> int:
     session = open_session(args.session)
     cfg = _config(args.config) if args.config else session.config
     bg = open_session(args.background) if args.background else None
+    if bg is None:
+        # measured on the simulated rig: a reflector 5 cm over the table triangulates 1.5-2 cm low without it
+        log.warning("no --background: the table's echo under the reflector biases the triangulated height by "
+                    "centimetres; record the same raster over the empty table and give it")
     T_wb = None
     if args.hand_eye:
         try:

@@ -16,6 +16,7 @@ outside the limits.
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -31,6 +32,8 @@ GRIPPER_FORMAT = "fusegrasp.gripper/1"
 #: a width scale this far from 1, or an offset this large, is a wrong measurement (or a wrong unit)
 MAX_WIDTH_SCALE_ERROR = 0.2
 MAX_WIDTH_OFFSET_M = 0.01
+#: a force scale outside MIN_FORCE_SCALE … 1 / MIN_FORCE_SCALE: the gauge was not held, or another unit
+MIN_FORCE_SCALE = 0.5
 
 
 @dataclass
@@ -74,9 +77,18 @@ def load_gripper_calibration(path) -> GripperCalibration:
     if not isinstance(d, dict) or d.pop("format", None) != GRIPPER_FORMAT:
         raise ValueError(f"{path}: not a gripper calibration (format {GRIPPER_FORMAT!r})")
     try:
-        return GripperCalibration(**d)
+        gc = GripperCalibration(**d)
     except TypeError as exc:
         raise ValueError(f"{path}: {exc}") from None
+    for k, v in asdict(gc).items():
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+            raise ValueError(f"{path}: {k} = {v!r} is not a finite number")
+    if abs(gc.width_scale - 1) > MAX_WIDTH_SCALE_ERROR or abs(gc.width_offset_m) > MAX_WIDTH_OFFSET_M:
+        raise ValueError(f"{path}: width scale {gc.width_scale} / offset {gc.width_offset_m} m is no gripper's "
+                         f"(scale within 1 ± {MAX_WIDTH_SCALE_ERROR}, offset within ±{MAX_WIDTH_OFFSET_M * 1e3:.0f} mm)")
+    if gc.force_scale is not None and not MIN_FORCE_SCALE <= gc.force_scale <= 1 / MIN_FORCE_SCALE:
+        raise ValueError(f"{path}: force scale {gc.force_scale} is outside {MIN_FORCE_SCALE}…{1 / MIN_FORCE_SCALE:g}")
+    return gc
 
 
 def fit_width(commanded_m, measured_m) -> tuple[float, float, float]:
@@ -103,7 +115,7 @@ def fit_force(commanded_n, reported_n) -> tuple[float, float]:
     if c.shape != r.shape or c.size < 2 or not (np.all(np.isfinite(c)) and np.all(np.isfinite(r))) or not np.any(c > 0):
         raise ValueError(f"gripper force: need at least 2 finite commanded/reported pairs, got {c.size}")
     scale = float(c @ r / (c @ c))
-    if not 0.5 <= scale <= 2.0:
+    if not MIN_FORCE_SCALE <= scale <= 1 / MIN_FORCE_SCALE:
         raise ValueError(f"gripper force: reported = {scale:.3f} x commanded; outside 0.5-2 the gripper did not "
                          "hold the gauge (or reports another unit)")
     return scale, float(np.sqrt(np.mean((r - scale * c) ** 2)))

@@ -29,6 +29,7 @@ class RunSettings:
     # the rig's files (from `fusegrasp calibrate --reflector-edge` and a scan of the empty table)
     calibration: str = ""
     background: str = ""
+    gripper_calibration: str = ""             # `fusegrasp calibrate-gripper`'s JSON ("" = commands as they are)
     # models ("" = the shipped one of fusegrasp.models)
     depth_model: str = ""
     material_model: str = ""                  # "none": find objects but do not classify them

@@ -104,6 +104,7 @@ class RunPlan:
     background: object
     waypoints: list
     poses: dict
+    gripper_calibration: object = None        # fusegrasp.calib.GripperCalibration, or None
 
 
 @dataclass
@@ -257,8 +258,14 @@ def check_run(rc) -> RunPlan:
         raise ValueError(f"{bg_path}: holds no radar frames: not a scan of the empty table")
     if mm is not None:
         check_model_raster(mm, cfg)
+    gcal = None
+    if r.gripper_calibration:
+        from ..calib.gripper import load_gripper_calibration
+
+        gp = rc.path(r.gripper_calibration)
+        gcal = load_gripper_calibration(gp)
     note_memory("models_loaded")
-    return RunPlan(rc, dm, mm, gm, cal, bg, waypoints, poses)
+    return RunPlan(rc, dm, mm, gm, cal, bg, waypoints, poses, gcal)
 
 
 def open_devices(rc) -> Devices:
@@ -416,7 +423,20 @@ class _Cycle:
         return st
 
     def open_gripper(self, width=None) -> dict:
-        return self.grip("release", lambda: self.dev.arm.release(width))
+        return self.grip("release", lambda: self.dev.arm.release(self.width_command(width)))
+
+    def width_command(self, width_m):
+        """The command that opens the jaws to ``width_m`` (the gripper's calibration applied; None: fully)."""
+        gc = self.plan.gripper_calibration
+        if width_m is None or gc is None:
+            return width_m
+        lo, hi = (gc.width_scale * w + gc.width_offset_m for w in self.cfg.gripper.opening_m)
+        return gc.width_command(min(max(width_m, lo), hi), self.cfg.gripper)   # what the jaws can reach
+
+    def force_command(self, force_n: float) -> float:
+        """The command that gives ``force_n`` (the gripper's force scale applied, when it was measured)."""
+        gc = self.plan.gripper_calibration
+        return force_n if gc is None else gc.force_command(force_n, self.cfg.gripper)
 
     def over_drop_zone(self) -> bool:
         try:
@@ -647,7 +667,8 @@ class _Cycle:
             self.open_gripper(opening)
             self.move(pre, g.quat_wxyz, label=f"pre-grasp object {idx}")
             self.move(g.position_m, g.quat_wxyz, label=f"grasp object {idx}")
-            st = self.grip(f"close at {force:.1f} N", lambda: self.dev.arm.grasp(cfg.gripper.opening_m[0], force_n=force))
+            cmd_n = self.force_command(force)
+            st = self.grip(f"close at {force:.1f} N", lambda: self.dev.arm.grasp(cfg.gripper.opening_m[0], force_n=cmd_n))
             if not st.get("OBJECT_DETECTED"):
                 a.outcome, a.why = "missed", f"the jaws closed to {st.get('WIDTH', float('nan')) * 1e3:.1f} mm on nothing"
                 self.open_gripper(opening)
