@@ -83,7 +83,7 @@ def identify_capture(scan, capture, calibration, model, depth_model, *, backgrou
     t0 = time.perf_counter()
     ap = session_aperture(scan, calibration=calibration, background=background)
     ev = radar_evidence(ap, K=capture.K, image_size=IMAGE_SIZE, R_wc=capture.R_wc, position_m=capture.position_m,
-                        full_scale=full_scale, cfg=scan.config)
+                        full_scale=full_scale, cfg=scan.config, bands=model is not None)
     t["image"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     x = prepare_inputs(capture.rgb, capture.depth_m, **ev.net_inputs)

@@ -84,7 +84,8 @@ def _camera_stack(img, Kr, R_wc, position_m) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate([np.abs(table)[None], planes]), valid
 
 
-def radar_evidence(ap: Aperture, *, K, image_size, R_wc, position_m, full_scale: float, cfg) -> RadarEvidence:
+def radar_evidence(ap: Aperture, *, K, image_size, R_wc, position_m, full_scale: float, cfg,
+                   bands: bool = True) -> RadarEvidence:
     """The material step's radar maps of a (calibrated, table-cancelled) aperture.
 
     Parameters
@@ -92,6 +93,8 @@ def radar_evidence(ap: Aperture, *, K, image_size, R_wc, position_m, full_scale:
     ap : the scan's aperture (:func:`fusegrasp.radar.imaging.session_aperture`)
     K, image_size, R_wc, position_m, full_scale : as :func:`fusegrasp.infer.radar_inputs`
     cfg : the scan's configuration (its gate and window give the bands' weights)
+    bands : image the sub-bands too (three more RMA passes); False leaves ``bands_db`` NaN — for a step
+        that classifies nothing and reads no band feature
     """
     M = ap.data.shape[-1]
     if M != cfg.gate.num_bins or M != 16:
@@ -102,6 +105,11 @@ def radar_evidence(ap: Aperture, *, K, image_size, R_wc, position_m, full_scale:
     Kr = scale_intrinsics(K, image_size, RADAR_SIZE)
     mags, valid = _camera_stack(img, Kr, R_wc, position_m)
     w = band_weights(cfg.profile.num_adc_samples, M, cfg.processing.window)
+    stack_db = _db(mags, full_scale, valid[None])
+    if not bands:
+        fc = [float(np.average(ap.freqs_hz[list(idx)], weights=w[list(idx)])) for idx in BANDS]
+        nan = np.full((len(BANDS),) + stack_db.shape, np.nan, np.float32)
+        return RadarEvidence(net, valid, stack_db, nan, np.array(fc), float(full_scale))
     bands, fc = [], []
     for idx in BANDS:
         idx = list(idx)
@@ -110,6 +118,5 @@ def radar_evidence(ap: Aperture, *, K, image_size, R_wc, position_m, full_scale:
         bm, _ = _camera_stack(b, Kr, R_wc, position_m)
         bands.append(bm * (w.sum() / w[idx].sum()))
         fc.append(float(np.average(ap.freqs_hz[idx], weights=w[idx])))
-    stack_db = _db(mags, full_scale, valid[None])
     bands_db = np.stack([_db(b, full_scale, valid[None]) for b in bands])
     return RadarEvidence(net, valid, stack_db, bands_db, np.array(fc), float(full_scale))

@@ -48,6 +48,9 @@ def _cmd_run(args) -> int:
     rc = with_devices(rc, **models)
     out = Path(args.out)
     signal.signal(signal.SIGTERM, _sigterm)
+    # Ctrl-C is the operator's stop, also when the shell that started us ignores SIGINT (a background job
+    # without job control inherits SIG_IGN, and Python then installs no handler of its own)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     rig = None
     if args.emulated:
         from .emulated import EmulatedRig
@@ -70,7 +73,7 @@ def _cmd_run(args) -> int:
         dev = open_devices(rc)
         try:
             summary = run_cycle(plan, dev, out, progress=not args.no_progress, hooks=rig.hooks() if rig is not None else None,
-                                figures=not args.no_figures)
+                                figures=not args.no_figures, live_port=args.live)
         except KeyboardInterrupt:
             print(f"stopped: the arm was halted; the session {out / 'run.mcap'} is closed and readable", file=sys.stderr)
             return 130
@@ -117,4 +120,6 @@ def add_subcommand(sub) -> None:
     r.add_argument("--json", type=output_file, metavar="FILE", help="write the summary as JSON (docs/design.md §6)")
     r.add_argument("--no-progress", action="store_true", help="no progress bars")
     r.add_argument("--no-figures", action="store_true", help="no scan-N.png figures")
+    r.add_argument("--live", type=nonnegative_int, metavar="PORT",
+                   help="also serve the session's channels live to Foxglove on ws://127.0.0.1:PORT (0: any free port)")
     r.set_defaults(func=_cmd_run)

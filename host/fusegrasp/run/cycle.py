@@ -785,7 +785,7 @@ class _Cycle:
 
 
 def run_cycle(plan: RunPlan, dev: Devices, out, *, progress: bool = True, hooks: dict | None = None,
-              figures: bool = True) -> RunSummary:
+              figures: bool = True, live_port: int | None = None) -> RunSummary:
     """The cycle (module docstring) into ``out/run.mcap``; the summary, also on ``/run/summary``. On a
     stop or a fault the arm is halted, the gripper opened only over the drop zone, the session closed."""
     from .session import RunSession
@@ -796,7 +796,9 @@ def run_cycle(plan: RunPlan, dev: Devices, out, *, progress: bool = True, hooks:
 
     set_phase_cache_limit(plan.rc.run.rma_phase_cache_mb << 20)
     t0 = time.monotonic()
-    with RunSession(out / "run.mcap", plan.rc.config, metadata={"source": "fusegrasp run"}) as s:
+    with RunSession(out / "run.mcap", plan.rc.config, metadata={"source": "fusegrasp run"}, live_port=live_port) as s:
+        if s.live_url:
+            log.info("live view: open %s in Foxglove (loopback only)", s.live_url)
         s.write_calibration(plan.calibration.to_dict() if hasattr(plan.calibration, "to_dict") else {})
         c = _Cycle(plan, dev, s, out, progress=progress, hooks=hooks)
         c.figures = figures

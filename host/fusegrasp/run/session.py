@@ -20,6 +20,10 @@ topic                  schema (protobuf)           what
 
 The session's writer flushes after each stage, so a run that ends early (Ctrl-C, a fault) keeps
 everything before it readable (the reader's linear scan, docs/session-format.md).
+
+Live view (``live_port``): the same Foxglove channels and the JSON ones go, as they are written, to a
+``foxglove-sdk`` WebSocket server on loopback (Foxglove: open connection, ``ws://127.0.0.1:PORT``); the
+file is written the same either way.
 """
 from __future__ import annotations
 
@@ -64,10 +68,54 @@ def _yaw_quat_xyzw(yaw_rad: float) -> tuple:
 class RunSession(SessionWriter):
     """A :class:`~fusegrasp.session.SessionWriter` with Foxglove channels (module docstring)."""
 
-    def __init__(self, path, config, *, metadata=None):
+    def __init__(self, path, config, *, metadata=None, live_port: int | None = None):
         super().__init__(path, config, metadata=metadata)
         self._schemas: dict[str, int] = {}
         self.copied: set[str] = set()
+        self.live = None
+        self._live_channels: dict = {}
+        if live_port is not None:
+            import foxglove
+
+            self._ctx = foxglove.Context()
+            try:
+                # loopback only: the live view is for the operator's machine, never the robot's network
+                self.live = foxglove.start_server(name="fusegrasp run", host="127.0.0.1", port=int(live_port),
+                                                  context=self._ctx)
+            except Exception as exc:                     # noqa: BLE001  (the SDK raises its own error types)
+                super().close()
+                raise ValueError(f"--live {live_port}: cannot serve the live view on 127.0.0.1 ({exc})") from None
+
+    @property
+    def live_url(self) -> str | None:
+        return None if self.live is None else f"ws://127.0.0.1:{self.live.port}"
+
+    def _live_log(self, topic: str, data: bytes, log_ns: int, schema=None) -> None:
+        import foxglove
+
+        ch = self._live_channels.get(topic)
+        if ch is None:
+            if schema is None:
+                ch = foxglove.Channel(topic, message_encoding="json", context=self._ctx)
+            else:
+                ch = foxglove.Channel(topic, message_encoding="protobuf", context=self._ctx,
+                                      schema=foxglove.Schema(name=schema.name, encoding=schema.encoding,
+                                                             data=bytes(schema.data)))
+            self._live_channels[topic] = ch
+        ch.log(data, log_time=max(int(log_ns), 0))
+
+    def write_json(self, topic: str, obj: dict, log_time_s: float = 0.0) -> None:
+        super().write_json(topic, obj, log_time_s)
+        if self.live is not None and topic.startswith("/run/"):
+            from ..session.mcap_session import _json_default
+
+            self._live_log(topic, json.dumps(obj, default=_json_default).encode(), _ns(log_time_s))
+
+    def close(self) -> None:
+        super().close()
+        if self.live is not None:
+            self.live.stop()
+            self.live = None
 
     # ------------------------------------------------------------------ Foxglove channels
     def _fox_channel(self, topic: str, msg) -> None:
@@ -80,7 +128,10 @@ class RunSession(SessionWriter):
 
     def write_foxglove(self, topic: str, msg, t_s: float) -> None:
         self._fox_channel(topic, msg)
-        self._write(topic, msg.encode(), _ns(t_s), _ns(t_s))
+        data = msg.encode()
+        self._write(topic, data, _ns(t_s), _ns(t_s))
+        if self.live is not None:
+            self._live_log(topic, data, _ns(t_s), type(msg).get_schema())
 
     def image(self, topic: str, a: np.ndarray, t_s: float, frame_id: str = "camera") -> None:
         a = np.ascontiguousarray(a)
