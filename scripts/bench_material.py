@@ -9,7 +9,6 @@ numbers, asserts nothing.
 from __future__ import annotations
 
 import argparse
-import resource
 import time
 from pathlib import Path
 
@@ -20,6 +19,7 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     from fusegrasp.infer import load_depth_model, prepare_inputs, stack_inputs
+    from fusegrasp.memory import peak_rss_mb
     from fusegrasp.material import load_material_model
     from fusegrasp.material.objects import feature_vector, find_objects, object_features
     from fusegrasp.material.radar import STACK_HEIGHTS_M, RadarEvidence
@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     print(f"depth model (fusegrasp.onnx) per scene: {ms(t_depth)}")
     print(f"material step per scene (find objects + features + classifier): {ms(t_scene)}")
     print(f"per object: features + classifier {ms(t_obj)}; classifier alone {1e3 * np.median(t_onnx):.3f} ms")
-    print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    print(f"peak RSS {peak_rss_mb():.0f} MB")
     return 0
 
 

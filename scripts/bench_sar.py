@@ -27,7 +27,6 @@ import argparse
 import json
 import os
 import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -101,15 +100,9 @@ def _cube(ny, nx, nf, seed=0):
 
 
 def _peak_rss_kib() -> int:
-    """Peak RSS of this process image: VmHWM (Linux; ru_maxrss would inherit the parent's across exec)."""
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1])
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    from fusegrasp.memory import peak_rss_mb
+
+    return int(peak_rss_mb() * 1024)
 
 
 def child(case: str) -> int:

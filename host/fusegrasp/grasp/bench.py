@@ -13,24 +13,15 @@ import sys
 __all__ = ["bench_grasp_model"]
 
 
-def _hwm_mb() -> float:
-    """This process's peak resident memory (MB): ``VmHWM`` of /proc/self/status, which starts afresh at
-    exec (``getrusage``'s maxrss can carry a larger parent's peak across fork and exec)."""
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmHWM:"):
-                return int(line.split()[1]) / 1024
-    raise OSError("/proc/self/status: no VmHWM line")
-
-
 def _child(path: str, threads: int, runs: int, depth_model: str | None) -> dict:
     import time
 
     import numpy as np
 
+    from ..memory import peak_rss_mb
     from . import decode_maps, load_grasp_model
 
-    base = _hwm_mb()
+    base = peak_rss_mb()
     rng = np.random.default_rng(0)
     depth = rng.uniform(0.45, 0.6, (240, 320)).astype(np.float32)
     rgb = rng.integers(0, 255, (240, 320, 3), dtype=np.uint8)
@@ -47,7 +38,7 @@ def _child(path: str, threads: int, runs: int, depth_model: str | None) -> dict:
             dm.predict_inputs(x)
             ts.append(time.perf_counter() - t)
         out["depth_median_ms"] = 1e3 * float(np.median(ts))
-        out["rss_after_depth_mb"] = _hwm_mb()
+        out["rss_after_depth_mb"] = peak_rss_mb()
     gm = load_grasp_model(path, threads=threads)
     K = np.array([[306.0, 0, 157.0], [0, 305.5, 119.0], [0, 0, 1]])
     gm.predict_one(depth, rgb)
@@ -62,7 +53,7 @@ def _child(path: str, threads: int, runs: int, depth_model: str | None) -> dict:
         td.append(time.perf_counter() - t1)
     out.update({"model": path, "threads": threads, "median_ms": 1e3 * float(np.median(ts)),
                 "p90_ms": 1e3 * float(np.percentile(ts, 90)), "decode_median_ms": 1e3 * float(np.median(td)),
-                "rss_before_model_mb": base, "peak_rss_mb": _hwm_mb(),
+                "rss_before_model_mb": base, "peak_rss_mb": peak_rss_mb(),
                 "torch_imported": "torch" in sys.modules})
     return out
 

@@ -18,14 +18,14 @@ __all__ = ["bench_model", "format_result", "main"]
 
 def _child(path: str, threads: int, runs: int) -> dict:
     """Measure in this process (the child): load time, median and p90 ms per frame, peak RSS."""
-    import resource
     import time
 
     import numpy as np
 
+    from ..memory import peak_rss_mb
     from . import load_depth_model, prepare_inputs, stack_inputs
 
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    base = peak_rss_mb()
     t0 = time.perf_counter()
     dm = load_depth_model(path, threads=threads)
     t_load = time.perf_counter() - t0
@@ -41,7 +41,7 @@ def _child(path: str, threads: int, runs: int) -> dict:
         ts.append(time.perf_counter() - t)
     return {"model": path, "threads": threads, "load_s": t_load, "median_ms": 1e3 * float(np.median(ts)),
             "p90_ms": 1e3 * float(np.percentile(ts, 90)), "rss_before_model_mb": base,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "peak_rss_mb": peak_rss_mb(),
             "torch_imported": "torch" in sys.modules}
 
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import logging
 import math
-import resource
 import threading
 import time
 from dataclasses import dataclass, field
@@ -30,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from ..links.errors import LinkError, LinkIOError, LinkTimeout
+from ..memory import peak_rss_mb, rss_mb
 
 log = logging.getLogger("fusegrasp.run")
 
@@ -41,19 +41,6 @@ OUTCOMES = ("lifted", "missed", "collided", "slipped", "crushed", "toppled", "ou
 
 class RunStopped(Exception):
     """The run was stopped (Ctrl-C, SIGTERM) or met a fault it does not go on after."""
-
-
-def peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def rss_mb() -> float:
-    """This process's resident memory now (Linux /proc; the peak where that is missing)."""
-    try:
-        with open("/proc/self/statm") as f:
-            return int(f.read().split()[1]) * resource.getpagesize() / 2 ** 20
-    except OSError:
-        return peak_rss_mb()
 
 
 def _libc():
