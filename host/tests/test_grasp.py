@@ -75,6 +75,14 @@ def test_decode_uses_the_models_width_scale_and_the_pad_size():
     assert c[0].rect[3] == pytest.approx(18.0, rel=1e-4)
     with pytest.raises(ValueError, match="shape"):
         decode_maps(*_maps(200, 100, 0.0, 36.0), width_scale_px=50.0, depth_m=depth[:100], K=K)
+    # a peak over a hole of the depth (a raw sensor's, around a transparent object) gives no grasp, and the
+    # decoding goes on to the next peak instead of failing the image
+    holes = depth.copy()
+    holes[60:140, 160:240] = 0
+    q, c2, s2, w = _maps(200, 100, 0.0, 36.0)
+    q2, *_ = _maps(60, 60, 0.0, 36.0)
+    both = decode_maps(np.maximum(q, 0.9 * q2), c2, s2, w, width_scale_px=50.0, depth_m=holes, K=K)
+    assert [cand.rect[:2] for cand in both] == [(60.0, 60.0)]
 
 
 def _cup_depth(r_px=20, rim_h=0.10, bottom_h=0.01, wall_px=3):

@@ -91,12 +91,17 @@ def decode_maps(q, cos2t, sin2t, width, *, width_scale_px: float, depth_m, K, k:
         q = ndimage.gaussian_filter(q, 2.0)
     peaks = (q == ndimage.maximum_filter(q, size=2 * min_distance_px + 1, mode="constant", cval=-np.inf)) & (q > threshold)
     vs, us = np.nonzero(peaks)
-    order = np.argsort(-q[vs, us], kind="stable")[:k]
+    order = np.argsort(-q[vs, us], kind="stable")
     out = []
     for i in order:
+        if len(out) == k:
+            break
         v, u = int(vs[i]), int(us[i])
         ang = wrap_angle(0.5 * np.arctan2(s[v, u], c[v, u]))
         length = max(float(w[v, u]) * width_scale_px, 1.0)
-        jaw = pad_width_px(depth_m, K, u, v, length / 2, pad_width_m)
+        try:
+            jaw = pad_width_px(depth_m, K, u, v, length / 2, pad_width_m)
+        except ValueError:
+            continue        # over a hole of the depth (a raw sensor's): no surface to size the pads on, no grasp
         out.append(GraspCandidate((float(u), float(v), ang, length, jaw), float(q[v, u])))
     return out
