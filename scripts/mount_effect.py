@@ -196,7 +196,7 @@ def scene_results(out: Path, seed: int, n_objects: int, rigs: dict, truth_intr, 
         gm = models["grasp"]
         maps = gm.predict_one(depth, c.rgb)
         cands = decode_maps(maps["quality"], maps["cos2t"], maps["sin2t"], maps["width"],
-                            width_scale_px=gm.width_scale_px, depth_m=depth, K=c.K, k=30, threshold=0.1,
+                            width_scale_px=gm.width_scale_px, depth_m=depth, K=c.K, k=30,
                             pad_width_m=gm.pad_width_m)
         # the height half of the 3-D metric on its own, for every label: the surface the host reads under
         # both pads from this depth and this camera pose, within 1 cm of the true contact height

@@ -87,7 +87,7 @@ def evaluate(test, runs: list, *, limit: int | None = None, progress: bool = Tru
             for run, gm in gms.items():
                 maps = gm.predict_one(d, s["rgb"])
                 cands = decode_maps(maps["quality"], maps["cos2t"], maps["sin2t"], maps["width"],
-                                    width_scale_px=gm.width_scale_px, depth_m=d, K=K, k=30, threshold=0.1,
+                                    width_scale_px=gm.width_scale_px, depth_m=d, K=K, k=30,
                                     pad_width_m=gm.pad_width_m)
                 images.append({"view": s["path"], "input": name, "run": run, "lighting": lab["lighting"],
                                "top1_rect": bool(cands) and rect_correct(cands[0].rect, list(rects))})

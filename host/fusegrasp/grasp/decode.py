@@ -15,7 +15,7 @@ from scipy import ndimage
 from .gripper import GRIPPER
 from .rect import wrap_angle
 
-__all__ = ["decode_maps", "pad_width_px", "GraspCandidate"]
+__all__ = ["decode_maps", "pad_width_px", "GraspCandidate", "QUALITY_THRESHOLD"]
 
 
 class GraspCandidate(tuple):
@@ -33,6 +33,11 @@ class GraspCandidate(tuple):
     @property
     def quality(self) -> float:
         return self[1]
+
+
+#: the smoothed quality a grasp must exceed: the one the evaluation scores with (docs/grasp.md), so the robot
+#: decodes as the numbers of record were measured
+QUALITY_THRESHOLD = 0.1
 
 
 def _check_map(a, name, shape=None) -> np.ndarray:
@@ -70,7 +75,7 @@ def pad_width_px(depth_m: np.ndarray, K, cx: float, cy: float, radius_px: float,
 
 
 def decode_maps(q, cos2t, sin2t, width, *, width_scale_px: float, depth_m, K, k: int = 10,
-                min_distance_px: int = 4, threshold: float = 0.2, pad_width_m: float = GRIPPER.pad_width_m,
+                min_distance_px: int = 4, threshold: float = QUALITY_THRESHOLD, pad_width_m: float = GRIPPER.pad_width_m,
                 smooth: bool = True) -> list[GraspCandidate]:
     """Up to ``k`` grasps, best first, from one image's maps (each (H, W)).
 
