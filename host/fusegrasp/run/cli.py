@@ -24,7 +24,8 @@ def _dry_run(plan, rc) -> int:
     r = rc.run
     print(f"dry run: configuration {rc.source} checked, nothing opened or moved")
     print(f"  devices: radar {r.radar or '-'}, arm {r.arm or '-'}, camera {r.camera or '-'}")
-    print(f"  rig: calibration {rc.path(r.calibration)}, empty table {rc.path(r.background)}")
+    print(f"  rig: calibration {rc.path(r.calibration)}, empty table {rc.path(r.background)}, gripper "
+          f"{rc.path(r.gripper_calibration) if r.gripper_calibration else 'commands as they are (no calibration)'}")
     print(f"  models: depth {plan.depth_model.path}, material {plan.material_model.path if plan.material_model is not None else 'none (objects unclassified)'}, grasp {plan.grasp_model.path}")
     print(f"  poses: observation {list(r.observation_m)} m, drop {list(r.drop_m)} m (zone {r.drop_radius_m} m), "
           f"approach {r.approach_m} m, lift {r.lift_m} m, {r.speed_m_s} m/s")

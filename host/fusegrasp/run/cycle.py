@@ -648,13 +648,14 @@ class _Cycle:
         cfg = self.cfg
         opening = min(cfg.gripper.opening_m[1], g.opening_m + 0.02)
         check_grip(cfg.gripper, width_m=opening, force_n=force, label="grasp")
+        cmd_n = self.force_command(force)         # the calibrated command, checked before anything moves
+        self.width_command(opening)
         pre = (g.position_m[0], g.position_m[1], g.position_m[2] + self.r.approach_m)
         lift = (g.position_m[0], g.position_m[1], g.position_m[2] + self.r.lift_m)
         try:
             self.open_gripper(opening)
             self.move(pre, g.quat_wxyz, label=f"pre-grasp object {idx}")
             self.move(g.position_m, g.quat_wxyz, label=f"grasp object {idx}")
-            cmd_n = self.force_command(force)
             st = self.grip(f"close at {force:.1f} N", lambda: self.dev.arm.grasp(cfg.gripper.opening_m[0], force_n=cmd_n))
             if not st.get("OBJECT_DETECTED"):
                 a.outcome, a.why = "missed", f"the jaws closed to {st.get('WIDTH', float('nan')) * 1e3:.1f} mm on nothing"
