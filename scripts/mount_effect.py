@@ -59,11 +59,6 @@ def _shift_antenna(cfg, d):
     return cfg.replace(antenna={"tx_m": shift(cfg.antenna.tx_m), "rx_m": shift(cfg.antenna.rx_m)})
 
 
-def _intr_dict(intr) -> dict:
-    return {"width": int(intr.width), "height": int(intr.height), "fx": float(intr.fx), "fy": float(intr.fy),
-            "ppx": float(intr.cx), "ppy": float(intr.cy)}
-
-
 def calibrate_rig(out: Path, cfg0, cfg_true) -> dict:
     """Run both calibrations; the rig descriptions (config, capture intrinsics) they give."""
     from fusegrasp.config.schema import CameraMountConfig
@@ -108,34 +103,6 @@ def calibrate_rig(out: Path, cfg0, cfg_true) -> dict:
             "radar_correction_m": delta.tolist(), "radar_error_mm": ((delta - RADAR_OFFSET_M) * 1e3).tolist()}
 
 
-def _capture(path, cfg, intr_rec, rgb, raw, tool_pos, q):
-    from fusegrasp.session import TOPIC_COLOR, TOPIC_DEPTH, TOPIC_INTRINSICS, SessionWriter
-
-    t_cap = 100.0
-    d = {k: intr_rec[k] for k in ("width", "height", "fx", "fy", "ppx", "ppy")}
-    with SessionWriter(path, config=cfg) as w:
-        w.write_json(TOPIC_INTRINSICS, {"depth": d, "color": d, "depth_scale": 0.001,
-                                        "depth_to_color": {"rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1],
-                                                           "translation": [0, 0, 0]}})
-        w.write_image(TOPIC_COLOR, rgb, b"RGB8", 7, t_cap, t_cap)
-        w.write_image(TOPIC_DEPTH, np.round(np.nan_to_num(raw) * 1000).astype(np.uint16), b"Z16 ", 7, t_cap, t_cap)
-        for i, t in enumerate(np.arange(t_cap - 0.25, t_cap + 0.25, 0.001)):
-            w.write_pose(i, t + 5.0, t, tool_pos, q)
-
-
-def _calibration_json(cfg, path):
-    from fusegrasp.radar.calibration import CalibrationParams
-    from fusegrasp.radar.full_scale import raster_fingerprint
-    from fusegrasp_sim.radar_image.fast import make_psf_bank, radar_full_scale
-    from fusegrasp_sim.sim import HardwareErrors
-
-    fs = radar_full_scale(make_psf_bank(cfg, (0.0,), np.random.default_rng(0), node_step_m=None))
-    cal = CalibrationParams(np.ones(8, complex), np.zeros(8), 0.0, np.zeros(3), 62e9, full_scale=fs,
-                            diagnostics={"latency_s": HardwareErrors().clocks.radar_arm_latency_s,
-                                         "full_scale": {"raster": raster_fingerprint(cfg)}})
-    path.write_text(json.dumps(cal.to_dict()))
-
-
 def scene_results(out: Path, seed: int, n_objects: int, rigs: dict, truth_intr, models: dict, cal: Path,
                   empty_res) -> list[dict]:
     """Every rig description's depth error and per-object grasp outcomes on one held-out scene."""
@@ -150,6 +117,7 @@ def scene_results(out: Path, seed: int, n_objects: int, rigs: dict, truth_intr, 
     from fusegrasp_sim.rgbd.camera import CameraPose
     from fusegrasp_sim.rgbd.depth_sensor import raw_depth
     from fusegrasp_sim.rgbd.render import expose, render_view
+    from fusegrasp_sim.rig_files import write_capture
     from fusegrasp_sim.scenes import LIGHTING, background_texture, random_scene
     from fusegrasp_sim.sim import HardwareErrors, simulate_scan, write_session
 
@@ -183,7 +151,7 @@ def scene_results(out: Path, seed: int, n_objects: int, rigs: dict, truth_intr, 
         scan_p, empty_p, cap_p = d / f"scan_{name}.mcap", d / f"empty_{name}.mcap", d / f"capture_{name}.mcap"
         write_session(replace(res, cfg=cfg), scan_p)
         write_session(replace(empty_res, cfg=cfg), empty_p)
-        _capture(cap_p, cfg, intr_rec, rgb, raw, tool_pos, q)
+        write_capture(cap_p, cfg, intr_rec, rgb, raw, tool_pos, q)
         scan, empty, cap = open_session(scan_p), open_session(empty_p), open_session(cap_p)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")       # the placeholder mount's warning: that rig is meant so
@@ -269,6 +237,7 @@ def main(argv=None) -> int:
     from fusegrasp.models import shipped_model
     from fusegrasp_sim.rgbd.camera import Intrinsics
     from fusegrasp_sim.rig import TRUE_MOUNT
+    from fusegrasp_sim.rig_files import ideal_calibration
     from fusegrasp_sim.sim import HardwareErrors, Scene, simulate_scan
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -287,7 +256,7 @@ def main(argv=None) -> int:
     ti = rig["truth"]["intrinsics"]
     truth_intr = Intrinsics(ti["fx"], ti["fy"], ti["ppx"], ti["ppy"], ti["width"], ti["height"])
     cal = a.out / "cal.json"
-    _calibration_json(cfg0, cal)
+    cal.write_text(json.dumps(ideal_calibration(cfg0, latency_s=HardwareErrors().clocks.radar_arm_latency_s).to_dict()))
     models = {"depth": load_depth_model(shipped_model("fusegrasp")), "grasp": load_grasp_model(shipped_model("grasp"))}
     t0 = time.time()
     empty = simulate_scan(cfg_true, Scene(), errors=HardwareErrors(), rng=np.random.default_rng(2), workers=2)

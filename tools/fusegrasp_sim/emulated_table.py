@@ -190,10 +190,7 @@ class TabletopWorld:
         """(calibration JSON, empty-table session) of this emulated rig, made once per configuration:
         the channels ideal (the emulator's device program applies no channel errors), the full scale the
         simulator's own (as the depth tests' rig), the empty table scanned by the simulator directly."""
-        from fusegrasp.radar.calibration import CalibrationParams
-        from fusegrasp.radar.full_scale import raster_fingerprint
-
-        from .radar_image.fast import make_psf_bank, radar_full_scale
+        from .rig_files import ideal_calibration
         from .sim import HardwareErrors, Scene, simulate_scan, write_session
         from .sim.timing import SimClocks
 
@@ -202,10 +199,7 @@ class TabletopWorld:
         key = self._plan_key(replace(self.scene, objects=()))
         cal, bg = folder / f"calibration-{key}.json", folder / f"empty-{key}.mcap"
         if not cal.is_file():
-            fs = radar_full_scale(make_psf_bank(self.cfg, (0.0,), np.random.default_rng(0), node_step_m=None))
-            params = CalibrationParams(np.ones(8, complex), np.zeros(8), 0.0, np.zeros(3), 62e9, full_scale=fs,
-                                       diagnostics={"latency_s": 0.0, "source": "emulated table (ideal channels)",
-                                                    "full_scale": {"raster": raster_fingerprint(self.cfg)}})
+            params = ideal_calibration(self.cfg, source="emulated table (ideal channels)")
             tmp = cal.with_suffix(".tmp")
             tmp.write_text(json.dumps(params.to_dict()))
             tmp.replace(cal)

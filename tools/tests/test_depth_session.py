@@ -28,13 +28,11 @@ from scipy.spatial.transform import Rotation
 from fusegrasp.models import MODELS_DIR
 from fusegrasp.config import default_config
 from fusegrasp.eval import depth_metrics
-from fusegrasp.radar.calibration import CalibrationParams
-from fusegrasp.radar.full_scale import raster_fingerprint
 from fusegrasp.session import TOPIC_COLOR, TOPIC_DEPTH, TOPIC_INTRINSICS, SessionWriter
-from fusegrasp_sim.radar_image.fast import make_psf_bank, radar_full_scale
 from fusegrasp_sim.rgbd.camera import D435_COLOR_640, CameraPose
 from fusegrasp_sim.rgbd.depth_sensor import raw_depth
 from fusegrasp_sim.rgbd.render import expose, render_view
+from fusegrasp_sim.rig_files import ideal_calibration, write_capture
 from fusegrasp_sim.scenes import LIGHTING, background_texture, random_scene
 from fusegrasp_sim.sim import HardwareErrors, Scene, simulate_scan, write_session
 
@@ -66,21 +64,10 @@ def rig_sessions(tmp_path_factory):
     rgb, _ = expose(view.radiance, LIGHTING["dark"], rng, fx_px=intr.fx)
     raw = raw_depth(view, LIGHTING["dark"], rng, rgb=rgb)
     gt = render_view(scene, intr.scaled(320, 240), CameraPose(R_wc, cam_pos), texture=tex)
-    t_cap = 100.0
     cal_intr = {"width": 640, "height": 480, "fx": intr.fx, "fy": intr.fy, "ppx": intr.cx, "ppy": intr.cy}
-    with SessionWriter(tmp / "capture.mcap", config=cfg) as w:
-        w.write_json(TOPIC_INTRINSICS, {"depth": cal_intr, "color": cal_intr, "depth_scale": 0.001,
-                                        "depth_to_color": {"rotation": [1, 0, 0, 0, 1, 0, 0, 0, 1],
-                                                           "translation": [0, 0, 0]}})
-        w.write_image(TOPIC_COLOR, rgb, b"RGB8", 7, t_cap, t_cap)
-        w.write_image(TOPIC_DEPTH, np.round(np.nan_to_num(raw) * 1000).astype(np.uint16), b"Z16 ", 7, t_cap, t_cap)
-        for i, t in enumerate(np.arange(t_cap - 0.25, t_cap + 0.25, 0.001)):
-            w.write_pose(i, t + 5.0, t, tool_pos, q)
+    write_capture(tmp / "capture.mcap", cfg, cal_intr, rgb, raw, tool_pos, q)
     # an ideal rig's calibration: unit channels, the datasets' own full scale
-    fs = radar_full_scale(make_psf_bank(cfg, (0.0,), np.random.default_rng(0), node_step_m=None))
-    cal = CalibrationParams(np.ones(8, complex), np.zeros(8), 0.0, np.zeros(3), 62e9, full_scale=fs,
-                            diagnostics={"latency_s": ideal.clocks.radar_arm_latency_s,
-                                         "full_scale": {"raster": raster_fingerprint(cfg)}})
+    cal = ideal_calibration(cfg, latency_s=ideal.clocks.radar_arm_latency_s)
     (tmp / "cal.json").write_text(json.dumps(cal.to_dict()))
     return dict(tmp=tmp, cfg=cfg, gt=gt, R_wc=R_wc, cam_pos=cam_pos)
 
