@@ -62,32 +62,22 @@ def _from_depth_folder(folder: Path):
     return depth, rgb8, K, R, pos, str(folder)
 
 
-def _model(path, loader, what):
-    """A model through its loader, the error naming the file given."""
-    from ..infer import ModelError
-
-    try:
-        return loader(path)
-    except ModelError as exc:
-        msg = str(exc)
-        raise ModelError(msg if msg.startswith(str(path)) else f"{path}: {what}: {msg}") from None
-
-
 def _cmd_grasp(args) -> int:
     from ..config import default_config, load_config
+    from ..infer.runtime import load_named
     from ..models import shipped_model
     from . import load_grasp_model
     from .figure import save_grasp_overlay
 
     # every input given is read (and refused, naming it) before the mode is chosen
     cfg = load_config(args.config) if args.config else default_config()
-    gm = _model(args.grasp_model or shipped_model("grasp"), load_grasp_model, "grasp model")
+    gm = load_named(args.grasp_model or shipped_model("grasp"), load_grasp_model, "grasp model")
     folder = _from_depth_folder(Path(args.from_depth)) if args.from_depth else None
     dm = cap = bg = cal = scan = None
     if args.depth_model or args.session:
         from ..infer import load_depth_model
 
-        dm = _model(args.depth_model or shipped_model("fusegrasp"), load_depth_model, "depth model")
+        dm = load_named(args.depth_model or shipped_model("fusegrasp"), load_depth_model, "depth model")
     if args.capture or args.background or args.session:
         from ..session import open_session
 

@@ -20,7 +20,7 @@ import numpy as np
 from .preprocess import IMAGE_SIZE, RADAR_PLANES_M, RADAR_SIZE
 
 __all__ = ["MANIFEST_FORMAT", "ModelError", "DepthModel", "load_depth_model", "read_manifest", "sha256_file",
-           "EXPECTED_INPUTS"]
+           "EXPECTED_INPUTS", "load_named"]
 
 MANIFEST_FORMAT = "fusegrasp-depth-model/1"
 _W, _H = IMAGE_SIZE
@@ -208,3 +208,13 @@ def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1) -> Dept
     if got_out != [EXPECTED_OUTPUT]:
         raise ModelError(f"{p}: graph outputs {got_out} differ from {[EXPECTED_OUTPUT]}")
     return DepthModel(sess, m, p)
+
+
+def load_named(path, loader, what: str):
+    """``loader(path)`` with a :class:`ModelError` that names the file given and what it should have been
+    (``what``: "grasp model", …) — the message every command and the run give for a wrong model."""
+    try:
+        return loader(path)
+    except ModelError as exc:
+        msg = str(exc)
+        raise ModelError(msg if msg.startswith(str(path)) else f"{path}: {what}: {msg}") from None

@@ -177,15 +177,10 @@ class RunSummary:
 
 # ---------------------------------------------------------------------------------------------- checks
 def _model(path, shipped: str, loader, what: str):
-    from ..infer import ModelError
+    from ..infer.runtime import load_named
     from ..models import shipped_model
 
-    p = Path(path) if path else shipped_model(shipped)
-    try:
-        return loader(p)
-    except ModelError as exc:
-        msg = str(exc)
-        raise ModelError(msg if msg.startswith(str(p)) else f"{p}: {what}: {msg}") from None
+    return load_named(Path(path) if path else shipped_model(shipped), loader, what)
 
 
 def check_run(rc) -> RunPlan:
@@ -639,6 +634,16 @@ class _Cycle:
                 c["state"] = "candidate"
         return chosen, cands
 
+    def lost_hold(self, a: Attempt, when: str) -> bool:
+        """Whether the gripper lost the object (then the attempt is ``slipped`` and the jaws open)."""
+        gs = self.dev.arm.grip_status
+        if not (gs.get("OBJECT_LOST") or not gs.get("OBJECT_DETECTED")):
+            return False
+        self.holding = False
+        a.outcome, a.why = "slipped", f"the object left the jaws {when}"
+        self.open_gripper()
+        return True
+
     def attempt(self, idx: int, g, force: float, mat) -> Attempt:
         """Pre-grasp → grasp → close → lift → drop pose → open → observation pose."""
         from ..links.arm import check_grip
@@ -665,20 +670,12 @@ class _Cycle:
             self.holding = True
             self.move(lift, g.quat_wxyz, label="lift")
             time.sleep(0.1)
-            gs = self.dev.arm.grip_status
-            if gs.get("OBJECT_LOST") or not gs.get("OBJECT_DETECTED"):
-                self.holding = False
-                a.outcome, a.why = "slipped", "the object left the jaws during the lift"
-                self.open_gripper()
+            if self.lost_hold(a, "during the lift"):
                 return a
             drop = tuple(self.r.drop_m)
             self.move((lift[0], lift[1], max(lift[2], drop[2])), label="carry up")
             self.move(drop, label="drop pose")
-            gs = self.dev.arm.grip_status
-            if gs.get("OBJECT_LOST") or not gs.get("OBJECT_DETECTED"):
-                self.holding = False
-                a.outcome, a.why = "slipped", "the object left the jaws on the way to the drop pose"
-                self.open_gripper()
+            if self.lost_hold(a, "on the way to the drop pose"):
                 return a
             if not self.over_drop_zone():
                 raise RunStopped("the tool is not over the drop zone where it should be: not opening the gripper")
