@@ -12,7 +12,8 @@ import pytest
 
 from fusegrasp.config import ConfigError, default_config
 from fusegrasp.run.config import load_run_config, run_config_from_dict
-from fusegrasp.run.cycle import check_run, neighbour_in_the_way
+from fusegrasp.run.choice import TriedObjects, choose_grasp, neighbour_in_the_way
+from fusegrasp.run.cycle import check_run
 
 
 def test_the_run_toml_is_checked_key_by_key(tmp_path):
@@ -60,6 +61,45 @@ def test_a_grasp_whose_open_jaws_would_touch_a_neighbour_is_not_taken():
     assert neighbour_in_the_way(_grasp(0, 0, 0.0, 0.06), geoms, 0, clearance_m=0.01) is None
     # the same jaws turned 90°: they close along y, away from the neighbour
     assert neighbour_in_the_way(_grasp(0, 0, 90.0, 0.06), geoms, 0, clearance_m=0.025) is None
+
+
+def _found(bbox, material="glass", force=10.0):
+    return SimpleNamespace(bbox=bbox, material=material, force=SimpleNamespace(force_n=force, refused=None))
+
+
+def _candidate(u, v, x, y, yaw_deg=0.0, quality=0.5):
+    return SimpleNamespace(rect=(u, v, 0.0, 10.0, 5.0), position_m=(x, y, 0.05), yaw_deg=yaw_deg, opening_m=0.04,
+                           quality=quality)
+
+
+def test_tries_follow_the_object_between_scans_and_a_failed_grasp_is_not_repeated():
+    kw = dict(targets=("glass",), clearance_m=0.01, least_force_n=5.0, max_tries=2)
+    # scan 1: objects A (left, index 0) and B (right, index 1)
+    res = SimpleNamespace(objects=[_found((0, 0, 50, 50)), _found((100, 0, 150, 50))])
+    geoms = [{"centre_m": [-0.1, 0.0, 0.03], "radius_m": 0.02}, {"centre_m": [0.1, 0.0, 0.03], "radius_m": 0.02}]
+    tried = TriedObjects()
+    g_b = _candidate(120, 20, 0.1, 0.0, quality=0.9)
+    chosen, _ = choose_grasp(res, [g_b, _candidate(20, 20, -0.1, 0.0)], geoms, tried, **kw)
+    assert chosen[0] == 1
+    tried.record(geoms[1]["centre_m"], g_b, succeeded=False)
+    # scan 2: A is gone, B is now index 0 — the same grasp on B is not repeated; one turned 45° is taken
+    res2 = SimpleNamespace(objects=[_found((100, 0, 150, 50))])
+    geoms2 = [{"centre_m": [0.102, 0.001, 0.03], "radius_m": 0.02}]
+    chosen, cands = choose_grasp(res2, [_candidate(120, 20, 0.1005, 0.0, quality=0.9),
+                                        _candidate(121, 21, 0.1, 0.0, yaw_deg=45.0)], geoms2, tried, **kw)
+    assert cands[0]["why"] == "this grasp failed before" and chosen[1].yaw_deg == 45.0
+    tried.record(geoms2[0]["centre_m"], chosen[1], succeeded=False)
+    # two tries on B: no more, whatever its index
+    chosen, cands = choose_grasp(res2, [_candidate(121, 21, 0.1, 0.0, yaw_deg=-60.0)], geoms2, tried, **kw)
+    assert chosen is None and cands[0]["why"] == "tried 2 times"
+    # an object that is not a target, or that no force holds, is not taken
+    res3 = SimpleNamespace(objects=[_found((0, 0, 50, 50), "opaque", None),
+                                    SimpleNamespace(bbox=(100, 0, 150, 50), material="glass",
+                                                    force=SimpleNamespace(force_n=None, refused="over 70 N"))])
+    chosen, cands = choose_grasp(res3, [_candidate(20, 20, -0.1, 0.0), _candidate(120, 20, 0.1, 0.0)],
+                                 [{"centre_m": [-0.1, 0, 0], "radius_m": 0.02}, {"centre_m": [0.3, 0, 0], "radius_m": 0.02}],
+                                 TriedObjects(), **kw)
+    assert chosen is None and [c["why"] for c in cands] == ["opaque: not a target", "no force holds it"]
 
 
 def test_raster_moves_over_a_scripted_scan_end_when_the_script_gets_there():

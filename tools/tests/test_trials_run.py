@@ -38,22 +38,35 @@ def test_bus_commands_move_the_physics_and_the_gripper_presses_the_commanded_for
 
 
 def test_two_trials_through_the_command_resume_and_summarize(tmp_path, capsys):
+    """The ground-truth policy and the host's own pipeline (the radar-fused depth; a reduced raster so the
+    scan is simulated in seconds, hence no material model) on one object."""
     out = tmp_path / "trials"
-    argv = ["--out", str(out), "--scenes", "1", "--start", "1", "--objects", "1", "--strip", str(tmp_path / "s.png")]
+    argv = ["--out", str(out), "--scenes", "1", "--start", "2", "--objects", "1", "--policy", "ground_truth", "fused",
+            "--raster", "41", "2", "--material-model", "none", "--strip", str(tmp_path / "s.png")]
     assert main(argv) == 0
     recs = {p.parent.name: json.loads(p.read_text()) for p in out.glob("*/seed_*.json")}
-    assert set(recs) == {"ground_truth", "fixed_force"}
+    assert set(recs) == {"ground_truth", "fused"}
     for r in recs.values():
         assert r["attempts"] and all(a["outcome"] in ("lifted", "missed", "collided", "slipped", "crushed",
                                                       "toppled", "out_of_workspace", "aborted")
                                      for a in r["attempts"])
         assert all("why" in a for a in r["attempts"])
-    assert recs["fixed_force"]["attempts"][0]["plan"]["force_n"] == 20.0
+    fused = recs["fused"]
+    # the pipeline saw the table through recordings (one scan per new state of the table, not per attempt)
+    assert fused["pipeline"] and 1 <= fused["scans_simulated"] <= len(fused["pipeline"])
+    assert any(a.get("plan", {}).get("material") == "unknown" for a in fused["attempts"])
+    assert list((out / "_recordings").glob("empty-*.mcap")) and list((out / "_recordings" / "seed_0002").iterdir())
     assert (tmp_path / "s.png").stat().st_size > 10_000 and (out / "summary.png").exists()
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["ground_truth"]["overall"]["placed"] == 1
+    assert summary["ground_truth"]["overall"]["placed"] == 1 and summary["fused"]["overall"]["placed"] == 1
     assert main(argv[:-2]) == 0                                   # resumed: nothing left to run
     assert "2 of 2 scenes were already done; ran 0" in capsys.readouterr().out
+
+
+def test_the_fixed_force_policies_send_their_one_force():
+    cfg = trial_config()
+    assert make_policy("fused_fixed_force", cfg, fixed_force_n=17.0, material_model="none").fixed == 17.0
+    assert make_policy("fused", cfg, material_model="none").fixed is None
 
 
 def test_bad_shard_is_one_line(capsys, tmp_path):

@@ -45,6 +45,7 @@ class RunSettings:
     targets: tuple = ("glass", "plastic")     # classes picked; the others are avoided
     clearance_m: float = 0.01                 # open jaws keep this far from every other object
     max_attempts: int = 6                     # grasp attempts in all
+    max_tries: int = 2                        # attempts on one object (followed between scans by its place)
     max_scans: int = 4                        # scans (images of the table) in all
     scan_retries: int = 1                     # a scan that failed (radar gone, frames lost) is redone this often
     max_lost_frames: float = 0.02             # share of a scan's frames that may be lost before it is redone

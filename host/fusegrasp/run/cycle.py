@@ -30,6 +30,7 @@ import numpy as np
 
 from ..links.errors import LinkError, LinkIOError, LinkTimeout
 from ..memory import peak_rss_mb, rss_mb
+from .choice import TriedObjects, choose_grasp, object_geometry
 
 log = logging.getLogger("fusegrasp.run")
 
@@ -278,55 +279,6 @@ def open_devices(rc) -> Devices:
         Devices(radar, arm, cam, {}).close()
         raise
     return Devices(radar, arm, cam, intr)
-
-
-# ---------------------------------------------------------------------------------------------- geometry
-def _world_points(depth_m, K, R_wc, position_m, box):
-    """World points of the pixels of ``box`` (u0, v0, u1, v1) with depth."""
-    u0, v0, u1, v1 = (int(v) for v in box)
-    d = np.asarray(depth_m, float)[v0:v1, u0:u1]
-    v, u = np.mgrid[v0:v1, u0:u1].astype(float)
-    ok = d > 0
-    K = np.asarray(K, float)
-    x = (u[ok] - K[0, 2]) / K[0, 0] * d[ok]
-    y = (v[ok] - K[1, 2]) / K[1, 1] * d[ok]
-    pc = np.stack([x, y, d[ok]], -1)
-    return pc @ np.asarray(R_wc, float).T + np.asarray(position_m, float)
-
-
-def object_geometry(obj, depth_m, K, R_wc, position_m) -> dict:
-    """Centre, size and footprint radius (world, m) of a found object from the completed depth in its box."""
-    pts = _world_points(depth_m, K, R_wc, position_m, obj.bbox)
-    pts = pts[pts[:, 2] > 0.01] if (pts[:, 2] > 0.01).sum() >= 10 else pts
-    if len(pts) == 0:
-        return {"centre_m": [0.0, 0.0, 0.0], "size_m": [0.0, 0.0, 0.0], "radius_m": 0.0, "top_m": 0.0}
-    lo, hi = np.percentile(pts[:, :2], 3, axis=0), np.percentile(pts[:, :2], 97, axis=0)
-    top = float(np.percentile(pts[:, 2], 97))
-    c = (lo + hi) / 2
-    return {"centre_m": [float(c[0]), float(c[1]), top / 2], "size_m": [float(hi[0] - lo[0]), float(hi[1] - lo[1]), top],
-            "radius_m": float(np.max(hi - lo) / 2), "top_m": top}
-
-
-def _segment_distance(p, a, b) -> float:
-    ab, ap = b - a, p - a
-    t = float(np.clip(np.dot(ap, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
-    return float(np.linalg.norm(a + t * ab - p))
-
-
-def neighbour_in_the_way(grasp, geoms: list[dict], own: int, clearance_m: float, pad_m: float = 0.01):
-    """The index of another object the open jaws of ``grasp`` would come within ``clearance_m`` of (the
-    line through both pads, ``pad_m`` past each), or None."""
-    yaw = math.radians(grasp.yaw_deg)
-    d = np.array([math.cos(yaw), math.sin(yaw)])
-    p = np.asarray(grasp.position_m[:2], float)
-    half = grasp.opening_m / 2 + pad_m
-    a, b = p - half * d, p + half * d
-    for j, g in enumerate(geoms):
-        if j == own or g["radius_m"] <= 0:
-            continue
-        if _segment_distance(np.asarray(g["centre_m"][:2]), a, b) < g["radius_m"] + clearance_m:
-            return j
-    return None
 
 
 # ---------------------------------------------------------------------------------------------- the cycle
@@ -596,43 +548,10 @@ class _Cycle:
         self.s.grasps(t, cands, next((c for c in cands if c.get("state") == "chosen"), None))
         self.s.flush()
 
-    def choose(self, res, ok, geoms, tried: dict):
-        """(object index, grasp, force) of the best grasp on a target that keeps clear of its neighbours;
-        the candidates with what was decided about each."""
-        targets = set(self.r.targets)
-        cands, chosen = [], None
-        for g in ok:
-            cx, cy = g.rect[0], g.rect[1]
-            idx = next((i for i, o in enumerate(res.objects)
-                        if o.bbox[0] <= cx < o.bbox[2] and o.bbox[1] <= cy < o.bbox[3]), None)
-            c = {"position_m": list(g.position_m), "yaw_rad": math.radians(g.yaw_deg), "opening_m": g.opening_m,
-                 "quality": g.quality, "object": idx, "state": "refused", "why": "", "rect": list(g.rect)}
-            cands.append(c)
-            if idx is None:
-                c["why"] = "on no object found"
-                continue
-            o = res.objects[idx]
-            if o.material not in targets:
-                c["why"] = f"{o.material}: not a target"
-                continue
-            force = o.force.force_n
-            if force is None and o.force.refused:
-                c["why"] = "no force holds it"
-                continue
-            if force is None:            # an opaque object configured as a target: the gripper's least force
-                force = float(self.cfg.gripper.force_n[0])
-            if tried.get(idx, 0) >= 2:
-                c["why"] = "tried twice"
-                continue
-            j = neighbour_in_the_way(g, geoms, idx, self.r.clearance_m)
-            if j is not None:
-                c["why"] = f"the jaws would touch object {j}"
-                continue
-            if chosen is None:
-                c["state"], chosen = "chosen", (idx, g, force)
-            else:
-                c["state"] = "candidate"
-        return chosen, cands
+    def choose(self, res, ok, geoms, tried):
+        """(object index, grasp, force) of the best grasp that may be taken (:func:`.choice.choose_grasp`)."""
+        return choose_grasp(res, ok, geoms, tried, targets=self.r.targets, clearance_m=self.r.clearance_m,
+                            least_force_n=float(self.cfg.gripper.force_n[0]), max_tries=self.r.max_tries)
 
     def lost_hold(self, a: Attempt, when: str) -> bool:
         """Whether the gripper lost the object (then the attempt is ``slipped`` and the jaws open)."""
@@ -710,7 +629,7 @@ class _Cycle:
 
     # -------------------------------------------------------------- the loop
     def run(self) -> RunSummary:
-        tried: dict[int, int] = {}
+        tried = TriedObjects()
         obs = tuple(self.r.observation_m)
         self.open_gripper()
         while self.n_scan < self.r.max_scans and len(self.summary.attempts) < self.r.max_attempts:
@@ -749,7 +668,6 @@ class _Cycle:
                 self._figure(res, cap, cands)
                 break
             idx, g, force = chosen
-            tried[idx] = tried.get(idx, 0) + 1
             self._first_cmd_t = None
             self.say(f"grasp object {idx} ({res.objects[idx].material}) at {np.round(g.position_m, 3).tolist()} m, "
                      f"yaw {g.yaw_deg:.0f}°, opening {g.opening_m * 1e3:.0f} mm, {force:.1f} N")
@@ -758,6 +676,7 @@ class _Cycle:
             if self._first_cmd_t is not None and self._scan_end_t is not None and self.summary.first_grasp_compute_s is None:
                 self.summary.first_grasp_compute_s = round(self._first_cmd_t - self._scan_end_t, 4)
                 self.summary.compute_s = {k: round(v, 4) for k, v in compute.items()}
+            tried.record(geoms[idx]["centre_m"], g, a.outcome == "lifted")
             self.summary.attempts.append(a)
             self.event("attempt", **a.to_dict())
             self.say(f"attempt {len(self.summary.attempts)}: {a.outcome}" + (f" ({a.why})" if a.why else ""))

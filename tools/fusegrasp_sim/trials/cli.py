@@ -1,6 +1,7 @@
 """``fusegrasp trials``: grasp trials in the MuJoCo trial world (docs/trials.md).
 
     fusegrasp trials --out out/trials --scenes 64 --policy ground_truth fixed_force
+    fusegrasp trials --out out/trials --scenes 64 --policy fused camera_cvae raw truth_depth fused_fixed_force
     fusegrasp trials --out out/trials --scenes 64 --shard 1/2          # the other half in another process
     fusegrasp trials --out out/trials --summary-only                    # table and figure of what is there
     fusegrasp trials --out out/trials --scenes 1 --strip out/strip.png  # one trial, frame by frame
@@ -43,6 +44,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--shard", type=_shard, default=(0, 1), help="K/N: run the scenes whose index is K mod N")
     p.add_argument("--summary-only", action="store_true", help="run nothing; summarize the records there")
     p.add_argument("--strip", type=output_file, help="also render the first scene's trial frame by frame to this PNG")
+    p.add_argument("--raster", type=positive_int, nargs=2, metavar=("NX", "PASSES"),
+                   help="the radar scan's raster (default the configuration's 161 × 11); a reduced one for quick "
+                        "checks needs --material-model none")
+    p.add_argument("--material-model", choices=("shipped", "none"), default="shipped",
+                   help="pipelines: the shipped radar + RGB material model, or none (objects unclassified, the "
+                        "low-confidence grip rule)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,15 +61,24 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cfg = trial_config()
+    if args.raster:
+        from dataclasses import replace
+
+        cfg = cfg.replace(scan=replace(cfg.scan, nx=args.raster[0], passes=args.raster[1]))
     if not args.summary_only:
         k, n = args.shard
         seeds = [s for j, s in enumerate(range(args.start, args.start + args.scenes)) if j % n == k]
-        jobs = [(pol, s) for pol in args.policy for s in seeds]
+        # scene by scene: the pipelines compared on a scene share its first recordings
+        jobs = [(pol, s) for s in seeds for pol in args.policy]
         todo = [(pol, s) for pol, s in jobs if not (out / pol / f"seed_{s:04d}.json").exists()]
+        policies: dict = {}
         for pol, s in tqdm(todo, desc="trials", unit="scene"):
             frames = [] if (args.strip and s == args.start and pol == args.policy[0]) else None
-            rec = run_scene(s, make_policy(pol, cfg, fixed_force_n=args.fixed_force), cfg, frames=frames,
-                            n_objects=args.objects)
+            if pol not in policies:
+                policies[pol] = make_policy(pol, cfg, fixed_force_n=args.fixed_force,
+                                            material_model=args.material_model)
+            rec = run_scene(s, policies[pol], cfg, frames=frames, n_objects=args.objects,
+                            recordings=out / "_recordings")
             rec["policy"] = pol
             (out / pol).mkdir(exist_ok=True)
             tmp = out / pol / f"seed_{s:04d}.json.part"

@@ -63,12 +63,14 @@ class GraspPlan:
 @dataclass
 class TrialView:
     """What a policy is given for one attempt. ``poses``: true (position, quaternion) of every object,
-    read off the physics — for the ground-truth policies only."""
+    read off the physics — for the ground-truth policies only. ``record``: the rig's recordings of the
+    table as it is now (:meth:`.sensors.TrialSensors.record`) — what the pipeline policies read."""
     scene: object
     remaining: list
     attempt: int
     tries: dict
     poses: dict
+    record: object = None
 
 
 def hold_force(mass_kg: float, label: str) -> float:

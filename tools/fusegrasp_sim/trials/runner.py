@@ -29,9 +29,10 @@ from .wall import crush_force, ring_stiffness
 from .world import HAND
 
 __all__ = ["trial_config", "trial_scene", "run_scene", "attempt", "summarize", "wilson", "LIFT_M",
-           "MAX_TRIES", "OUTCOMES", "POLICIES", "make_policy"]
+           "MAX_TRIES", "OUTCOMES", "POLICIES", "PIPELINE_POLICIES", "make_policy"]
 
 LIFT_M = 0.15
+TCP_FLOOR_M = 0.005
 MAX_TRIES = 3
 SAFE_TCP_Z_M = 0.26
 APPROACH_M = 0.10
@@ -40,20 +41,25 @@ TOPPLE_DEG = 30.0
 OUTCOMES = ("lifted", "missed", "collided", "slipped", "crushed", "toppled", "out_of_workspace", "aborted")
 #: closed boxes wider than the 80 mm opening on every side: no parallel grasp of this gripper fits them
 UNGRASPABLE = ("box_a_glass", "box_a_plastic", "box_t_glass", "box_t_plastic")
-POLICIES = ("ground_truth", "fixed_force")
+#: the host pipeline on each depth (:mod:`.pipelines`), the material force, and the fused one with a fixed force
+PIPELINE_POLICIES = ("fused", "camera_cvae", "raw", "truth_depth", "fused_fixed_force")
+POLICIES = ("ground_truth", "fixed_force") + PIPELINE_POLICIES
 
 
 def trial_config(cfg=None):
     """The configuration the trials run under: the given (default) one with the Franka-Hand-like gripper's
-    limits (0–80 mm, force up to its 70 N continuous)."""
+    limits (0–80 mm, force up to its 70 N continuous), and the tool point allowed down to
+    :data:`TCP_FLOOR_M` above the table (the host checks a grasp's TCP against the workspace; the default
+    5 cm floor would refuse every grasp of an object lower than about 7 cm)."""
     from dataclasses import replace
 
     from fusegrasp.config import default_config
 
     cfg = cfg or default_config()
-    g = cfg.gripper
+    g, ws = cfg.gripper, cfg.workspace
     return replace(cfg, gripper=replace(g, opening_m=(g.opening_m[0], min(g.opening_m[1], 2 * HAND.travel_m)),
-                                        force_n=(g.force_n[0], min(g.force_n[1], HAND.max_force_n))))
+                                        force_n=(g.force_n[0], min(g.force_n[1], HAND.max_force_n))),
+                   workspace=replace(ws, z_m=(min(ws.z_m[0], TCP_FLOOR_M), ws.z_m[1])))
 
 
 def trial_scene(seed: int, n_objects: int | None = None):
@@ -221,50 +227,103 @@ def _execute(rig, plan, cfg, rec, q, poses, shake, spec, z0, mon) -> dict:
     return rec
 
 
-def make_policy(name: str, cfg, *, fixed_force_n: float = 20.0):
+def make_policy(name: str, cfg, *, fixed_force_n: float = 20.0, material_model: str = "shipped"):
+    """The policy ``name`` of :data:`POLICIES` (the pipelines' need the shipped models)."""
     if name == "ground_truth":
         return GroundTruthPolicy(cfg.gripper)
     if name == "fixed_force":
         return GroundTruthPolicy(cfg.gripper, fixed_force_n=fixed_force_n)
+    if name in PIPELINE_POLICIES:
+        from .pipelines import PipelinePolicy
+
+        depth, _, fixed = name.partition("_fixed_force")
+        return PipelinePolicy(cfg, depth, material_model=material_model, max_tries=MAX_TRIES,
+                              fixed_force_n=fixed_force_n if name.endswith("_fixed_force") else None)
     raise ValueError(f"unknown trial policy {name!r} (known: {', '.join(POLICIES)})")
 
 
-def run_scene(seed: int, policy, cfg=None, *, frames: list | None = None, n_objects: int | None = None) -> dict:
-    """Retrieve the three objects of scene ``seed`` with ``policy``; the scene's record."""
+def _aimed_at(ph, plan, remaining: list) -> tuple[int, float]:
+    """The object still in play nearest the grasp's TCP (x, y): the one a pipeline's attempt is counted
+    on (the pipeline itself names no true object), and its distance."""
+    p = np.asarray(plan.tcp_xyz[:2], float)
+    d = {j: float(np.linalg.norm(ph.object_pose(j)[0][:2] - p)) for j in remaining}
+    j = min(d, key=d.get)
+    return j, d[j]
+
+
+def _grasp_kind(spec, distance_m: float) -> str:
+    """Across the body when the TCP is within half the object's radius of its axis, else a pinch of its
+    wall (for the crush judgement, which applies to across-the-body grasps)."""
+    return "across" if distance_m < 0.5 * spec.radius_m else "pinch"
+
+
+def run_scene(seed: int, policy, cfg=None, *, frames: list | None = None, n_objects: int | None = None,
+              recordings=None) -> dict:
+    """Retrieve the three objects of scene ``seed`` with ``policy``; the scene's record. ``recordings``:
+    the folder of the rig's recordings shared between the pipelines (:mod:`.sensors`; pipeline policies
+    only; default a temporary one)."""
+    import tempfile
+    from dataclasses import replace as dc_replace
+
     cfg = trial_config(cfg)
     scene = trial_scene(seed, n_objects)
     t0 = time.monotonic()
     out = {"seed": int(seed), "policy": getattr(policy, "name", type(policy).__name__), "lighting": scene.lighting,
            "objects": [{"name": o.spec.name, "material": o.spec.label, "split": o.spec.split} for o in scene.objects],
            "attempts": []}
-    with TrialRig(scene, cfg) as rig:
-        ph = rig.physics
-        rig.frames = frames
-        tries: dict[int, int] = {}
-        done: set[int] = set()
-        if frames is not None:
-            frames.append(("start", _snapshot(ph)))
-        while True:
-            remaining = [j for j in range(len(scene.objects)) if j not in done and tries.get(j, 0) < MAX_TRIES]
-            if not remaining:
-                break
-            view = TrialView(scene, remaining, len(out["attempts"]), dict(tries),
-                             {j: ph.object_pose(j) for j in remaining})
-            plan = policy(view)
-            if plan is None:
-                for j in remaining:
-                    out["attempts"].append({"object": j, "outcome": "aborted", "why": "the policy found no grasp"})
-                break
-            j = plan.object_index if plan.object_index is not None else remaining[0]
-            tries[j] = tries.get(j, 0) + 1
-            rec = attempt(rig, plan, cfg)
-            rec["try"] = tries[j]
-            out["attempts"].append(rec)
+    sensing = getattr(policy, "needs_sensors", False)
+    tmp = tempfile.TemporaryDirectory(prefix="fg_trial_rec_") if sensing and recordings is None else None
+    if sensing:
+        from .sensors import TrialSensors
+
+        sensors = TrialSensors(scene, cfg, recordings or tmp.name, seed=seed)
+        policy.start_scene()
+    try:
+        with TrialRig(scene, cfg) as rig:
+            ph = rig.physics
+            rig.frames = frames
+            tries: dict[int, int] = {}
+            done: set[int] = set()
             if frames is not None:
-                frames.append((f"{scene.objects[j].spec.name} try {tries[j]}: {rec['outcome']}", _snapshot(ph)))
-            if rec["outcome"] in ("lifted", "toppled", "crushed", "out_of_workspace"):
-                done.add(j)          # retrieved, or no use trying again
+                frames.append(("start", _snapshot(ph)))
+            while True:
+                remaining = [j for j in range(len(scene.objects)) if j not in done and tries.get(j, 0) < MAX_TRIES]
+                if not remaining:
+                    break
+                view = TrialView(scene, remaining, len(out["attempts"]), dict(tries),
+                                 {} if sensing else {j: ph.object_pose(j) for j in remaining},
+                                 (lambda: sensors.record(ph)) if sensing else None)
+                plan = policy(view)
+                if plan is None:
+                    log = getattr(policy, "log", None)
+                    why = (log[-1].get("why") if log else None) or "the policy found no grasp"
+                    for j in remaining:
+                        out["attempts"].append({"object": j, "outcome": "aborted", "why": why})
+                    break
+                if plan.object_index is None:
+                    j, dist = _aimed_at(ph, plan, remaining)
+                    plan = dc_replace(plan, object_index=j, kind=plan.kind or _grasp_kind(scene.objects[j].spec, dist))
+                j = plan.object_index
+                tries[j] = tries.get(j, 0) + 1
+                rec = attempt(rig, plan, cfg)
+                rec["try"] = tries[j]
+                out["attempts"].append(rec)
+                if sensing:
+                    policy.attempt_ended(rec["outcome"])
+                if frames is not None:
+                    frames.append((f"{scene.objects[j].spec.name} try {tries[j]}: {rec['outcome']}", _snapshot(ph)))
+                if rec["outcome"] in ("lifted", "toppled", "crushed", "out_of_workspace"):
+                    done.add(j)          # retrieved, or no use trying again
+                if rec["outcome"] == "toppled" and j not in ph.removed:
+                    with rig.lock:       # the generator draws objects upright: a fallen one is cleared away
+                        ph.remove(j)
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
     out["lifted"] = sorted({a["object"] for a in out["attempts"] if a["outcome"] == "lifted"})
+    if sensing:
+        out["pipeline"] = list(policy.log)
+        out["scans_simulated"] = sensors.scans
     out["wall_s"] = round(time.monotonic() - t0, 1)
     return out
 
