@@ -106,7 +106,7 @@ def add_subcommand(sub) -> None:
                    help="start the emulators (fgdevice radar, simulated arm and gripper, the emulated table's "
                         "camera) and run on them")
     names = table_names()
-    r.add_argument("--table", default="tabletop",
+    r.add_argument("--table", default="physics" if "physics" in names else "tabletop",
                    help="emulated table (from the simulator package: " + (", ".join(names) or "none installed") + ")")
     r.add_argument("--scene-seed", type=nonnegative_int, help="--emulated: the generator's scene of this seed "
                                                                "(default the table's own default scene)")

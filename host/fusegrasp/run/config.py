@@ -40,6 +40,7 @@ class RunSettings:
     drop_radius_m: float = 0.06               # the drop zone about drop_m (the gripper opens only there)
     approach_m: float = 0.08                  # pre-grasp: this far above the grasp
     lift_m: float = 0.12                      # lift: this far above the grasp
+    test_lift_m: float = 0.01                 # the low-confidence rule's test lift (then a regrasp on slip)
     speed_m_s: float = 0.15                   # moves between poses (≤ workspace.max_speed_m_s)
     # the cycle
     targets: tuple = ("glass", "plastic")     # classes picked; the others are avoided

@@ -574,6 +574,12 @@ class _Cycle:
         check_grip(cfg.gripper, width_m=opening, force_n=force, label="grasp")
         cmd_n = self.force_command(force)         # the calibrated command, checked before anything moves
         self.width_command(opening)
+        # the low-confidence rule: grasp with the plastic force, lift a little, and regrasp with the glass
+        # force if the object slipped (its regrasp force is checked now too)
+        regrasp = mat.force.regrasp_force_n if getattr(mat.force, "test_lift", False) else None
+        if regrasp is not None:
+            check_grip(cfg.gripper, width_m=opening, force_n=regrasp, label="regrasp")
+            regrasp_cmd = self.force_command(regrasp)
         pre = (g.position_m[0], g.position_m[1], g.position_m[2] + self.r.approach_m)
         lift = (g.position_m[0], g.position_m[1], g.position_m[2] + self.r.lift_m)
         try:
@@ -587,6 +593,16 @@ class _Cycle:
                 self.move(pre, g.quat_wxyz, label="retreat")
                 return a
             self.holding = True
+            if regrasp is not None and self.test_lift(g, st, mat.force, regrasp_cmd, opening):
+                a.force_n = regrasp
+                self.say(f"object {idx} slipped on the test lift: regrasped at {regrasp:.1f} N")
+                st = self.dev.arm.grip_status
+                if not st.get("OBJECT_DETECTED"):
+                    self.holding = False
+                    a.outcome, a.why = "missed", "the regrasp after the test lift closed on nothing"
+                    self.open_gripper(opening)
+                    self.move(pre, g.quat_wxyz, label="retreat")
+                    return a
             self.move(lift, g.quat_wxyz, label="lift")
             time.sleep(0.1)
             if self.lost_hold(a, "during the lift"):
@@ -610,6 +626,28 @@ class _Cycle:
                 self.fault(f"attempt on object {idx}: {a.why}")
                 return a
             raise
+
+    def test_lift(self, g, st: dict, force, regrasp_cmd: float, opening: float) -> bool:
+        """Lift ``run.test_lift_m``; if the object slipped (lost, or the jaws closed by more than
+        ``grip.slip_width_m``), put the jaws back down, open and close again with the regrasp force.
+        Whether it regrasped."""
+        from ..material.force import after_test_lift
+
+        p = g.position_m
+        self.move((p[0], p[1], p[2] + self.r.test_lift_m), g.quat_wxyz, label="test lift")
+        time.sleep(0.2)
+        gs = self.dev.arm.grip_status
+        w0, w1 = float(st.get("WIDTH", 0.0)), float(gs.get("WIDTH", 0.0))
+        lost = bool(gs.get("OBJECT_LOST")) or not gs.get("OBJECT_DETECTED")
+        lo, hi = self.cfg.gripper.opening_m
+        slipped = lost or after_test_lift(force, min(max(w0, lo), hi), min(max(w1, lo), hi), self.cfg) is not None
+        if not slipped:
+            return False
+        self.move(p, g.quat_wxyz, label="back down for the regrasp")
+        self.open_gripper(opening)
+        self.grip(f"regrasp at {force.regrasp_force_n:.1f} N",
+                  lambda: self.dev.arm.grasp(self.cfg.gripper.opening_m[0], force_n=regrasp_cmd))
+        return True
 
     def _figure(self, res, cap, cands) -> None:
         from .figures import save_scan_figure

@@ -9,9 +9,11 @@ process holds what the robot's would and no more (its peak RSS is the host's):
 * arm and gripper: the simulated controllers on the emulator's loopback CAN bus (``tcp_hub``);
 * camera: the emulated table's camera, served on loopback (``simtable://HOST:PORT``, a camera backend
   of the simulator package);
-* the table: an entry point of ``fusegrasp.tables`` (the simulator package's ``tabletop``: the
-  generator's scene of ``--scene-seed N``). It knows what the jaws meet and where objects go; it also
-  makes the emulated rig's calibration and empty-table scan when the configuration names none.
+* the table: an entry point of ``fusegrasp.tables``, the generator's scene of ``--scene-seed N`` —
+  the simulator package's ``physics`` (default: the grasp trials' MuJoCo world decides what the jaws
+  meet, what slips, topples or falls) or ``tabletop`` (kinematic: the jaws meet what lies between them,
+  nothing slips unless injected). It also makes the emulated rig's calibration and empty-table scan when
+  the configuration names none.
 
 The run tells the emulators' process where the cycle is (``before_scan``, ``before_attempt``): before
 a scan it waits there until the table as it is then has been simulated (the emulated radar's scan of
@@ -50,7 +52,7 @@ class EmulatedRig:
     context manager, then :attr:`rc` is the configuration with their URLs and :meth:`hooks` tells the
     emulators' process where the cycle is (for the injected faults)."""
 
-    def __init__(self, rc, config_path=None, *, table: str = "tabletop", seed: int | None = None, cache=None,
+    def __init__(self, rc, config_path=None, *, table: str = "physics", seed: int | None = None, cache=None,
                  faults=(), start_timeout_s: float = 900.0):
         self.rc0, self.config_path, self.table_name, self.seed = rc, config_path, table, seed
         # absolute: the rig files it makes are handed to a configuration that resolves paths against its own folder
