@@ -100,6 +100,11 @@ def test_tries_follow_the_object_between_scans_and_a_failed_grasp_is_not_repeate
                                  [{"centre_m": [-0.1, 0, 0], "radius_m": 0.02}, {"centre_m": [0.3, 0, 0], "radius_m": 0.02}],
                                  TriedObjects(), **kw)
     assert chosen is None and [c["why"] for c in cands] == ["opaque: not a target", "no force holds it"]
+    # one fixed force (the trials' ablation) replaces the material's, refused or not
+    chosen, _ = choose_grasp(res3, [_candidate(120, 20, 0.1, 0.0)],
+                             [{"centre_m": [-0.1, 0, 0], "radius_m": 0.02}, {"centre_m": [0.3, 0, 0], "radius_m": 0.02}],
+                             TriedObjects(), **kw, fixed_force_n=20.0)
+    assert chosen[0] == 1 and chosen[2] == 20.0
 
 
 def test_raster_moves_over_a_scripted_scan_end_when_the_script_gets_there():

@@ -113,13 +113,14 @@ class TriedObjects:
 
 
 def choose_grasp(res, ok, geoms: list[dict], tried: TriedObjects, *, targets, clearance_m: float,
-                 least_force_n: float, max_tries: int):
+                 least_force_n: float, max_tries: int, fixed_force_n: float | None = None):
     """(object index, grasp, force) of the best candidate that may be taken (module docstring), or None;
     and every candidate with what was decided about it (``state``: chosen, candidate or refused; ``why``).
 
     ``res``: the material step's result (``objects`` with ``bbox``, ``material``, ``force``); ``ok``: the
     checked grasps, best first; ``geoms``: :func:`object_geometry` of each object; ``least_force_n``: the
-    force for an opaque object configured as a target (it has no material force)."""
+    force for an opaque object configured as a target (it has no material force); ``fixed_force_n``: one
+    force for every object instead of the material's (the grasp trials' ablation)."""
     targets = set(targets)
     cands, chosen = [], None
     for g in ok:
@@ -136,7 +137,7 @@ def choose_grasp(res, ok, geoms: list[dict], tried: TriedObjects, *, targets, cl
         if o.material not in targets:
             c["why"] = f"{o.material}: not a target"
             continue
-        force = o.force.force_n
+        force = o.force.force_n if fixed_force_n is None else float(fixed_force_n)
         if force is None and o.force.refused:
             c["why"] = "no force holds it"
             continue

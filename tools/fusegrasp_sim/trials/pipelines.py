@@ -110,7 +110,7 @@ class PipelinePolicy:
         targets = ("glass", "plastic", "unknown") if self.material_model is None else ("glass", "plastic")
         chosen, cands = choose_grasp(res, ok, geoms, self.tried, targets=targets,
                                      clearance_m=rs.clearance_m, least_force_n=float(self.cfg.gripper.force_n[0]),
-                                     max_tries=self.max_tries)
+                                     max_tries=self.max_tries, fixed_force_n=self.fixed)
         entry = {"recording": rec.key, "reused_recording": rec.reused, "objects_found": len(res.objects),
                  "materials": [o.material for o in res.objects], "grasps_checked": len(ok),
                  "compute_s": round(time.perf_counter() - t0, 2)}
