@@ -115,7 +115,8 @@ def test_the_session_opens_with_the_reader_and_holds_every_stage(full_run):
                   "/tf", "/run/log", "/run/arm/commands", "/run/events", "/run/summary"):
         assert t.get(topic, 0) >= 1, topic
     assert sess.json("/run/summary")["objects_found"] == s["objects_found"]
-    # every move sent was inside the configuration's workspace, and the arm acknowledged it
+    # every move sent was inside the configuration's workspace, and the arm acknowledged it — or stopped
+    # it in fault (the physics table's protective stop), which the run recorded as a collision
     cfg = sess.config
     from mcap.reader import make_reader
 
@@ -125,7 +126,8 @@ def test_the_session_opens_with_the_reader_and_holds_every_stage(full_run):
     assert {"observation pose", "raster start"} <= {c["command"] for c in moves}
     for c in moves:
         check_target(c["target"], cfg.workspace, label=c["command"])
-        assert isinstance(c["reply"], dict), c
+        assert isinstance(c["reply"], dict) or (" fault " in c["reply"] and any(
+            a["outcome"] == "collided" for a in s["attempts"])), c
 
 
 def test_the_foxglove_channels_validate_against_the_published_schemas(full_run):

@@ -23,7 +23,7 @@ def test_the_run_toml_is_checked_key_by_key(tmp_path):
     for run, key in (({"drop_m": [0.3, 0.2]}, "run.drop_m"), ({"targets": ["metal"]}, "run.targets"),
                      ({"max_attempts": 0}, "run.max_attempts"), ({"speed_m_s": 0.5}, "run.speed_m_s"),
                      ({"approach_m": float("nan")}, "run.approach_m"), ({"arm": 3}, "run.arm"),
-                     ({"colour": 1}, "run.colour")):
+                     ({"colour": 1}, "run.colour"), ({"arm_fault": "ignore"}, "run.arm_fault")):
         with pytest.raises(ConfigError) as e:
             run_config_from_dict({"run": run})
         assert e.value.key == key

@@ -48,7 +48,7 @@ def _cylinder(table):
 def _grasp(table, link, force_n: float):
     i, o = _cylinder(table)
     x, y = o.centre_xy_m
-    z = o.spec.top_m / 2
+    z = o.spec.top_m - 0.015                 # the pads near its top (lower, the palm lands on it)
     q = (1.0, 0.0, 0.0, 0.0)
     link.wait_gripper(link.release(0.08), 5.0)
     link.move_to((x, y, z + 0.1), q, timeout_s=30)
@@ -63,10 +63,9 @@ def test_the_physics_holds_lifts_and_drops_the_object(rig):
     assert st["OBJECT_DETECTED"] and 0.035 < st["WIDTH"] < 0.05        # the 44 mm cylinder, met by the physics
     x, y = table.scene.objects[i].centre_xy_m
     link.move_to((x, y, z + 0.10), q, timeout_s=30)
-    link.read_poses(30, 5.0)                 # the world, stepped in real time, catches up with the arm
+    assert table.caught_up()              # the world, stepped in real time, lags on a loaded machine
     ph = table.physics
-    # lifted with the jaws (the world, stepped in real time, may lag the arm by some millimetres under load)
-    assert ph.object_pose(i)[0][2] > 0.08 and i in ph.held() and link.grip_status["OBJECT_DETECTED"]
+    assert ph.object_pose(i)[0][2] > 0.09 and i in ph.held() and link.grip_status["OBJECT_DETECTED"]
     link.move_to(DROP, q, timeout_s=30)
     link.wait_gripper(link.release(0.08), 5.0)
     names = [o["name"] for o in table.objects()]
@@ -83,10 +82,22 @@ def test_the_injected_slip_opens_the_jaws_and_the_gripper_reports_it(rig):
     assert st["OBJECT_DETECTED"]
     x, y = table.scene.objects[i].centre_xy_m
     link.move_to((x, y, z + 0.06), q, timeout_s=30)
-    for _ in range(30):                      # the world steps in real time: give it up to 3 s
-        link.read_poses(10, 5.0)
-        if not link.grip_status["OBJECT_DETECTED"]:
-            break
+    assert table.caught_up()              # the world, stepped in real time, lags on a loaded machine
+    link.read_poses(10, 5.0)
     assert not link.grip_status["OBJECT_DETECTED"] and "lose_object" not in table.faults
     assert table.physics.object_pose(i)[0][2] < 0.03                  # it fell back to the table
+
+
+def test_the_palm_landing_on_an_object_is_a_protective_stop(rig):
+    from fusegrasp.links.errors import LinkIOError
+
+    table, link = rig
+    i, o = _cylinder(table)
+    x, y = o.centre_xy_m
+    q = (1.0, 0.0, 0.0, 0.0)
+    link.wait_gripper(link.release(0.08), 5.0)
+    link.move_to((x, y, o.spec.top_m + 0.05), q, timeout_s=30)
+    with pytest.raises(LinkIOError, match="fault"):
+        link.move_to((x, y, o.spec.top_m / 2 - 0.02), q, speed_m_s=0.05, timeout_s=30)   # the palm on its top
+    assert any("protective stop" in e for _, e in table.events)
     assert math.isfinite(float(np.asarray(table.physics.object_pose(i)[0]).sum()))

@@ -48,6 +48,7 @@ class RunSettings:
     max_attempts: int = 6                     # grasp attempts in all
     max_tries: int = 2                        # attempts on one object (followed between scans by its place)
     max_scans: int = 4                        # scans (images of the table) in all
+    arm_fault: str = "stop"                   # an arm fault during an attempt: "stop" the run, or "retreat" and go on
     scan_retries: int = 1                     # a scan that failed (radar gone, frames lost) is redone this often
     max_lost_frames: float = 0.02             # share of a scan's frames that may be lost before it is redone
     capture_frames: int = 3                   # camera frames per capture (the last is used)
@@ -103,6 +104,8 @@ def run_config_from_dict(data: dict, *, base: Path = Path("."), source: str = "d
         if isinstance(default, str):
             if not isinstance(v, str):
                 raise ConfigError(key, f"{v!r} is not a string")
+            if k == "arm_fault" and v not in ("stop", "retreat"):
+                raise ConfigError(key, f"{v!r}: \"stop\" or \"retreat\"")
             kw[k] = v
         elif k in ("observation_m", "drop_m"):
             kw[k] = _vector(key, v)

@@ -625,6 +625,17 @@ class _Cycle:
                 a.outcome, a.why = "out_of_workspace", f"the arm refused a target: {text}"
                 self.fault(f"attempt on object {idx}: {a.why}")
                 return a
+            if " fault " in text and self.r.arm_fault == "retreat":
+                # a protective stop on the attempt's way (a collision): halted; the jaws open only if they
+                # hold nothing, then straight up to the pre-grasp height and on with a new image
+                self._stop_arm()
+                a.outcome, a.why = "collided", f"the arm stopped in fault (protective stop): {text}"
+                self.fault(f"attempt on object {idx}: {a.why}; retreating (run.arm_fault = \"retreat\")")
+                if not self.holding:
+                    self.open_gripper(opening)
+                p = self.dev.arm.latest().xyz_m
+                self.move((p[0], p[1], max(pre[2], p[2])), g.quat_wxyz, label="retreat after the protective stop")
+                return a
             raise
 
     def test_lift(self, g, st: dict, force, regrasp_cmd: float, opening: float) -> bool:

@@ -5,14 +5,18 @@ It is :class:`~fusegrasp_sim.emulated_table.TabletopWorld` — the same radar pl
 with the table's objects where a MuJoCo world (:class:`.physics.TrialPhysics`, the trials' world) has
 them, and the jaws' contact decided by that world instead of the kinematic rule:
 
-* the emulator's simulated arm and gripper stay the devices on the bus (their checks, rate limits and
-  replies are the ones the robot's run meets); a physics thread steps the world in real time and makes
-  the hand follow them: the flange where the arm's tool point puts it, the fingers at the gripper's
-  opening while they move freely;
-* when the physics' fingers are blocked by an object, the simulated gripper is told the width it met
-  (it then reports contact and holds), and the fingers press with the commanded force; if the pads
-  lose the object (it slid out), the gripper is told it lost it;
+* the emulator's simulated arm and gripper stay the devices on the bus: their checks, refusals and
+  acknowledgements are the ones the robot's run meets;
+* a physics thread steps the world in real time. The hand follows the arm's moves (the flange where the
+  tool point puts it); the gripper's commands act on the world's fingers (force-controlled as in the
+  trials) when the world's time reaches them, and the gripper's readings — width, force, contact, loss,
+  command done — are the world's. A world slower than real time lags and replays the arm's moves and
+  the gripper's commands in their order, so a grasp is never closed before the hand is down; the run
+  waits for the gripper, which waits for the world, and a scan or capture waits until the world has
+  caught up;
 * the injected slip (``lose_object`` in :attr:`faults`) opens the jaws once the object is 3 cm up;
+* a contact on the hand above :data:`~.rig.PROTECTIVE_STOP_N` stops the arm's move in fault (the
+  trials' protective stop: the host's move raises, the run stops the arm);
 * a held object let go within the drop zone leaves the table; let go elsewhere it falls or stands as
   the physics has it. An object that falls off the table or topples is taken off it (the generator that
   renders the camera and the radar draws objects upright).
@@ -32,8 +36,11 @@ import numpy as np
 
 from ..emulated_table import TabletopWorld, default_scene
 from .physics import FELL_Z_M, TrialPhysics
+from .rig import FORCE_READING_MAX_N, PROTECTIVE_STOP_N
 from .sensors import _yaw
 from .world import HAND
+
+from fusegrasp.links.arm.sim_gripper import HOLDING, IDLE, MOVING, REJECTED
 
 log = logging.getLogger(__name__)
 
@@ -41,11 +48,14 @@ __all__ = ["PhysicsTable", "make"]
 
 #: the hand is stepped with the world below this tool-point height (above it nothing can touch)
 ACTIVE_BELOW_M = 0.30
-#: the physics' fingers count as blocked when they stay this much wider than the gripper's opening
-BLOCKED_M = 0.001
 TOPPLED_DEG = 30.0
-#: the pads free of the object this many steps in a row: it is lost (not a contact's flicker)
-LOST_STEPS = 50
+#: an object moved or turned by more than this makes a new table (a new scan and render)
+MOVED_M = 0.002
+TURNED_DEG = 2.0
+#: world steps (1 ms) between two updates of the hand's target and the gripper's logic
+CHUNK = 4
+#: the pads free of the object this many gripper updates in a row: it is lost (not a contact's flicker)
+LOST_STEPS = 12
 
 
 def make(cfg, *, seed: int | None = None, **kw) -> "PhysicsTable":
@@ -63,16 +73,16 @@ class PhysicsTable(TabletopWorld):
         self.physics = TrialPhysics(scene, hand_xyz=(0.0, 0.0, 0.70))
         self.plock = threading.RLock()
         self._key = self._state()
-        self._grip_contact = False
-        self._held: set = set()
-        self._free = 0
+        self._grip_cmds: list = []              # (monotonic time, mode, width, speed, force), oldest first
+        self._mode, self._pending, self._since = None, False, 0.0
+        self._held: set = set()                 # what the jaws have held since the grasp command
+        self._free = 0                          # steps the pads have been free of what they held
         self._contact_z = 0.0
-        self._giving_way = False
-        self._pressing = False
-        self._speed = 0.0
-        self._moves: list = []                  # the arm's recent moves (TrapezoidMove), oldest first
+        self._moves: list = []                  # the arm's moves not yet replayed (TrapezoidMove), oldest first
         self._thread: threading.Thread | None = None
         self.steps = 0
+        self.lag_s = 0.0                        # how far the world is behind real time
+        self._t_world, self._idle = time.monotonic(), True
 
     # ------------------------------------------------------------------ the table as the physics has it
     def _standing(self) -> list:
@@ -93,14 +103,49 @@ class PhysicsTable(TabletopWorld):
         return [{"name": o.spec.name, "material": o.spec.material, "transparent": bool(o.spec.transparent),
                  "centre_xy_m": [float(v) for v in o.centre_xy_m]} for _, o in self._standing()]
 
-    def _state(self) -> tuple:
-        return tuple((i, round(o.centre_xy_m[0] / 5e-4), round(o.centre_xy_m[1] / 5e-4), round(math.degrees(o.yaw_rad)))
-                     for i, o in self._standing())
+    def _state(self) -> dict:
+        return {i: (o.centre_xy_m[0], o.centre_xy_m[1], o.yaw_rad) for i, o in self._standing()}
+
+    @staticmethod
+    def _moved(a: dict, b: dict) -> bool:
+        """Whether the table changed between two states: an object gone, or one moved by more than
+        :data:`MOVED_M` or turned by more than :data:`TURNED_DEG` (settling by a fraction of a millimetre
+        is not a new table: a new one costs a scan simulation in the emulators' process)."""
+        if set(a) != set(b):
+            return True
+        for i, (x, y, yaw) in a.items():
+            x0, y0, yaw0 = b[i]
+            turned = abs((math.degrees(yaw - yaw0) + 180.0) % 360.0 - 180.0)
+            if math.hypot(x - x0, y - y0) > MOVED_M or turned > TURNED_DEG:
+                return True
+        return False
+
+    def world_time(self) -> float:
+        """The world's clock on the monotonic scale: real time while it is idle, behind it while it lags."""
+        return time.monotonic() if self._idle else self._t_world
+
+    def caught_up(self, timeout_s: float = 120.0) -> bool:
+        """Wait until the arm's move and the gripper's commands are done in the world (which runs behind
+        real time when the machine is too busy to step it faster) and its objects are at rest; whether
+        it got there."""
+        deadline = time.monotonic() + timeout_s
+        time.sleep(0.01)
+        while time.monotonic() < deadline:
+            with self.plock:
+                if (self.arm.move is None and not self._pending and not self._grip_cmds
+                        and self.physics.objects_settled()):
+                    return True
+            time.sleep(0.01)
+        log.warning("physics table: the world has not come to rest after %.0f s", timeout_s)
+        return False
 
     def _sync(self) -> None:
-        """A new version of the table when its objects moved (the next scan and render are of it)."""
+        """A new version of the table when its objects moved (the next scan and render are of it, once the
+        world has caught up with the arm)."""
+        if self._thread is not None:
+            self.caught_up()
         key = self._state()
-        if key != self._key:
+        if self._moved(key, self._key):
             self._key = key
             self._changed("objects moved: " + ", ".join(f"{o['name']} at {np.round(o['centre_xy_m'], 3).tolist()}"
                                                         for o in self.objects()))
@@ -115,7 +160,40 @@ class PhysicsTable(TabletopWorld):
 
     # ------------------------------------------------------------------ arm and gripper
     def attach(self, emulator) -> None:
-        self.arm, self.gripper = emulator.arm, emulator.gripper
+        """Drive the emulator's gripper from the physics: its commands (checked and acknowledged by
+        :class:`~fusegrasp.links.arm.SimGripper` as they arrive) act on the world when the world's time
+        reaches them, and its readings (width, force, contact, loss, done) come from the world."""
+        self.arm, g = emulator.arm, emulator.gripper
+        self.gripper = g
+        arm = self.arm
+        # the arm's moves are planned and played on the world's clock (a world that lags slows the arm
+        # down with it, so a move is done when the world has made it); its scripted scan stays on the
+        # radar's real-time clock (the world is idle then, high above the table)
+        arm._clock = self.world_time
+        played = arm._position
+
+        def position(m):
+            with arm._lock:
+                scripted = arm._script is not None
+            return played(m if scripted else self.world_time())
+
+        arm._position = position
+        g.step = lambda dt: None                # the jaws are the world's (its own kinematics stay out)
+        received = g.on_command
+
+        def on_command(frame_id, sig):
+            with g._lock:
+                was = (g.state, g.width, g.contact_width, g.detected, g.force)
+            received(frame_id, sig)
+            with g._lock:
+                if g.state != REJECTED:                                 # refused ones change nothing
+                    self._grip_cmds.append((self.world_time(), int(sig["MODE"]), g.target, g.speed, g.force_cmd))
+                    # the reading stays the world's until the world takes the command
+                    _, g.width, g.contact_width, g.detected, g.force = was
+                    g.state = MOVING
+            g._status()
+
+        g.on_command = on_command
         self._thread = threading.Thread(target=self._run, daemon=True, name="physics-table")
         self._thread.start()
 
@@ -135,7 +213,8 @@ class PhysicsTable(TabletopWorld):
             return self.tool_pose()
         if mv is not None and (not self._moves or self._moves[-1] is not mv):
             self._moves.append(mv)
-            del self._moves[:-8]
+            while len(self._moves) > 1 and self._moves[1].t0 <= m:   # replayed: no longer needed
+                self._moves.pop(0)
         for mv in reversed(self._moves):
             if mv.t0 <= m:
                 if mv.done(m) and mv is self._moves[-1] and arm.move is None:
@@ -146,6 +225,7 @@ class PhysicsTable(TabletopWorld):
     def _run(self) -> None:
         ph, dt = self.physics, self.physics.model.opt.timestep
         t_world = time.monotonic()          # the monotonic time the world has been stepped to
+        idle = False
         while not self._stop.is_set():
             now = time.monotonic()
             try:
@@ -154,29 +234,61 @@ class PhysicsTable(TabletopWorld):
                 time.sleep(0.005)
                 continue
             with self.plock:
-                # stepped while the hand is low, anything moves or touches, or an object is off the table
-                # top (held, or stuck on a finger): only a free hand high above is put where the arm is
-                active = (p[2] < ACTIVE_BELOW_M or not ph.fingers_settled() or not ph.objects_settled()
-                          or self._grip_contact or self._pressing or ph.hand_contact_force() > 0.0
-                          or any(ph.object_pose(i)[0][2] > 0.02 for i in range(len(ph.objects)) if i not in ph.removed))
+                # the world is stepped unless its hand and the arm's are both high above the table and
+                # nothing moves, touches, is held or is waiting: then it is put where the arm is now (a
+                # world that lagged behind catches up there)
+                quiet = (ph.tcp()[2] >= ACTIVE_BELOW_M and p[2] >= ACTIVE_BELOW_M and ph.fingers_settled()
+                         and ph.objects_settled() and not self._pending and not self._grip_cmds
+                         and ph.hand_contact_force() == 0.0
+                         and not any(ph.object_pose(i)[0][2] > 0.02 for i in range(len(ph.objects))
+                                     if i not in ph.removed))
+                active = not quiet
                 if not active:
-                    t_world = now
-                    self._mirror_gripper()
-                    self._put_hand(self._flange(p, q), q)   # high above the objects: the hand is put there
+                    # a free hand high above the objects: nothing to step (and nothing taken from the
+                    # emulator's real-time threads during a scan); it is put where the arm is on waking
+                    t_world, idle = now, True
+                    self._t_world, self._idle = t_world, True
                 else:
-                    # a world slower than real time lags (at most a second), following the arm's motion
-                    t_world = max(t_world, now - 1.0)
-                    for _ in range(40):
-                        if t_world + dt > now:
+                    if idle:
+                        self._t_world, self._idle = t_world, False
+                        self._put_hand(self._flange(p, q), q)
+                        idle = False
+                    # a world slower than real time lags, replaying the arm's moves and the gripper's
+                    # commands in order; in chunks of CHUNK steps (the arm's pose and the gripper's logic
+                    # every few ms)
+                    for _ in range(8):
+                        if t_world + CHUNK * dt > now:
                             break
-                        t_world += dt
-                        pw, qw = self._arm_pose_at(t_world)
+                        pw, qw = self._arm_pose_at(t_world + CHUNK * dt)
                         ph.set_flange(self._flange(pw, qw), qw)
-                        self._mirror_gripper()
-                        ph.step()
-                        self.steps += 1
+                        self._gripper_step(t_world)
+                        for _ in range(CHUNK):
+                            ph.step()
+                        t_world += CHUNK * dt
+                        self._t_world = t_world
+                        self.steps += CHUNK
+                        self._protective_stop()
                 self._tidy()
-            time.sleep(0.001 if active else 0.005)
+                self.lag_s = now - t_world
+            time.sleep(0.001 if active else 0.02)
+
+    def _protective_stop(self) -> None:
+        """A hard contact on the hand stops the arm's move where it is, in fault (the trials' protective
+        stop); a move upwards, away from the contact, goes on."""
+        arm, ph = self.arm, self.physics
+        f = ph.hand_contact_force()
+        if f <= PROTECTIVE_STOP_N:
+            return
+        with arm._lock:
+            mv = arm.move
+            if mv is None or mv.p1[2] > mv.p0[2] + 1e-3:        # backing out upwards is not stopped
+                return
+            t = self._t_world
+            arm.pos, arm.quat, arm.move = np.asarray(mv.position(t), float), mv.orientation(t), None
+            arm.state, arm.error = 3, 0
+            arm._status()
+        self._moves.clear()
+        self._event(f"protective stop: {f:.0f} N on the hand, the tool point at {np.round(ph.tcp(), 3).tolist()} m")
 
     def _put_hand(self, flange_xyz, quat_wxyz) -> None:
         import mujoco
@@ -188,66 +300,63 @@ class PhysicsTable(TabletopWorld):
         ph.data.qvel[v:v + 6] = 0
         mujoco.mj_forward(ph.model, ph.data)
 
-    def _mirror_gripper(self) -> None:
-        """The physics' fingers follow the simulated gripper; its contact and loss follow the physics."""
-        from fusegrasp.links.arm.sim_gripper import HOLDING, MOVING
+    def _gripper_step(self, t: float) -> None:
+        """At world time ``t``: take the gripper's commands that are due, then its reading from the world."""
+        from fusegrasp.links.arm.codec import GRIP_GRASP, GRIP_MOVE, GRIP_STOP
 
         g, ph = self.gripper, self.physics
-        with g._lock:
-            width, target, state, force_cmd = g.width, g.target, g.state, g.force_cmd
-            contact, obj_w = g.contact_width, g.object_width
+        while self._grip_cmds and self._grip_cmds[0][0] <= t:
+            _, mode, target, speed, force = self._grip_cmds.pop(0)
+            if mode == GRIP_STOP:
+                ph.command_fingers(ph.opening(), 0.01, ph.force_cap)
+            elif mode == GRIP_GRASP:
+                ph.command_fingers(None, speed, force)
+            elif mode == GRIP_MOVE:
+                ph.command_fingers(target, speed, force)
+            else:                                                   # release
+                ph.command_fingers(target, speed, HAND.max_force_n)
+            if self._mode == GRIP_GRASP and mode != GRIP_GRASP and self._held:
+                self._let_go()                                      # what the jaws held is let go
+            self._mode, self._pending, self._since = mode, True, 0.0
+            if mode == GRIP_GRASP:
+                self._held, self._contact_z = set(), float(ph.tcp()[2])
+        if self._mode == GRIP_GRASP and "lose_object" in self.faults and self._held \
+                and ph.tcp()[2] > self._contact_z + 0.03:
+            self.faults.discard("lose_object")                      # the injected slip: the jaws give way
+            ph.command_fingers(min(ph.opening() + 0.03, 2 * HAND.travel_m), 0.5, HAND.max_force_n)
+            self._event("the injected slip: the jaws give way")
         held = ph.held()
-        if contact is not None:
-            if "lose_object" in self.faults and ph.tcp()[2] > self._contact_z + 0.03:
-                self.faults.discard("lose_object")      # the injected slip: the jaws give way
-                self._giving_way = True
-            if self._giving_way:
-                ph.command_fingers(min(ph.opening() + 0.03, 2 * HAND.travel_m), 0.5, HAND.max_force_n)
-            else:
-                # holding: press with the commanded force; the object left the pads → the gripper lost it
-                ph.command_fingers(None, 0.1, max(force_cmd, 1.0))
-            self._free = 0 if held else self._free + 1
-            if self._free >= LOST_STEPS and obj_w is not None:
-                g.lose_object()
-                self._event("the object slipped out of the jaws")
-            self._grip_contact = True
-            return
-        if self._grip_contact:                   # just opened: what was held is let go
-            self._grip_contact = self._giving_way = False
-            self._let_go()
-        if self._pressing:
-            # blocked: the jaws press with the commanded force; the gripper (its own closing frozen) reports
-            # the contact once the pads carry most of it, so nothing is lifted on a grip still building up
-            ph.command_fingers(None, 0.5, max(force_cmd, 1.0))
-            self._free = 0 if held else self._free + 1
-            if self._free >= LOST_STEPS:                    # it got away: the jaws close on
-                self._pressing = False
-                with g._lock:
-                    g.speed = self._speed
-            elif held and ph.pad_forces().min() >= 0.8 * force_cmd:
-                w = float(ph.opening())
-                with g._lock:
-                    g.object_width = g.width = g.contact_width = w
-                    g.detected, g.state, g.speed = True, HOLDING, self._speed
-                self._pressing = False
-                self._held = set(held)
-                self._grip_contact, self._contact_z, self._free = True, float(ph.tcp()[2]), 0
-                self._event(f"the jaws meet object(s) {sorted(held)} at {w * 1e3:.1f} mm")
-            return
-        closing = state == MOVING and target < width
-        ph.command_fingers(width, 0.5, HAND.max_force_n)
-        if closing and held and ph.opening() > width + BLOCKED_M:
-            # the fingers are blocked where the gripper's own rule has not met anything: it meets the
-            # object here (what its step does when the jaws reach an object's width)
-            with g._lock:
-                self._speed, g.speed = g.speed, 0.0
-            self._pressing, self._free = True, 0
+        if self._mode == GRIP_GRASP and held:
+            self._held |= held
+        f = ph.pad_forces()
+        closed = ph.opening() < 1e-3 and all(abs(ph.data.qvel[a]) < 1e-3 for a in ph.dadr)
+        settled = (ph.fingers_settled() or (self._mode == GRIP_GRASP and (closed or (held and f.min() >= 0.8 * ph.force_cap))))
+        self._since = 0.0 if not settled else self._since + CHUNK * ph.model.opt.timestep
+        with g._lock:
+            g.width = float(ph.opening())
+            g.force = min(float(f.mean()), FORCE_READING_MAX_N) if held else 0.0
+            was = g.detected
+            g.detected = bool(held)
+            g.contact_width = g.width if held else None
+            if was and not held and self._mode == GRIP_GRASP:
+                self._free += 1
+                g.detected = self._free < LOST_STEPS               # not a contact's flicker: it is gone
+                if not g.detected:
+                    g.lost = True
+                    self._event("the object slipped out of the jaws")
+            elif held:
+                self._free = 0
+            if self._pending and self._since >= 0.02:               # still for 20 ms: the command is done
+                self._pending = False
+                g.state = HOLDING if (held and self._mode in (GRIP_GRASP, GRIP_MOVE)) else IDLE
 
     def _let_go(self) -> None:
         ph = self.physics
         p = ph.tcp()
         d = self.drop_xy_m
         held, self._held = self._held, set()
+        # what the jaws still carry: held since the grasp and off the table top now
+        held = {i for i in held if i not in ph.removed and ph.object_pose(i)[0][2] > 0.02}
         if d is not None and math.hypot(p[0] - d[0], p[1] - d[1]) <= self.drop_radius_m:
             for i in sorted(held):
                 if i not in ph.removed:
@@ -263,7 +372,7 @@ class PhysicsTable(TabletopWorld):
     def _tidy(self) -> None:
         """Objects that fell off the table or toppled are taken off it (see the module docstring)."""
         ph = self.physics
-        if self._grip_contact or not ph.objects_settled():
+        if self._held or not ph.objects_settled():
             return
         for i in range(len(ph.objects)):
             if i in ph.removed:
