@@ -55,7 +55,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .runner import format_summary, load_records, make_policy, run_scene, summarize, trial_config
+    from .runner import failure_examples, format_summary, load_records, make_policy, run_scene, summarize, trial_config
     from .figures import plot_strip, plot_summary
 
     out = Path(args.out)
@@ -95,6 +95,9 @@ def run(args: argparse.Namespace) -> int:
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     plot_summary(summary, out / "summary.png")
     print(format_summary(summary))
+    print("\nfailure examples (policy | outcome | scene, object | plan | why):")
+    for line in failure_examples(records):
+        print("  " + line)
     print(f"wrote {out / 'summary.json'} and {out / 'summary.png'}")
     return 0
 

@@ -122,9 +122,12 @@ class PipelinePolicy:
         idx, g, force = chosen
         o = res.objects[idx]
         force = float(self.fixed) if self.fixed is not None else float(force)
+        regrasp = o.force.regrasp_force_n if (self.fixed is None and o.force.test_lift) else None
         opening = float(min(self.cfg.gripper.opening_m[1], g.opening_m + 0.02))     # as the run opens
         self._last = (geoms[idx]["centre_m"], g)
         return GraspPlan(tuple(float(v) for v in g.position_m), math.radians(g.yaw_deg), opening,
                          float(self.cfg.gripper.opening_m[0]), force, None, o.material, "",
                          f"{self.depth}: {o.material} ({o.confidence:.2f}) at {np.round(geoms[idx]['centre_m'][:2], 3).tolist()}"
-                         f" m, quality {g.quality:.2f}, {force:.1f} N")
+                         f" m, quality {g.quality:.2f}, {force:.1f} N"
+                         + (f", test lift, {regrasp:.1f} N on slip" if regrasp is not None else ""),
+                         regrasp_force_n=None if regrasp is None else float(regrasp))

@@ -53,6 +53,8 @@ class GraspPlan:
     material: str = ""
     kind: str = ""           # "across" (pads on opposite sides) or "pinch" (one wall between the pads)
     why: str = ""
+    #: the low-confidence rule: after a test lift that slips, grasp again with this force (None: no test lift)
+    regrasp_force_n: float | None = None
 
     def to_dict(self) -> dict:
         d = asdict(self)

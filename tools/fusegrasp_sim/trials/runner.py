@@ -29,10 +29,12 @@ from .wall import crush_force, ring_stiffness
 from .world import HAND
 
 __all__ = ["trial_config", "trial_scene", "run_scene", "attempt", "summarize", "wilson", "LIFT_M",
-           "MAX_TRIES", "OUTCOMES", "POLICIES", "PIPELINE_POLICIES", "make_policy"]
+           "MAX_TRIES", "OUTCOMES", "POLICIES", "PIPELINE_POLICIES", "make_policy", "failure_examples"]
 
 LIFT_M = 0.15
 TCP_FLOOR_M = 0.005
+#: the low-confidence rule's test lift (the run's ``run.test_lift_m`` default)
+TEST_LIFT_M = 0.01
 MAX_TRIES = 3
 SAFE_TCP_Z_M = 0.26
 APPROACH_M = 0.10
@@ -124,6 +126,8 @@ def attempt(rig: TrialRig, plan, cfg) -> dict:
             check_target(rig.flange_for_tcp(p, q), cfg.workspace, quat_wxyz=q, label=f"{name} flange target")
         check_grip(cfg.gripper, width_m=plan.opening_m, force_n=plan.force_n, label="grasp")
         check_grip(cfg.gripper, width_m=plan.width_m, label="grasp width")
+        if plan.regrasp_force_n is not None:
+            check_grip(cfg.gripper, width_m=plan.opening_m, force_n=plan.regrasp_force_n, label="regrasp")
     except WorkspaceError as exc:
         rec.update(outcome="out_of_workspace", why=str(exc))
         return rec
@@ -174,11 +178,13 @@ def _execute(rig, plan, cfg, rec, q, poses, shake, spec, z0, mon) -> dict:
     pushed = {j: float(np.linalg.norm(ph.object_pose(j)[0][:2] - z0[j][:2])) for j in z0}
     ph.peak_pad_n[:] = 0
     st = link.wait_gripper(link.grasp(plan.width_m, force_n=plan.force_n, speed_m_s=0.05), timeout_s=T)
+    zb = ph.object_pose(i)[0][2] if i is not None else 0.0        # where it stood, for the rise
+    if plan.regrasp_force_n is not None and st["OBJECT_DETECTED"]:
+        st = _test_lift(rig, plan, cfg, q, poses, st, rec)
     closed_on = sorted(ph.held())
     frame(f"closed, {st['FORCE']:.1f} N")
     rec["closed"] = {"width_m": round(st["WIDTH"], 5), "force_n": round(st["FORCE"], 2),
                      "detected": bool(st["OBJECT_DETECTED"]), "objects": closed_on}
-    zb = ph.object_pose(i)[0][2] if i is not None else 0.0
     t_hold = None
     link.move_to(rig.flange_for_tcp(poses["lift"], q), q, speed_m_s=0.1, timeout_s=T)
     t_hold = ph.time
@@ -225,6 +231,23 @@ def _execute(rig, plan, cfg, rec, q, poses, shake, spec, z0, mon) -> dict:
                                          f"{'nothing' if not closed_on else closed_on}")
     rec["tilt_deg"] = round(tilt, 1)
     return rec
+
+
+def _test_lift(rig, plan, cfg, q, poses, st, rec) -> dict:
+    """The low-confidence rule, as the run does it: lift ``TEST_LIFT_M``; if the gripper lost the object or
+    its jaws closed by more than ``grip.slip_width_m``, back down, open and grasp with the regrasp force."""
+    link, T = rig.link, 60.0
+    w0 = float(st["WIDTH"])
+    link.move_to(rig.flange_for_tcp(poses["grasp"] + [0, 0, TEST_LIFT_M], q), q, speed_m_s=0.05, timeout_s=T)
+    gs = link.grip_status
+    slipped = gs.get("OBJECT_LOST") or not gs.get("OBJECT_DETECTED") or w0 - float(gs["WIDTH"]) > cfg.grip.slip_width_m
+    rec["test_lift"] = {"slipped": bool(slipped), "width_before_m": round(w0, 5), "width_after_m": round(float(gs["WIDTH"]), 5)}
+    if not slipped:
+        return st
+    link.move_to(rig.flange_for_tcp(poses["grasp"], q), q, speed_m_s=0.05, timeout_s=T)
+    link.wait_gripper(link.grip_move(plan.opening_m, speed_m_s=0.1), timeout_s=T)
+    rec["test_lift"]["regrasp_force_n"] = plan.regrasp_force_n
+    return link.wait_gripper(link.grasp(plan.width_m, force_n=plan.regrasp_force_n, speed_m_s=0.05), timeout_s=T)
 
 
 def make_policy(name: str, cfg, *, fixed_force_n: float = 20.0, material_model: str = "shipped"):
@@ -379,6 +402,21 @@ def format_summary(summary: dict) -> str:
             lines.append(f"{pol} | {light} | {s['placed']} | {100 * s['completion']:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]"
                          f" | {s['attempts']} | {100 * s['efficiency']:.1f} [{100 * elo:.1f}, {100 * ehi:.1f}] | {fails}")
     return "\n".join(lines)
+
+
+def failure_examples(records: list[dict]) -> list[str]:
+    """One example per policy and failure kind: scene, object, what the plan was and why it failed."""
+    seen, out = set(), []
+    for r in sorted(records, key=lambda r: (r["policy"], r["seed"])):
+        for a in r["attempts"]:
+            k = (r["policy"], a["outcome"])
+            if a["outcome"] == "lifted" or k in seen:
+                continue
+            seen.add(k)
+            obj = r["objects"][a["object"]]["name"] if a.get("object") is not None else "?"
+            plan = a.get("plan", {}).get("why", "")
+            out.append(f"{r['policy']} | {a['outcome']} | scene {r['seed']}, {obj} | {plan} | {a.get('why', '')}")
+    return out
 
 
 def load_records(folder) -> list[dict]:
