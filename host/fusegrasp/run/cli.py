@@ -30,7 +30,8 @@ def _dry_run(plan, rc) -> int:
     print(f"  poses: observation {list(r.observation_m)} m, drop {list(r.drop_m)} m (zone {r.drop_radius_m} m), "
           f"approach {r.approach_m} m, lift {r.lift_m} m, {r.speed_m_s} m/s")
     print(f"  raster: {len(raster_waypoints(rc.config))} waypoints, every one inside the workspace")
-    print(f"  targets: {', '.join(r.targets)}; at most {r.max_attempts} attempts and {r.max_scans} scans")
+    print(f"  targets: {', '.join(r.targets)}; at most {r.max_attempts} attempts ({r.max_tries} an object) and "
+          f"{r.max_scans} scans; an arm fault during an attempt: {r.arm_fault}")
     return 0
 
 
