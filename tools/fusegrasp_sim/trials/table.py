@@ -73,10 +73,10 @@ class PhysicsTable(TabletopWorld):
         self.physics = TrialPhysics(scene, hand_xyz=(0.0, 0.0, 0.70))
         self.plock = threading.RLock()
         self._key = self._state()
-        self._grip_cmds: list = []              # (monotonic time, mode, width, speed, force), oldest first
+        self._grip_cmds: list = []              # (world time, mode, width, speed, force), oldest first
         self._mode, self._pending, self._since = None, False, 0.0
         self._held: set = set()                 # what the jaws have held since the grasp command
-        self._free = 0                          # steps the pads have been free of what they held
+        self._free = 0                          # gripper updates the pads have been free of what they held
         self._contact_z = 0.0
         self._moves: list = []                  # the arm's moves not yet replayed (TrapezoidMove), oldest first
         self._thread: threading.Thread | None = None
