@@ -32,7 +32,8 @@ def plot_summary(summary: dict, out_png) -> None:
             x = np.arange(len(lights)) + j * w
             v = [100 * summary[pol].get(l, {}).get(key, np.nan) for l in lights]
             ci = np.array([summary[pol].get(l, {}).get(f"{key}_ci", (np.nan, np.nan)) for l in lights]) * 100
-            a.bar(x, v, w, label=pol, yerr=[np.array(v) - ci[:, 0], ci[:, 1] - np.array(v)], capsize=3)
+            err = np.clip([np.array(v) - ci[:, 0], ci[:, 1] - np.array(v)], 0.0, None)   # rounding at 0 and 100 %
+            a.bar(x, v, w, label=pol, yerr=err, capsize=3)
         a.set_xticks(np.arange(len(lights)) + w * (len(pols) - 1) / 2, lights, rotation=20)
         a.set_ylim(0, 105)
         a.set_ylabel("%")
