@@ -101,7 +101,8 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|---|---|")
     for name, what, rc, did, outcomes, faults, kept, dt in rows:
         faults = faults.replace("|", "/")
-        print(f"| {name} | {what} | {rc} | {did} | {outcomes} | {faults[:300]} | {kept} |")
+        said = faults if len(faults) <= 300 else faults[:299] + "…"
+        print(f"| {name} | {what} | {rc} | {did} | {outcomes} | {said} | {kept} |")
     (out / "faults.json").write_text(json.dumps(rows, indent=1, default=str))
     return 0
 
