@@ -35,7 +35,7 @@ from fusegrasp.links.arm.sim_gripper import HOLDING, IDLE, MOVING, REJECTED
 from .physics import TrialPhysics
 from .world import HAND
 
-__all__ = ["PhysicsArm", "PhysicsGripper", "TrialRig", "SETTLE_TIMEOUT_S"]
+__all__ = ["PhysicsArm", "PhysicsGripper", "TrialRig", "SETTLE_TIMEOUT_S", "flange_for_tcp"]
 
 #: after a command's motion ends, the longest the physics waits for the world to come to rest before it
 #: reports the command done anyway (a rolling cylinder)
@@ -47,6 +47,14 @@ PROTECTIVE_STOP_N = 2 * HAND.max_force_n
 #: GRIP_STATUS.FORCE's largest value (the DBC's 16-bit field at 0.01 N): a reading saturates there
 FORCE_READING_MAX_N = 655.35
 _channels = itertools.count()
+
+
+def flange_for_tcp(tcp_xyz, quat_wxyz) -> np.ndarray:
+    """The flange position that puts the hand's TCP at ``tcp_xyz`` with the tool at ``quat_wxyz`` (w x y z)."""
+    from scipy.spatial.transform import Rotation
+
+    w, x, y, z = quat_wxyz
+    return np.asarray(tcp_xyz, float) + Rotation.from_quat([x, y, z, w]).apply([0.0, 0.0, HAND.tcp_m])
 
 
 class PhysicsArm(SimArm):
@@ -243,7 +251,4 @@ class TrialRig:
 
     def flange_for_tcp(self, tcp_xyz, quat_wxyz) -> np.ndarray:
         """The flange position that puts the TCP at ``tcp_xyz`` with the tool at ``quat_wxyz``."""
-        from scipy.spatial.transform import Rotation
-
-        w, x, y, z = quat_wxyz
-        return np.asarray(tcp_xyz, float) + Rotation.from_quat([x, y, z, w]).apply([0.0, 0.0, HAND.tcp_m])
+        return flange_for_tcp(tcp_xyz, quat_wxyz)

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["TrialSensors", "Recording", "OFF_TABLE_Z_M"]
+__all__ = ["TrialSensors", "Recording", "OFF_TABLE_Z_M", "standing_objects"]
 
 #: an object whose base is this far below the table top has fallen off
 OFF_TABLE_Z_M = -0.05
@@ -51,6 +51,20 @@ def _yaw(quat_wxyz) -> float:
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def standing_objects(scene, physics) -> list:
+    """(index, placed object) of every object of ``scene`` still on the table, at its base centre and yaw
+    in ``physics`` (what the generator can render: objects drawn upright)."""
+    out = []
+    for i, o in enumerate(scene.objects):
+        if i in physics.removed:
+            continue
+        p, q = physics.object_pose(i)
+        if p[2] < OFF_TABLE_Z_M:
+            continue
+        out.append((i, replace(o, centre_xy_m=(float(p[0]), float(p[1])), yaw_rad=float(_yaw(q)))))
+    return out
+
+
 class TrialSensors:
     """Camera and radar of the trial rig for one scene (see the module docstring).
 
@@ -69,15 +83,7 @@ class TrialSensors:
     # ------------------------------------------------------------------ the table as it is
     def table(self, physics) -> "object":
         """The generator's scene with the objects still on the table where the physics has them."""
-        objs = []
-        for i, o in enumerate(self.scene.objects):
-            if i in physics.removed:
-                continue
-            p, q = physics.object_pose(i)
-            if p[2] < OFF_TABLE_Z_M:
-                continue
-            objs.append(replace(o, centre_xy_m=(float(p[0]), float(p[1])), yaw_rad=float(_yaw(q))))
-        return replace(self.scene, objects=tuple(objs))
+        return replace(self.scene, objects=tuple(o for _, o in standing_objects(self.scene, physics)))
 
     def _key(self, table) -> str:
         from fusegrasp.config import dumps_config

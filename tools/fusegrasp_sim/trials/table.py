@@ -36,8 +36,8 @@ import numpy as np
 
 from ..emulated_table import TabletopWorld, default_scene
 from .physics import FELL_Z_M, TrialPhysics
-from .rig import FORCE_READING_MAX_N, PROTECTIVE_STOP_N
-from .sensors import _yaw
+from .rig import FORCE_READING_MAX_N, PROTECTIVE_STOP_N, flange_for_tcp
+from .sensors import standing_objects
 from .world import HAND
 
 from fusegrasp.links.arm.sim_gripper import HOLDING, IDLE, MOVING, REJECTED
@@ -78,23 +78,14 @@ class PhysicsTable(TabletopWorld):
         self._held: set = set()                 # what the jaws have held since the grasp command
         self._free = 0                          # gripper updates the pads have been free of what they held
         self._contact_z = 0.0
-        self._moves: list = []                  # the arm's moves not yet replayed (TrapezoidMove), oldest first
         self._thread: threading.Thread | None = None
         self.steps = 0
-        self.lag_s = 0.0                        # how far the world is behind real time
         self._t_world, self._idle = time.monotonic(), True
 
     # ------------------------------------------------------------------ the table as the physics has it
     def _standing(self) -> list:
-        ph = self.physics
-        out = []
         with self.plock:
-            for i, o in enumerate(self.scene.objects):
-                if i in ph.removed:
-                    continue
-                p, q = ph.object_pose(i)
-                out.append((i, replace(o, centre_xy_m=(float(p[0]), float(p[1])), yaw_rad=float(_yaw(q)))))
-        return out
+            return standing_objects(self.scene, self.physics)
 
     def current_scene(self):
         return replace(self.scene, objects=tuple(o for _, o in self._standing()))
@@ -197,29 +188,14 @@ class PhysicsTable(TabletopWorld):
         self._thread = threading.Thread(target=self._run, daemon=True, name="physics-table")
         self._thread.start()
 
-    def _flange(self, p, q) -> np.ndarray:
-        from scipy.spatial.transform import Rotation
-
-        w, x, y, z = q
-        return np.asarray(p, float) + Rotation.from_quat([x, y, z, w]).apply([0.0, 0.0, HAND.tcp_m])
-
     def _arm_pose_at(self, m: float):
-        """The arm's tool pose at monotonic time ``m``, from its recent moves: a world that lags replays the
-        arm's trajectory instead of jumping to where the arm is now."""
+        """The arm's tool pose at world time ``m`` (its moves are planned on the world's clock, so the move
+        under way is the one the world is in)."""
         arm = self.arm
         with arm._lock:
-            mv, scripted = arm.move, arm._script is not None
-        if scripted:
-            return self.tool_pose()
-        if mv is not None and (not self._moves or self._moves[-1] is not mv):
-            self._moves.append(mv)
-            while len(self._moves) > 1 and self._moves[1].t0 <= m:   # replayed: no longer needed
-                self._moves.pop(0)
-        for mv in reversed(self._moves):
-            if mv.t0 <= m:
-                if mv.done(m) and mv is self._moves[-1] and arm.move is None:
-                    break                       # past the last move: where the arm is now
-                return np.asarray(mv.position(m), float), tuple(mv.orientation(m))
+            mv = arm.move if arm._script is None else None
+        if mv is not None:
+            return np.asarray(mv.position(m), float), tuple(mv.orientation(m))
         return self.tool_pose()
 
     def _run(self) -> None:
@@ -251,7 +227,7 @@ class PhysicsTable(TabletopWorld):
                 else:
                     if idle:
                         self._t_world, self._idle = t_world, False
-                        self._put_hand(self._flange(p, q), q)
+                        self._put_hand(flange_for_tcp(p, q), q)
                         idle = False
                     # a world slower than real time lags, replaying the arm's moves and the gripper's
                     # commands in order; in chunks of CHUNK steps (the arm's pose and the gripper's logic
@@ -260,7 +236,7 @@ class PhysicsTable(TabletopWorld):
                         if t_world + CHUNK * dt > now:
                             break
                         pw, qw = self._arm_pose_at(t_world + CHUNK * dt)
-                        ph.set_flange(self._flange(pw, qw), qw)
+                        ph.set_flange(flange_for_tcp(pw, qw), qw)
                         self._gripper_step(t_world)
                         for _ in range(CHUNK):
                             ph.step()
@@ -269,7 +245,6 @@ class PhysicsTable(TabletopWorld):
                         self.steps += CHUNK
                         self._protective_stop()
                 self._tidy()
-                self.lag_s = now - t_world
             time.sleep(0.001 if active else 0.02)
 
     def _protective_stop(self) -> None:
@@ -287,7 +262,6 @@ class PhysicsTable(TabletopWorld):
             arm.pos, arm.quat, arm.move = np.asarray(mv.position(t), float), mv.orientation(t), None
             arm.state, arm.error = 3, 0
             arm._status()
-        self._moves.clear()
         self._event(f"protective stop: {f:.0f} N on the hand, the tool point at {np.round(ph.tcp(), 3).tolist()} m")
 
     def _put_hand(self, flange_xyz, quat_wxyz) -> None:
