@@ -1,7 +1,7 @@
 """The whole cycle on the emulators: the host process's peak RSS and where it goes, the compute from
 the end of the scan to the first grasp command with its split per stage, the scan time and the cycle.
 
-    python scripts/bench_run.py [--scene-seed 1] [--full] [--cache out/emulated-cache]
+    python scripts/bench_run.py [--scene-seed 1] [--full] [--cache out/emulated-cache] [--set KEY=VALUE ...]
 
 One `fusegrasp run --emulated` (the emulators run in their own process, so the peak RSS is the run's
 alone, what the robot's laptop would hold). Default the reduced raster of
@@ -30,6 +30,8 @@ def main(argv=None) -> int:
     ap.add_argument("--full", action="store_true", help="the full 161 x 11 raster")
     ap.add_argument("--cache", default="out/emulated-cache")
     ap.add_argument("--out", default="out/bench-run")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a [run] setting for this run, in TOML (e.g. warm_up=false, rma_phase_cache_mb=128)")
     a = ap.parse_args(argv)
     text = (ROOT / "host" / "fusegrasp" / "config" / "run_emulated.toml").read_text()
     if a.full:
@@ -38,6 +40,10 @@ def main(argv=None) -> int:
     # every class a target (on the reduced raster a class may come out opaque), so the cycle grasps
     text = "\n".join(ln for ln in text.splitlines() if not ln.startswith(("max_attempts", "max_scans", "targets"))) + "\n"
     text = text.replace("[run]\n", '[run]\ntargets = ["glass", "plastic", "opaque", "unknown"]\nmax_attempts = 2\nmax_scans = 3\n')
+    for kv in a.set:
+        key = kv.split("=", 1)[0].strip()
+        text = "\n".join(ln for ln in text.splitlines() if ln.split("=", 1)[0].strip() != key) + "\n"
+        text = text.replace("[run]\n", f"[run]\n{kv}\n")
     if not (MODELS_DIR / "grasp.onnx").is_file():
         text = text.replace("[run]\n", f'[run]\ngrasp_model = "{SMALL_GRASP}"\n')
     cfg = Path(tempfile.mkdtemp(prefix="bench-run-")) / "run.toml"
@@ -53,7 +59,8 @@ def main(argv=None) -> int:
         return 1
     s = json.loads((out / "summary.json").read_text())
     raster = "161 x 11 (full)" if a.full else "41 x 2 (reduced)"
-    print(f"\nfusegrasp run --emulated, scene seed {a.scene_seed}, raster {raster}")
+    print(f"\nfusegrasp run --emulated, scene seed {a.scene_seed}, raster {raster}"
+          + (f", with {', '.join(a.set)}" if a.set else ""))
     print(f"peak RSS of the run's process: {s['peak_rss_mb']:.0f} MB (budget 400, goal 250)")
     print("resident memory at the milestones: " + ", ".join(f"{k} {v:.0f} MB" for k, v in s["memory_mb"].items()))
     c = s["compute_s"]

@@ -222,3 +222,17 @@ def test_committed_model_loads_and_bad_files_are_refused(tmp_path):
         load_depth_model(tmp_path / "fusegrasp.onnx")
     with pytest.raises(ModelError, match="missing"):
         load_depth_model(tmp_path / "nothing.onnx")
+
+
+def test_the_arena_setting_reaches_the_session_and_changes_no_depth():
+    rng = np.random.default_rng(0)
+    x = prepare_inputs(rng.integers(0, 255, (240, 320, 3), dtype=np.uint8), np.full((240, 320), 0.6, np.float32),
+                       rng.random((120, 160)).astype(np.float32), np.ones((120, 160), bool))
+    from fusegrasp.infer import stack_inputs
+
+    out = {}
+    for arena in (True, False):
+        m = load_depth_model(MODELS / "fusegrasp.onnx", arena=arena)
+        assert m.session.get_session_options().enable_cpu_mem_arena is arena
+        out[arena] = m.predict_inputs(stack_inputs([x]))[0]
+    np.testing.assert_allclose(out[True], out[False], atol=1e-6)

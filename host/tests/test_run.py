@@ -20,10 +20,12 @@ def test_the_run_toml_is_checked_key_by_key(tmp_path):
     rc = run_config_from_dict({"scan": {"nx": 41, "passes": 2}, "run": {"drop_m": [0.3, -0.2, 0.25],
                                                                         "targets": ["glass"], "max_attempts": 3}})
     assert rc.config.scan.nx == 41 and rc.run.drop_m == (0.3, -0.2, 0.25) and rc.run.targets == ("glass",)
+    assert rc.run.warm_up is True and run_config_from_dict({"run": {"warm_up": False}}).run.warm_up is False
     for run, key in (({"drop_m": [0.3, 0.2]}, "run.drop_m"), ({"targets": ["metal"]}, "run.targets"),
                      ({"max_attempts": 0}, "run.max_attempts"), ({"speed_m_s": 0.5}, "run.speed_m_s"),
                      ({"approach_m": float("nan")}, "run.approach_m"), ({"arm": 3}, "run.arm"),
-                     ({"colour": 1}, "run.colour"), ({"arm_fault": "ignore"}, "run.arm_fault")):
+                     ({"colour": 1}, "run.colour"), ({"arm_fault": "ignore"}, "run.arm_fault"),
+                     ({"warm_up": 1}, "run.warm_up"), ({"max_tries": True}, "run.max_tries")):
         with pytest.raises(ConfigError) as e:
             run_config_from_dict({"run": run})
         assert e.value.key == key

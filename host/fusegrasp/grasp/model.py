@@ -127,10 +127,10 @@ class GraspModel:
         return {k: v[0] for k, v in self.predict(x["depth"][None], x["rgb"][None]).items()}
 
 
-def load_grasp_model(onnx_path, manifest_path=None, *, threads: int = 1) -> GraspModel:
-    """Check the manifest (format, sha256, I/O) and open the model with onnxruntime; :class:`ModelError`
-    names the file and what is wrong."""
-    p, m, sess = open_checked(onnx_path, manifest_path, read_grasp_manifest, threads=threads)
+def load_grasp_model(onnx_path, manifest_path=None, *, threads: int = 1, arena: bool = True) -> GraspModel:
+    """Check the manifest (format, sha256, I/O) and open the model with onnxruntime (``arena``: see
+    :func:`fusegrasp.infer.runtime.open_checked`); :class:`ModelError` names the file and what is wrong."""
+    p, m, sess = open_checked(onnx_path, manifest_path, read_grasp_manifest, threads=threads, arena=arena)
     shape = lambda s: ["N" if not isinstance(d, int) else d for d in s]   # noqa: E731
     got_in = {i.name: shape(i.shape) for i in sess.get_inputs()}
     got_out = {o.name: shape(o.shape) for o in sess.get_outputs()}

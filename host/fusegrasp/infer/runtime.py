@@ -159,9 +159,11 @@ class DepthModel:
                             batch.get("radar_height"), batch.get("radar_planes"), batch.get("radar_top_depth"))
 
 
-def open_checked(onnx_path, manifest_path, read, *, threads: int = 1):
+def open_checked(onnx_path, manifest_path, read, *, threads: int = 1, arena: bool = True):
     """(path, manifest, onnxruntime session) of a shipped-format model: the manifest read by ``read`` (from
-    ``manifest_path``, default next to the model), the file it names, its sha256, then the session."""
+    ``manifest_path``, default next to the model), the file it names, its sha256, then the session.
+    ``arena``: onnxruntime's CPU memory arena, which keeps the largest inference's intermediates for the
+    next one (faster; off gives them back after each inference)."""
     import onnxruntime as ort
 
     p = Path(onnx_path)
@@ -178,6 +180,7 @@ def open_checked(onnx_path, manifest_path, read, *, threads: int = 1):
     opts = ort.SessionOptions()
     opts.intra_op_num_threads = threads
     opts.inter_op_num_threads = 1
+    opts.enable_cpu_mem_arena = bool(arena)
     try:
         sess = ort.InferenceSession(str(p), opts, providers=["CPUExecutionProvider"])
     except Exception as exc:   # noqa: BLE001 - onnxruntime raises several types for a bad graph
@@ -185,7 +188,7 @@ def open_checked(onnx_path, manifest_path, read, *, threads: int = 1):
     return p, m, sess
 
 
-def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1) -> DepthModel:
+def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1, arena: bool = True) -> DepthModel:
     """Check the manifest (format, sha256, I/O names and shapes) and open the model with onnxruntime.
 
     Parameters
@@ -193,13 +196,14 @@ def load_depth_model(onnx_path, manifest_path=None, *, threads: int = 1) -> Dept
     onnx_path : path of the ``.onnx`` file
     manifest_path : path of its manifest (default: the same path with ``.json``)
     threads : onnxruntime intra-op threads
+    arena : onnxruntime's CPU memory arena (see :func:`open_checked`)
 
     Raises
     ------
     ModelError
         Missing or corrupt file, checksum mismatch, a manifest that disagrees with the graph.
     """
-    p, m, sess = open_checked(onnx_path, manifest_path, read_manifest, threads=threads)
+    p, m, sess = open_checked(onnx_path, manifest_path, read_manifest, threads=threads, arena=arena)
     got_in = {i.name: _session_shape(i.shape) for i in sess.get_inputs()}
     want_in = {i["name"]: i["shape"] for i in m["inputs"]}
     if got_in != want_in:

@@ -56,6 +56,9 @@ class RunSettings:
     # memory: the RMA's cache of phase factors (fusegrasp.radar.sar); it saves a third of a repeated
     # z-stack's time but holds up to this much; 0 keeps the run's peak within the 400 MB budget
     rma_phase_cache_mb: int = 0
+    # the first scan's stages run once on the empty table's scan while the scan runs (FFT plans, the
+    # models' first inference): the first grasp command then comes at the stages' steady speed
+    warm_up: bool = True
 
 
 @dataclass(frozen=True)
@@ -106,6 +109,10 @@ def run_config_from_dict(data: dict, *, base: Path = Path("."), source: str = "d
                 raise ConfigError(key, f"{v!r} is not a string")
             if k == "arm_fault" and v not in ("stop", "retreat"):
                 raise ConfigError(key, f"{v!r}: \"stop\" or \"retreat\"")
+            kw[k] = v
+        elif isinstance(default, bool):
+            if not isinstance(v, bool):
+                raise ConfigError(key, f"{v!r} is not true or false")
             kw[k] = v
         elif k in ("observation_m", "drop_m"):
             kw[k] = _vector(key, v)

@@ -24,6 +24,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -215,11 +216,13 @@ def check_run(rc) -> RunPlan:
     check_grip(cfg.gripper, width_m=cfg.gripper.opening_m[1], label="gripper full opening")
     waypoints = check_raster(cfg)
     # every file given is read (and refused, naming it) before what is missing is asked for
-    dm = _model(rc.path(r.depth_model), "fusegrasp", load_depth_model, "depth model")
+    # the models without onnxruntime's arena: the run holds three, and an arena keeps each one's largest
+    # intermediates between the scans (≈ 30 MB of the peak, for ≈ 10–20 ms more per scan's stages)
+    dm = _model(rc.path(r.depth_model), "fusegrasp", partial(load_depth_model, arena=False), "depth model")
     # "none": no classifier (a raster no shipped material model was trained on): objects are "unknown"
     mm = None if r.material_model == "none" else _model(rc.path(r.material_model), "material_radar_rgb",
                                                           load_material_model, "material model")
-    gm = _model(rc.path(r.grasp_model), "grasp", load_grasp_model, "grasp model")
+    gm = _model(rc.path(r.grasp_model), "grasp", partial(load_grasp_model, arena=False), "grasp model")
     if not r.calibration:
         raise ConfigError("run.calibration", "no calibration file given (`fusegrasp calibrate --reflector-edge`: "
                                              "the channels and the radar full scale)")
@@ -528,6 +531,29 @@ class _Cycle:
                  + f" ({(t2 - t0) * 1e3:.0f} ms in all)")
         return res, ok, refused, compute
 
+    def warm_stages(self, cap) -> threading.Thread:
+        """The stages once on the empty table's scan, in a thread while the scan runs: the FFT plans, the
+        imaging's thread pool and the models' first inference are then made before the scan ends, not
+        after it (the first pass of each is about twice its steady time). The result is dropped; an
+        error here is left to the real stages to report."""
+        from ..grasp.cli import grasps_for
+        from ..material.pipeline import identify_capture
+
+        bg, plan = self.plan.background, self.plan
+
+        def work():
+            try:
+                res = identify_capture(bg, cap, plan.calibration, plan.material_model, plan.depth_model,
+                                       background=bg, cfg=self.cfg)
+                grasps_for(res.depth_m, cap.rgb, cap.K, cap.R_wc, cap.position_m, plan.grasp_model, self.cfg,
+                           top_k=20, candidates=40)
+            except Exception as exc:          # noqa: BLE001 — the real stages meet it again and say so
+                log.debug("warming the stages up: %s", exc)
+
+        th = threading.Thread(target=work, name="warm-stages", daemon=True)
+        th.start()
+        return th
+
     def record_products(self, res, cap, geoms, cands) -> None:
         t = time.monotonic()
         ev = res.evidence
@@ -688,7 +714,10 @@ class _Cycle:
             cap = self.capture(self.n_scan)
             release_memory()
             note_memory("first_capture")
+            warm = self.warm_stages(cap) if self.n_scan == 1 and self.r.warm_up else None
             scan = self.scan(self.n_scan)
+            if warm is not None:
+                warm.join()
             note_memory("first_scan")
             res, ok, refused, compute = self.stages(scan, cap)
             del scan
