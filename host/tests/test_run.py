@@ -142,3 +142,33 @@ def test_raster_moves_over_a_scripted_scan_end_when_the_script_gets_there():
             assert math.isclose(arm.latest().xyz_m[2], z + 0.02, abs_tol=1e-4)
     finally:
         sim.close()
+
+
+def test_the_test_lift_regrasps_with_the_glass_force_only_when_the_object_slipped(monkeypatch):
+    from types import SimpleNamespace
+
+    from fusegrasp.config import default_config
+    from fusegrasp.material.force import GripForce
+    from fusegrasp.run import cycle as cyc
+    from fusegrasp.run.config import RunSettings
+
+    monkeypatch.setattr(cyc.time, "sleep", lambda s: None)
+    force = GripForce("unknown", 5.0, None, None, None, True, 12.0)
+    g = SimpleNamespace(position_m=(0.1, 0.0, 0.05), quat_wxyz=(1.0, 0.0, 0.0, 0.0))
+
+    def lift(after: dict) -> tuple[bool, list]:
+        c = cyc._Cycle.__new__(cyc._Cycle)
+        c.r, c.cfg, log = RunSettings(test_lift_m=0.01), default_config(), []
+        c.dev = SimpleNamespace(arm=SimpleNamespace(grip_status=after, grasp=lambda w, force_n: log.append(("close", force_n))))
+        c.move = lambda xyz, quat=None, label="": log.append(("move", label, round(xyz[2], 3)))
+        c.open_gripper = lambda width=None: log.append(("open", width))
+        c.grip = lambda what, fn: fn()
+        return c.test_lift(g, {"WIDTH": 0.040, "OBJECT_DETECTED": True}, force, 13.5, 0.06), log
+
+    kept, log = lift({"WIDTH": 0.0399, "OBJECT_DETECTED": True})       # held, the jaws where they were
+    assert not kept and log == [("move", "test lift", 0.06)]
+    for after in ({"WIDTH": 0.030, "OBJECT_DETECTED": True},          # the jaws closed on: it slid down
+                  {"WIDTH": 0.040, "OBJECT_DETECTED": False, "OBJECT_LOST": True}):
+        regrasped, log = lift(after)
+        assert regrasped and log == [("move", "test lift", 0.06), ("move", "back down for the regrasp", 0.05),
+                                     ("open", 0.06), ("close", 13.5)]
