@@ -172,3 +172,19 @@ def test_the_test_lift_regrasps_with_the_glass_force_only_when_the_object_slippe
         regrasped, log = lift(after)
         assert regrasped and log == [("move", "test lift", 0.06), ("move", "back down for the regrasp", 0.05),
                                      ("open", 0.06), ("close", 13.5)]
+
+
+def test_what_the_warm_up_thread_logs_is_dropped_and_the_rest_kept(caplog):
+    import logging
+    import threading
+
+    from fusegrasp.run import cycle as cyc
+
+    lg = logging.getLogger("fusegrasp.material.pipeline")
+    cyc.quiet_warm_up_logs()
+    with caplog.at_level(logging.INFO, logger="fusegrasp"):
+        for name in (cyc._WARM_UP_THREAD, "scan"):
+            th = threading.Thread(target=lambda: lg.warning("object at [1, 2, 3, 4]: force refused"), name=name)
+            th.start()
+            th.join()
+    assert [r.threadName for r in caplog.records] == ["scan"]

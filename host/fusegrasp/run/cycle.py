@@ -41,6 +41,26 @@ __all__ = ["RunPlan", "Devices", "Attempt", "RunSummary", "check_run", "open_dev
 OUTCOMES = ("lifted", "missed", "collided", "slipped", "crushed", "toppled", "out_of_workspace", "aborted")
 
 
+_WARM_UP_THREAD = "warm-stages"
+
+
+class _NotFromWarmUp(logging.Filter):
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.threadName != _WARM_UP_THREAD
+
+
+_NOT_WARM_UP = _NotFromWarmUp()
+
+
+def quiet_warm_up_logs() -> None:
+    """Drop the warm-up thread's records from every fusegrasp logger (the stages' modules are imported
+    by then): what the stages say about the empty table is not about the table."""
+    for name in [n for n in logging.root.manager.loggerDict if n.startswith("fusegrasp.")]:
+        lg = logging.getLogger(name)
+        if _NOT_WARM_UP not in lg.filters:
+            lg.addFilter(_NOT_WARM_UP)
+
+
 class RunStopped(Exception):
     """The run was stopped (Ctrl-C, SIGTERM) or met a fault it does not go on after."""
 
@@ -540,6 +560,7 @@ class _Cycle:
         from ..material.pipeline import identify_capture
 
         bg, plan = self.plan.background, self.plan
+        quiet_warm_up_logs()
 
         def work():
             try:
@@ -550,7 +571,7 @@ class _Cycle:
             except Exception as exc:          # noqa: BLE001 — the real stages meet it again and say so
                 log.debug("warming the stages up: %s", exc)
 
-        th = threading.Thread(target=work, name="warm-stages", daemon=True)
+        th = threading.Thread(target=work, name=_WARM_UP_THREAD, daemon=True)
         th.start()
         return th
 
