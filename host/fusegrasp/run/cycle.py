@@ -356,8 +356,6 @@ class _Cycle:
         quat = HOME_QUAT if quat is None else quat
         xyz = tuple(float(v) for v in xyz)
         check_target(xyz, self.cfg.workspace, quat_wxyz=quat, speed_m_s=self.r.speed_m_s, label=label)
-        if self._first_cmd_t is None and label.startswith("pre-grasp"):
-            self._first_cmd_t = time.monotonic()
         try:
             st = self.dev.arm.move_to(xyz, quat, speed_m_s=self.r.speed_m_s)
         except LinkError as exc:
@@ -629,6 +627,8 @@ class _Cycle:
             regrasp_cmd = self.force_command(regrasp)
         pre = (g.position_m[0], g.position_m[1], g.position_m[2] + self.r.approach_m)
         lift = (g.position_m[0], g.position_m[1], g.position_m[2] + self.r.lift_m)
+        if self._first_cmd_t is None:        # the grasp's first command: the jaws to its opening
+            self._first_cmd_t = time.monotonic()
         try:
             self.open_gripper(opening)
             self.move(pre, g.quat_wxyz, label=f"pre-grasp object {idx}")
