@@ -237,7 +237,7 @@ def check_run(rc) -> RunPlan:
     waypoints = check_raster(cfg)
     # every file given is read (and refused, naming it) before what is missing is asked for
     # the models without onnxruntime's arena: the run holds three, and an arena keeps each one's largest
-    # intermediates between the scans (≈ 30 MB of the peak, for ≈ 10–20 ms more per scan's stages)
+    # intermediates between the scans (≈ 30–40 MB of the peak, for a few ms more per inference)
     dm = _model(rc.path(r.depth_model), "fusegrasp", partial(load_depth_model, arena=False), "depth model")
     # "none": no classifier (a raster no shipped material model was trained on): objects are "unknown"
     mm = None if r.material_model == "none" else _model(rc.path(r.material_model), "material_radar_rgb",
