@@ -83,3 +83,17 @@ def test_the_same_seed_gives_the_same_trial():
     b = run_scene(0, make_policy("fixed_force", cfg), cfg, n_objects=1)
     a.pop("wall_s"), b.pop("wall_s")
     assert a == b
+
+
+def test_efficiency_counts_the_grasps_tried_and_completion_every_object_placed():
+    from fusegrasp_sim.trials.runner import summarize
+
+    plan = {"tcp_xyz": [0, 0, 0.05]}
+    rec = {"policy": "fused", "lighting": "dark", "objects": [{}, {}, {}], "lifted": [0],
+           "attempts": [{"plan": plan, "outcome": "collided"}, {"plan": plan, "outcome": "lifted"},
+                        {"object": 1, "outcome": "aborted", "why": "no force holds it"},
+                        {"object": 2, "outcome": "aborted", "why": "on no object found"}]}
+    s = summarize([rec])["fused"]["overall"]
+    assert (s["placed"], s["lifted"], s["attempts"], s["not_tried"]) == (3, 1, 2, 2)
+    assert s["completion"] == pytest.approx(1 / 3) and s["efficiency"] == pytest.approx(1 / 2)
+    assert s["outcomes"]["aborted"] == 2 and s["outcomes"]["collided"] == 1

@@ -371,15 +371,22 @@ def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 def summarize(records: list[dict]) -> dict:
     """Per policy, per lighting and overall: completion (objects lifted / objects placed) and action
-    efficiency (objects lifted / attempts) with Wilson intervals, and the outcome counts."""
+    efficiency (objects lifted / grasps commanded) with Wilson intervals, and the outcome counts.
+
+    A record's ``attempts`` also list the objects the policy found no grasp for (``aborted`` without a
+    plan): they count against completion and among the outcomes, but no grasp was tried on them, so they
+    are not attempts of the efficiency (``attempts``); ``not_tried`` counts them."""
     out: dict = {}
     for r in records:
         for key in (r["lighting"], "overall"):
             s = out.setdefault(r["policy"], {}).setdefault(key, {"placed": 0, "lifted": 0, "attempts": 0,
+                                                                 "not_tried": 0,
                                                                  "outcomes": {k: 0 for k in OUTCOMES}})
             s["placed"] += len(r["objects"])
             s["lifted"] += len(r["lifted"])
-            s["attempts"] += len(r["attempts"])
+            tried = sum(1 for a in r["attempts"] if "plan" in a)
+            s["attempts"] += tried
+            s["not_tried"] += len(r["attempts"]) - tried
             for a in r["attempts"]:
                 s["outcomes"][a["outcome"]] += 1
     for pol in out.values():
@@ -392,15 +399,15 @@ def summarize(records: list[dict]) -> dict:
 
 
 def format_summary(summary: dict) -> str:
-    lines = ["(simulated) policy | lighting | placed | completion % [95 % CI] | attempts | efficiency % [95 % CI] | "
-             "failures"]
+    lines = ["(simulated) policy | lighting | placed | completion % [95 % CI] | attempts (not tried) | "
+             "efficiency % [95 % CI] | failures"]
     for pol, per in summary.items():
         for light, s in per.items():
             fails = ", ".join(f"{k} {v}" for k, v in s["outcomes"].items() if v and k != "lifted") or "none"
             lo, hi = s["completion_ci"]
             elo, ehi = s["efficiency_ci"]
             lines.append(f"{pol} | {light} | {s['placed']} | {100 * s['completion']:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]"
-                         f" | {s['attempts']} | {100 * s['efficiency']:.1f} [{100 * elo:.1f}, {100 * ehi:.1f}] | {fails}")
+                         f" | {s['attempts']} ({s.get('not_tried', 0)}) | {100 * s['efficiency']:.1f} [{100 * elo:.1f}, {100 * ehi:.1f}] | {fails}")
     return "\n".join(lines)
 
 
