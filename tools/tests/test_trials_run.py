@@ -97,3 +97,30 @@ def test_efficiency_counts_the_grasps_tried_and_completion_every_object_placed()
     assert (s["placed"], s["lifted"], s["attempts"], s["not_tried"]) == (3, 1, 2, 2)
     assert s["completion"] == pytest.approx(1 / 3) and s["efficiency"] == pytest.approx(1 / 2)
     assert s["outcomes"]["aborted"] == 2 and s["outcomes"]["collided"] == 1
+
+
+def test_backing_out_after_a_stop_is_tried_again_after_a_fault_on_the_way_and_says_why_it_failed():
+    from types import SimpleNamespace
+
+    from fusegrasp.links.errors import LinkIOError
+    from fusegrasp_sim.trials.runner import _back_out
+
+    def rig_with(faults: int):
+        calls = []
+
+        def move_to(*a, **k):
+            calls.append("move")
+            if calls.count("move") <= faults:
+                raise LinkIOError("arm trial-arm fault command 4: none")
+
+        link = SimpleNamespace(release=lambda speed_m_s: calls.append("release"), move_to=move_to,
+                               wait_gripper=lambda seq, timeout_s: None, stop=lambda: calls.append("stop"))
+        rig = SimpleNamespace(link=link, physics=SimpleNamespace(tcp=lambda: (0.0, 0.0, 0.05)), on_step=object(),
+                              reflex=True, flange_for_tcp=lambda p, q: p)
+        return rig, calls
+
+    rig, calls = rig_with(1)
+    assert _back_out(rig, (1.0, 0.0, 0.0, 0.0)) is None and rig.reflex is True and rig.on_step is None
+    assert calls == ["release", "move", "stop", "release", "move"]
+    rig, calls = rig_with(99)
+    assert "fault command 4" in _back_out(rig, (1.0, 0.0, 0.0, 0.0)) and calls.count("stop") == 3 and rig.reflex

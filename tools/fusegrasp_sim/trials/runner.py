@@ -141,22 +141,45 @@ def attempt(rig: TrialRig, plan, cfg) -> dict:
     except (LinkIOError, LinkTimeout) as exc:
         # a protective stop (the arm faulted on a collision) or a command that did not finish: recover
         # (open, back up) and record it
-        rig.on_step = None
-        rig.reflex = False                      # backing out of the contact that stopped it
-        try:
-            link.wait_gripper(link.release(speed_m_s=0.1), timeout_s=60.0)
-            link.move_to(rig.flange_for_tcp([*ph.tcp()[:2], SAFE_TCP_Z_M], q), q, timeout_s=60.0)
-        finally:
-            rig.reflex = True
+        stuck = _back_out(rig, q)
         if rig.protective_stops > stops:
             rec.update(outcome="collided", why=f"protective stop: {mon.hits[0] if mon.hits else exc}")
         else:
             rec.update(outcome="aborted", why=str(exc))
+        if stuck is not None:
+            rec.update(why=f"{rec['why']}; the arm did not back out ({stuck})", stuck=True)
         tilt = ph.object_tilt_deg(i) if (i is not None and i not in ph.removed) else 0.0
         rec["tilt_deg"] = round(tilt, 1)
         if tilt > TOPPLE_DEG:
             rec.update(outcome="toppled", why=f"the object ends tipped {tilt:.0f}° over ({rec['why']})")
         return rec
+
+
+def _back_out(rig, q, tries: int = 3) -> str | None:
+    """Open and back up to the safe height after a protective stop or a command that did not finish,
+    the protective stop off meanwhile (backing out of the contact that stopped it); if the arm faults or
+    stalls on the way out, it is stopped and the whole is tried again. None once out, else why not."""
+    from fusegrasp.links.errors import LinkError
+
+    link, ph = rig.link, rig.physics
+    rig.on_step = None
+    rig.reflex = False
+    why = None
+    try:
+        for _ in range(tries):
+            try:
+                link.wait_gripper(link.release(speed_m_s=0.1), timeout_s=60.0)
+                link.move_to(rig.flange_for_tcp([*ph.tcp()[:2], SAFE_TCP_Z_M], q), q, timeout_s=60.0)
+                return None
+            except LinkError as exc:
+                why = str(exc)
+                try:
+                    link.stop()                 # clears the fault; the next try starts from rest
+                except LinkError:
+                    pass
+    finally:
+        rig.reflex = True
+    return why
 
 
 def _execute(rig, plan, cfg, rec, q, poses, shake, spec, z0, mon) -> dict:
@@ -335,6 +358,13 @@ def run_scene(seed: int, policy, cfg=None, *, frames: list | None = None, n_obje
                     policy.attempt_ended(rec["outcome"])
                 if frames is not None:
                     frames.append((f"{scene.objects[j].spec.name} try {tries[j]}: {rec['outcome']}", _snapshot(ph)))
+                if rec.pop("stuck", False):
+                    # the hand could not be got out of the contact: the scene ends, as a robot's would
+                    for k in remaining:
+                        if k != j:
+                            out["attempts"].append({"object": k, "outcome": "aborted",
+                                                    "why": "the arm did not back out of a protective stop"})
+                    break
                 if rec["outcome"] in ("lifted", "toppled", "crushed", "out_of_workspace"):
                     done.add(j)          # retrieved, or no use trying again
                 if rec["outcome"] == "toppled" and j not in ph.removed:
