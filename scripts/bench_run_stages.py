@@ -1,5 +1,5 @@
-"""The run's stages alone, on a scan and capture that `scripts/bench_run.py` recorded: the same calls as
-`fusegrasp run` makes after a scan, in a quiet process (no link threads, no emulators beside it), the
+"""The run's stages alone, on a scan and capture that `scripts/bench_run.py` recorded: `fusegrasp run`'s own
+stage call (`fusegrasp.run.cycle.run_stages`), in a quiet process (no link threads, no emulators beside it), the
 first pass and the warm ones apart. Prints numbers, asserts nothing.
 
     python scripts/bench_run.py                          # records out/bench-run (scan-1, capture-1)
@@ -9,19 +9,18 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 import warnings
 from pathlib import Path
+from types import SimpleNamespace
 
 
 def main(argv=None) -> int:
-    from fusegrasp.grasp.cli import grasps_for
     from fusegrasp.grasp.model import load_grasp_model
     from fusegrasp.infer.capture import capture_from_session
     from fusegrasp.infer.runtime import load_depth_model
     from fusegrasp.models import MODELS_DIR
-    from fusegrasp.material.pipeline import identify_capture
     from fusegrasp.radar.calibration import load_calibration
+    from fusegrasp.run.cycle import run_stages
     from fusegrasp.session import open_session
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -39,16 +38,14 @@ def main(argv=None) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")           # the emulated rig's placeholder camera mount
         cap = capture_from_session(open_session(run / "capture-1.mcap"))
-    dm = load_depth_model(MODELS_DIR / "fusegrasp.onnx")
-    gm = load_grasp_model(MODELS_DIR / "grasp.onnx")
+    # the models as the run opens them (without onnxruntime's arena), no material model (the emulated raster)
+    plan = SimpleNamespace(calibration=cal, background=bg, material_model=None,
+                           depth_model=load_depth_model(MODELS_DIR / "fusegrasp.onnx", arena=False),
+                           grasp_model=load_grasp_model(MODELS_DIR / "grasp.onnx", arena=False))
     rows = []
     for _ in range(a.repeat + 1):
-        t0 = time.perf_counter()
-        res = identify_capture(scan, cap, cal, None, dm, background=bg, cfg=scan.config)
-        t1 = time.perf_counter()
-        grasps_for(res.depth_m, cap.rgb, cap.K, cap.R_wc, cap.position_m, gm, scan.config, top_k=20, candidates=40)
-        t2 = time.perf_counter()
-        rows.append({**res.timings_s, "grasp": t2 - t1, "all": t2 - t0})
+        compute = run_stages(plan, scan, cap, scan.config)[3]
+        rows.append({**compute, "all": sum(compute.values())})
     print(f"the run's stages on {run / 'scan-1.mcap'} (no material model, as the emulated raster), one process")
     for k in rows[0]:
         warm = [r[k] * 1e3 for r in rows[1:]]

@@ -35,8 +35,8 @@ from .choice import TriedObjects, choose_grasp, object_geometry
 
 log = logging.getLogger("fusegrasp.run")
 
-__all__ = ["RunPlan", "Devices", "Attempt", "RunSummary", "check_run", "open_devices", "run_cycle", "peak_rss_mb",
-           "RunStopped"]
+__all__ = ["RunPlan", "Devices", "Attempt", "RunSummary", "check_run", "open_devices", "run_cycle", "run_stages",
+           "peak_rss_mb", "RunStopped"]
 
 OUTCOMES = ("lifted", "missed", "collided", "slipped", "crushed", "toppled", "out_of_workspace", "aborted")
 
@@ -195,6 +195,22 @@ class RunSummary:
         for f in self.faults:
             lines.append(f"  fault: {f}")
         return "\n".join(lines)
+
+
+def run_stages(plan, scan, cap, cfg):
+    """The stages after a scan: imaging, depth, objects and materials (:func:`identify_capture`), then the
+    grasp candidates. (result, grasps taken, grasps refused, compute seconds per stage)."""
+    from ..grasp.cli import grasps_for
+    from ..material.pipeline import identify_capture
+
+    res = identify_capture(scan, cap, plan.calibration, plan.material_model, plan.depth_model,
+                           background=plan.background, cfg=cfg)
+    t1 = time.perf_counter()
+    ok, refused, _maps = grasps_for(res.depth_m, cap.rgb, cap.K, cap.R_wc, cap.position_m, plan.grasp_model, cfg,
+                                    top_k=20, candidates=40)
+    compute = {"image": res.timings_s["image"], "depth": res.timings_s["depth"],
+               "material": res.timings_s["material"], "grasp": time.perf_counter() - t1}
+    return res, ok, refused, compute
 
 
 # ---------------------------------------------------------------------------------------------- checks
@@ -533,20 +549,9 @@ class _Cycle:
 
     # -------------------------------------------------------------- stages
     def stages(self, scan, cap):
-        from ..grasp.cli import grasps_for
-        from ..material.pipeline import identify_capture
-
-        t0 = time.perf_counter()
-        res = identify_capture(scan, cap, self.plan.calibration, self.plan.material_model, self.plan.depth_model,
-                               background=self.plan.background, cfg=self.cfg)
-        t1 = time.perf_counter()
-        ok, refused, _maps = grasps_for(res.depth_m, cap.rgb, cap.K, cap.R_wc, cap.position_m, self.plan.grasp_model,
-                                        self.cfg, top_k=20, candidates=40)
-        t2 = time.perf_counter()
-        compute = {"image": res.timings_s["image"], "depth": res.timings_s["depth"],
-                   "material": res.timings_s["material"], "grasp": t2 - t1}
+        res, ok, refused, compute = run_stages(self.plan, scan, cap, self.cfg)
         self.say("compute: " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in compute.items())
-                 + f" ({(t2 - t0) * 1e3:.0f} ms in all)")
+                 + f" ({sum(compute.values()) * 1e3:.0f} ms in all)")
         return res, ok, refused, compute
 
     def warm_stages(self, cap) -> threading.Thread:
@@ -554,18 +559,11 @@ class _Cycle:
         imaging's thread pool and the models' first inference are then made before the scan ends, not
         after it (the first pass of each is about twice its steady time). The result is dropped; an
         error here is left to the real stages to report."""
-        from ..grasp.cli import grasps_for
-        from ..material.pipeline import identify_capture
-
-        bg, plan = self.plan.background, self.plan
         quiet_warm_up_logs()
 
         def work():
             try:
-                res = identify_capture(bg, cap, plan.calibration, plan.material_model, plan.depth_model,
-                                       background=bg, cfg=self.cfg)
-                grasps_for(res.depth_m, cap.rgb, cap.K, cap.R_wc, cap.position_m, plan.grasp_model, self.cfg,
-                           top_k=20, candidates=40)
+                run_stages(self.plan, self.plan.background, cap, self.cfg)
             except Exception as exc:          # noqa: BLE001 — the real stages meet it again and say so
                 log.debug("warming the stages up: %s", exc)
 

@@ -437,7 +437,7 @@ def format_summary(summary: dict) -> str:
             lo, hi = s["completion_ci"]
             elo, ehi = s["efficiency_ci"]
             lines.append(f"{pol} | {light} | {s['placed']} | {100 * s['completion']:.1f} [{100 * lo:.1f}, {100 * hi:.1f}]"
-                         f" | {s['attempts']} ({s.get('not_tried', 0)}) | {100 * s['efficiency']:.1f} [{100 * elo:.1f}, {100 * ehi:.1f}] | {fails}")
+                         f" | {s['attempts']} ({s['not_tried']}) | {100 * s['efficiency']:.1f} [{100 * elo:.1f}, {100 * ehi:.1f}] | {fails}")
     return "\n".join(lines)
 
 
